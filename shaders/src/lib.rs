@@ -1,0 +1,39 @@
+//! The one source of truth for the Ambient Occlusion Volumes occlusion function.
+//!
+//! Why a crate of its own: the baker (`aobake`) and the runtime compositor
+//! (`aobake-runtime`) must evaluate exactly the same AO_P term, or baked
+//! self-occlusion and live inter-object occlusion will not match. The WGSL lives
+//! in `wgsl/common/occlusion.wgsl`; every pipeline's module is composed from it
+//! with `concat!(include_str!(..))` (no preprocessor), and [`reference`] mirrors it
+//! line by line in Rust so that tests can hold the two together. This crate has
+//! no wgpu dependency (the vello_shaders split).
+
+pub mod reference;
+
+pub use reference::AoParams;
+
+/// The shared occlusion function: structs and pure functions, no bindings.
+pub const OCCLUSION_COMMON: &str = include_str!("../wgsl/common/occlusion.wgsl");
+
+/// Texture-space G-buffer raster pass of the baker (world position, normal, coverage).
+pub const BAKE_RASTER: &str = include_str!("../wgsl/bake_raster.wgsl");
+
+/// Baker occlusion pass: one instanced fullscreen triangle per occluder triangle.
+pub const BAKE_OCCLUSION: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/bake_occlusion.wgsl")
+);
+
+/// Compute entry `cs_eval` that evaluates seeded (receiver, triangle) cases for GPU-vs-CPU tests.
+pub const TEST_OCCLUSION: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/test_occlusion.wgsl")
+);
+
+/// Every composed shader module, by name, for validation tests and tooling.
+pub const MODULES: &[(&str, &str)] = &[
+    ("occlusion_common", OCCLUSION_COMMON),
+    ("bake_raster", BAKE_RASTER),
+    ("bake_occlusion", BAKE_OCCLUSION),
+    ("test_occlusion", TEST_OCCLUSION),
+];

@@ -1,0 +1,60 @@
+// bake_occlusion.wgsl: the baker's occlusion pass, as in the seed (thesis §3.1.2 step 2, spec §6.3).
+//
+// Appended after common/occlusion.wgsl. For every occluder triangle one
+// instance of a fullscreen triangle is drawn; its fragment shader reads the
+// texel's world position and normal from the G-buffer and outputs
+// aov_occlusion(..) = sat(g_P * AO_P), additively blended (One + One) into an
+// R32Float accumulator cleared to 0 (needs FLOAT32_BLENDABLE; f32 so that
+// thousands of small terms do not drift, spec §5.5). `fs_resolve` then marks
+// uncovered texels with -1 so one R32Float readback carries value and coverage.
+//
+// Bindings:
+// | group | binding | resource                                      | entry points |
+// |-------|---------|-----------------------------------------------|--------------|
+// | 0     | 0       | texture_2d<f32> G-buffer position (w = cover) | fs_occlusion, fs_resolve |
+// | 0     | 1       | texture_2d<f32> G-buffer normal               | fs_occlusion |
+// | 0     | 2       | storage array<vec4<f32>>: 3 corners per tri   | fs_occlusion |
+// | 0     | 3       | uniform AoParams                              | fs_occlusion |
+// | 1     | 0       | texture_2d<f32> accumulated occlusion sum     | fs_resolve   |
+
+@group(0) @binding(0) var gbuf_position: texture_2d<f32>;
+@group(0) @binding(1) var gbuf_normal: texture_2d<f32>;
+@group(0) @binding(2) var<storage, read> occluders: array<vec4<f32>>;
+@group(0) @binding(3) var<uniform> params: AoParams;
+@group(1) @binding(0) var accum: texture_2d<f32>;
+
+struct FullscreenOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) triangle: u32,
+}
+
+// One triangle covering the whole target: (-1,-1), (3,-1), (-1,3).
+@vertex
+fn vs_fullscreen(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> FullscreenOut {
+    let xy = vec2<f32>(f32((vi << 1u) & 2u), f32(vi & 2u)) * 2.0 - 1.0;
+    var out: FullscreenOut;
+    out.clip = vec4<f32>(xy, 0.0, 1.0);
+    out.triangle = ii;
+    return out;
+}
+
+@fragment
+fn fs_occlusion(f: FullscreenOut) -> @location(0) vec4<f32> {
+    let texel = vec2<i32>(f.clip.xy);
+    let p = textureLoad(gbuf_position, texel, 0);
+    if (p.w == 0.0) {
+        discard;
+    }
+    let n = textureLoad(gbuf_normal, texel, 0).xyz;
+    let base = 3u * f.triangle;
+    let ao = aov_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
+    return vec4<f32>(ao, 0.0, 0.0, 0.0);
+}
+
+@fragment
+fn fs_resolve(f: FullscreenOut) -> @location(0) vec4<f32> {
+    let texel = vec2<i32>(f.clip.xy);
+    let covered = textureLoad(gbuf_position, texel, 0).w != 0.0;
+    let sum = textureLoad(accum, texel, 0).x;
+    return vec4<f32>(select(-1.0, sum, covered), 0.0, 0.0, 0.0);
+}

@@ -1,0 +1,456 @@
+//! The bake pipeline: load → UVs → texel G-buffer → occlusion → padding → write.
+//!
+//! Outputs are written per object as soon as that object is done (each file
+//! atomically), and if anything fails later every file this run wrote is
+//! removed again, so a failed bake leaves the output folder as it found it.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use aobake_shaders::AoParams;
+use glam::Vec3;
+
+use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
+use crate::gpu::{AdapterPreference, GpuContext, OcclusionInputs, OcclusionPass, RasterPass};
+use crate::maps_out::{self, PngDepth};
+use crate::padding::{self, PaddingOptions};
+use crate::progress::{Progress, Stage};
+use crate::scene::{self, Aabb, Scene};
+use crate::texel_raster::{self, UvTriangle};
+use crate::uv::{self, ObjectUvs, UvSource};
+use crate::BakeError;
+
+/// Maximum obscurance distance δ of the falloff g_P.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MaxDistance {
+    /// A fraction of the scene's bounding-box diagonal (`10%` = 0.1).
+    SceneFraction(f32),
+    /// World units.
+    World(f32),
+    /// δ = ∞: g_P omitted, one-sided test kept (spec §3.5).
+    Infinite,
+}
+
+impl Default for MaxDistance {
+    fn default() -> Self {
+        MaxDistance::SceneFraction(0.1)
+    }
+}
+
+/// Which triangles occlude an object's texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OccluderScope {
+    /// Only the object's own triangles: what the runtime compositor expects.
+    #[default]
+    SelfOnly,
+    /// Every triangle of every instance in the scene (fully static assets).
+    Scene,
+}
+
+/// Where the occlusion sum is evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backend {
+    /// The GPU when a hardware adapter exists, else the CPU (see README).
+    #[default]
+    Auto,
+    /// wgpu; any adapter, lavapipe included.
+    Gpu,
+    /// The Rust reference on all cores (rayon).
+    Cpu,
+}
+
+/// Everything one bake needs. Fields are public; start from `Default`.
+#[derive(Clone, Debug)]
+pub struct BakeConfig {
+    /// The glTF/GLB to bake.
+    pub input: PathBuf,
+    /// Folder for the maps and the baked GLB (created if missing).
+    pub output_dir: PathBuf,
+    /// Map width and height in texels, 16..=8192. Default 1024.
+    pub size: u32,
+    /// Bake UVs: unwrap (default) or an existing set.
+    pub uv: UvSource,
+    /// Falloff distance δ. Default 10% of the scene diagonal.
+    pub max_distance: MaxDistance,
+    /// Occluders per object. Default: the object itself.
+    pub occluders: OccluderScope,
+    /// Evaluation backend. Default auto.
+    pub backend: Backend,
+    /// PNG bit depth. Default 8.
+    pub png_depth: PngDepth,
+    /// Padding stage options.
+    pub padding: PaddingOptions,
+    /// Write `<stem>.baked.glb`. Default true.
+    pub write_glb: bool,
+}
+
+impl Default for BakeConfig {
+    fn default() -> Self {
+        BakeConfig {
+            input: PathBuf::new(),
+            output_dir: PathBuf::from("out"),
+            size: 1024,
+            uv: UvSource::default(),
+            max_distance: MaxDistance::default(),
+            occluders: OccluderScope::default(),
+            backend: Backend::default(),
+            png_depth: PngDepth::default(),
+            padding: PaddingOptions::default(),
+            write_glb: true,
+        }
+    }
+}
+
+/// What was baked for one object.
+#[derive(Clone, Debug)]
+pub struct ObjectReport {
+    /// Object (mesh) name, as used in file names.
+    pub name: String,
+    /// Valid triangles of the object.
+    pub triangles: usize,
+    /// Occluder triangles evaluated per texel.
+    pub occluders: usize,
+    /// Texels covered by the object's UVs.
+    pub texels_covered: usize,
+    /// (texel, triangle) pairs evaluated.
+    pub pairs: u64,
+    /// UV charts (0 when an existing set was used).
+    pub charts: u32,
+    /// The EXR map written.
+    pub exr: PathBuf,
+    /// The PNG map written.
+    pub png: PathBuf,
+}
+
+/// What a bake did.
+#[derive(Clone, Debug)]
+pub struct BakeReport {
+    /// Per object.
+    pub objects: Vec<ObjectReport>,
+    /// The baked GLB, if written.
+    pub glb: Option<PathBuf>,
+    /// Wall time per stage, summed over objects.
+    pub stage_times: Vec<(Stage, Duration)>,
+    /// "gpu: <adapter>" or "cpu (<threads> threads)".
+    pub backend: String,
+    /// δ used, world units (None = infinite).
+    pub max_distance: Option<f32>,
+    /// Repairs made while loading, one line each.
+    pub warnings: Vec<String>,
+}
+
+/// The evaluated texel data of one object before padding.
+#[derive(Debug)]
+pub struct ObjectBake {
+    /// Accessibility per texel (1 − sat(sum)); meaningless where uncovered.
+    pub accessibility: Vec<f32>,
+    /// Coverage per texel.
+    pub covered: Vec<bool>,
+    /// Map size.
+    pub size: u32,
+}
+
+/// A backend ready to evaluate objects (the GPU context and passes are built once).
+pub enum Evaluator {
+    /// wgpu device and passes.
+    Gpu {
+        /// Device, queue, adapter.
+        ctx: GpuContext,
+        /// G-buffer pass.
+        raster: RasterPass,
+        /// Occlusion pass.
+        occlusion: OcclusionPass,
+    },
+    /// The Rust reference.
+    Cpu,
+}
+
+impl Evaluator {
+    /// Resolves `backend` (Auto: a hardware GPU if present, else the CPU).
+    pub fn new(backend: Backend) -> Result<Self, BakeError> {
+        let gpu = |pref| -> Result<Evaluator, BakeError> {
+            let ctx = GpuContext::new(pref)?;
+            let raster = RasterPass::new(&ctx.device);
+            let occlusion = OcclusionPass::new(&ctx.device);
+            Ok(Evaluator::Gpu { ctx, raster, occlusion })
+        };
+        match backend {
+            Backend::Cpu => Ok(Evaluator::Cpu),
+            Backend::Gpu => gpu(AdapterPreference::HardwareFirst),
+            Backend::Auto => match gpu(AdapterPreference::HardwareFirst) {
+                Ok(Evaluator::Gpu { ctx, .. }) if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu => {
+                    log::info!("only a software gpu adapter ({}) is present: using the cpu backend", ctx.adapter_info.name);
+                    Ok(Evaluator::Cpu)
+                }
+                Ok(e) => Ok(e),
+                Err(e) => {
+                    log::info!("no usable gpu ({e}): using the cpu backend");
+                    Ok(Evaluator::Cpu)
+                }
+            },
+        }
+    }
+
+    /// Human-readable backend name.
+    pub fn describe(&self) -> String {
+        match self {
+            Evaluator::Gpu { ctx, .. } => format!("gpu: {}", ctx.describe()),
+            Evaluator::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+        }
+    }
+
+    /// Evaluates the occlusion of `receivers` by `occluders` into a `size × size` map.
+    pub fn evaluate(
+        &self,
+        size: u32,
+        receivers: &[UvTriangle],
+        occluders: &[[Vec3; 3]],
+        params: AoParams,
+        on_stage: &mut dyn FnMut(Stage, u64),
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Result<ObjectBake, BakeError> {
+        let sums = match self {
+            Evaluator::Gpu { ctx, raster, occlusion } => {
+                on_stage(Stage::Raster, 0);
+                let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("bake::raster_encoder"),
+                });
+                let gbuffer = raster.encode(&ctx.device, &mut encoder, size, receivers);
+                ctx.queue.submit([encoder.finish()]);
+                on_stage(Stage::Occlusion, occluders.len() as u64);
+                let inputs = OcclusionInputs { gbuffer: &gbuffer, occluders, params };
+                occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |d, t| progress(d, t))?
+            }
+            Evaluator::Cpu => {
+                on_stage(Stage::Raster, 0);
+                let (gbuffer, _) = texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied());
+                on_stage(Stage::Occlusion, size as u64);
+                crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, progress)
+            }
+        };
+        let covered: Vec<bool> = sums.iter().map(|&s| s >= 0.0).collect();
+        let accessibility = sums.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect();
+        Ok(ObjectBake { accessibility, covered, size })
+    }
+}
+
+/// Removes the files of a failed run unless disarmed.
+struct WrittenFiles(Vec<PathBuf>);
+
+impl Drop for WrittenFiles {
+    fn drop(&mut self) {
+        for p in &self.0 {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// Resolves δ in world units (None = infinite).
+pub fn resolve_max_distance(d: MaxDistance, scene_bounds: &Aabb) -> Option<f32> {
+    match d {
+        MaxDistance::SceneFraction(f) => Some(f * scene_bounds.diagonal()),
+        MaxDistance::World(w) => Some(w),
+        MaxDistance::Infinite => None,
+    }
+}
+
+/// What the occlusion stage of one object reads.
+#[derive(Clone, Debug)]
+pub struct ObjectInputs {
+    /// Bake UVs.
+    pub uvs: ObjectUvs,
+    /// Receiver triangles (UVs + world positions).
+    pub receivers: Vec<UvTriangle>,
+    /// Occluder triangles, world space.
+    pub occluders: Vec<[Vec3; 3]>,
+    /// Epsilons (relative to the object's size), offset and δ.
+    pub params: AoParams,
+}
+
+/// Every triangle of every instance of the scene, for `OccluderScope::Scene`.
+pub fn scene_occluders(scene: &Scene) -> Vec<[Vec3; 3]> {
+    scene.objects.iter().flat_map(|o| o.all_instance_triangles()).collect()
+}
+
+/// Builds the UVs, receivers, occluders and parameters of `object`.
+/// `scene_occluders` is only read for `OccluderScope::Scene`.
+pub fn object_inputs(
+    scene: &Scene,
+    object: &scene::Object,
+    config: &BakeConfig,
+    delta: Option<f32>,
+    scene_occluders: &[[Vec3; 3]],
+) -> Result<ObjectInputs, BakeError> {
+    let uvs = uv::bake_uvs(object, &config.uv, config.size).map_err(|source| BakeError::Uv {
+        path: scene.path.clone(),
+        source,
+    })?;
+    let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
+    let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
+    // Epsilons follow the receiver object's size: position error scales with it (spec §6.6).
+    let extent = Aabb::of_triangles(&own).diagonal().max(f32::MIN_POSITIVE);
+    let occluders = match config.occluders {
+        OccluderScope::SelfOnly => own,
+        OccluderScope::Scene => scene_occluders.to_vec(),
+    };
+    Ok(ObjectInputs {
+        uvs,
+        receivers,
+        occluders,
+        params: AoParams::for_scene(extent, delta),
+    })
+}
+
+/// Bakes `config.input` into `config.output_dir`.
+pub fn bake(config: &BakeConfig, progress: &dyn Progress) -> Result<BakeReport, BakeError> {
+    let evaluator = Evaluator::new(config.backend)?;
+    bake_with(config, &evaluator, progress)
+}
+
+/// [`bake`] with a backend the caller keeps (tests and batch runs reuse one device).
+pub fn bake_with(config: &BakeConfig, evaluator: &Evaluator, progress: &dyn Progress) -> Result<BakeReport, BakeError> {
+    if !(16..=8192).contains(&config.size) {
+        return Err(BakeError::Config(format!("--size must be within 16..=8192, got {}", config.size)));
+    }
+    let mut times: Vec<(Stage, Duration)> = Stage::ALL.iter().map(|&s| (s, Duration::ZERO)).collect();
+    let mut clock = Clock { times: &mut times, current: None };
+
+    progress.stage("", Stage::Load, 0);
+    clock.start(Stage::Load);
+    let scene: Scene = scene::load(&config.input)?;
+    let warnings = scene.warnings.lines();
+    for w in &warnings {
+        log::warn!("{w}: {}", config.input.display());
+    }
+    let delta = resolve_max_distance(config.max_distance, &scene.bounds);
+    if let Some(d) = delta {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(BakeError::Config(format!("max distance must be a positive finite length, got {d}")));
+        }
+    }
+    let stem = config.input.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
+    let glb_path = config.output_dir.join(format!("{stem}.baked.glb"));
+    if same_file(&glb_path, &config.input) {
+        return Err(BakeError::Config(format!("the output would overwrite the input: {}", config.input.display())));
+    }
+    std::fs::create_dir_all(&config.output_dir).map_err(|source| BakeError::Write {
+        path: config.output_dir.clone(),
+        source: source.into(),
+    })?;
+    let scene_occluders = match config.occluders {
+        OccluderScope::Scene => scene_occluders(&scene),
+        OccluderScope::SelfOnly => Vec::new(),
+    };
+
+    let mut written = WrittenFiles(Vec::new());
+    let mut reports = Vec::new();
+    let mut baked_meshes = Vec::new();
+    for object in &scene.objects {
+        progress.stage(&object.name, Stage::Unwrap, 0);
+        clock.start(Stage::Unwrap);
+        let inputs = object_inputs(&scene, object, config, delta, &scene_occluders)?;
+        let (uvs, receivers, occluders, params) = (&inputs.uvs, &inputs.receivers, &inputs.occluders[..], inputs.params);
+        let mut on_stage = |stage: Stage, total: u64| {
+            clock.start(stage);
+            progress.stage(&object.name, stage, total);
+        };
+        let advance = |done: u64, _total: u64| progress.advance(done);
+        let result = evaluator.evaluate(config.size, receivers, occluders, params, &mut on_stage, &advance)?;
+
+        progress.stage(&object.name, Stage::Padding, 0);
+        clock.start(Stage::Padding);
+        let mut map = result.accessibility;
+        let texels_covered = result.covered.iter().filter(|&&c| c).count();
+        if config.padding.enabled {
+            padding::push_pull(&mut map, &result.covered, config.size as usize, config.size as usize);
+        }
+
+        progress.stage(&object.name, Stage::Write, 0);
+        clock.start(Stage::Write);
+        let n = config.size as usize;
+        let exr = config.output_dir.join(format!("{}.ao.exr", object.name));
+        let png = config.output_dir.join(format!("{}.ao.png", object.name));
+        maps_out::write_exr(&exr, &map, n, n)?;
+        written.0.push(exr.clone());
+        maps_out::write_png(&png, &map, n, n, config.png_depth)?;
+        written.0.push(png.clone());
+        if config.write_glb {
+            baked_meshes.push(BakedMesh {
+                mesh: object.mesh_index,
+                map_png: maps_out::encode_png(&map, n, n, config.png_depth)?,
+                map_name: format!("{}.ao", object.name),
+                primitives: uvs
+                    .primitives
+                    .iter()
+                    .map(|p| BakedPrimitive {
+                        primitive: p.primitive,
+                        uv: match (&p.xref, uvs.existing_set) {
+                            (None, Some(set)) => PrimitiveUv::Existing { set },
+                            _ => PrimitiveUv::Unwrapped {
+                                xref: p.xref.clone().unwrap_or_default(),
+                                uvs: p.uvs.clone(),
+                                indices: p.triangles.iter().flatten().copied().collect(),
+                            },
+                        },
+                    })
+                    .collect(),
+            });
+        }
+        reports.push(ObjectReport {
+            name: object.name.clone(),
+            triangles: object.triangle_count(),
+            occluders: occluders.len(),
+            texels_covered,
+            pairs: texels_covered as u64 * occluders.len() as u64,
+            charts: uvs.charts,
+            exr,
+            png,
+        });
+    }
+    let glb = if config.write_glb {
+        progress.stage("", Stage::Write, 0);
+        clock.start(Stage::Write);
+        glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
+        Some(glb_path)
+    } else {
+        None
+    };
+    clock.stop();
+    written.0.clear();
+    Ok(BakeReport {
+        objects: reports,
+        glb,
+        stage_times: times,
+        backend: evaluator.describe(),
+        max_distance: delta,
+        warnings,
+    })
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Accumulates wall time per stage.
+struct Clock<'a> {
+    times: &'a mut Vec<(Stage, Duration)>,
+    current: Option<(Stage, Instant)>,
+}
+
+impl Clock<'_> {
+    fn start(&mut self, stage: Stage) {
+        self.stop();
+        self.current = Some((stage, Instant::now()));
+    }
+
+    fn stop(&mut self) {
+        if let Some((s, t)) = self.current.take() {
+            if let Some(e) = self.times.iter_mut().find(|(k, _)| *k == s) {
+                e.1 += t.elapsed();
+            }
+        }
+    }
+}

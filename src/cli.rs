@@ -1,0 +1,189 @@
+//! Command line: clap arguments (raw) and their resolution into a [`BakeConfig`].
+//!
+//! Parsing only checks syntax and ranges; [`BakeArgs::to_config`] turns the
+//! strings into typed settings (ripgrep's low/high args split), so the library
+//! never sees a string it must interpret.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use aobake::maps_out::PngDepth;
+use aobake::padding::PaddingOptions;
+use aobake::uv::{UnwrapOptions, UvSource};
+use aobake::{Backend, BakeConfig, MaxDistance, OccluderScope};
+
+/// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
+#[derive(Debug, Parser)]
+#[command(name = "aobake", version, about, long_about = None, propagate_version = true)]
+pub(crate) struct Cli {
+    /// The command to run.
+    #[command(subcommand)]
+    pub(crate) command: Command,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub(crate) verbose: u8,
+    /// Only errors.
+    #[arg(short, long, global = true)]
+    pub(crate) quiet: bool,
+}
+
+/// Commands.
+#[derive(Debug, Subcommand)]
+pub(crate) enum Command {
+    /// Bake ambient-occlusion maps for every mesh of a glTF/GLB file.
+    ///
+    /// Writes <OUT>/<mesh>.ao.exr (float) and <OUT>/<mesh>.ao.png per mesh, and
+    /// <OUT>/<input-stem>.baked.glb: the input with the bake UVs and the maps as
+    /// occlusionTexture. A texel holds accessibility: 1 = open, 0 = occluded.
+    ///
+    /// Example: aobake bake assets/cornell-box.glb -o out/ --size 512
+    Bake(BakeArgs),
+}
+
+/// Occluder scope on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum OccludersArg {
+    /// Only the object's own triangles (what the runtime compositor expects).
+    #[value(name = "self")]
+    SelfOnly,
+    /// Every triangle of the scene (fully static assets).
+    Scene,
+}
+
+/// Backend on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BackendArg {
+    /// GPU if a hardware adapter exists, else CPU.
+    Auto,
+    /// wgpu (any adapter, including the lavapipe software rasteriser).
+    Gpu,
+    /// Rust reference on all CPU cores.
+    Cpu,
+}
+
+/// Arguments of `aobake bake`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct BakeArgs {
+    /// Input .gltf or .glb file.
+    pub(crate) input: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(short, long, default_value = "out")]
+    pub(crate) output: PathBuf,
+    /// Map width and height in texels [range: 16..=8192].
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub(crate) size: u32,
+    /// Use the existing TEXCOORD_N set as bake UVs (must lie in [0,1] and not overlap) instead of unwrapping.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=7))]
+    pub(crate) texcoord: Option<u32>,
+    /// Unwrap: empty texels around each chart (charts are twice this apart) [range: 0..=64].
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub(crate) padding: u32,
+    /// Unwrap: fixed texel density in texels per world unit [default: the largest that fits one map].
+    #[arg(long, value_name = "TEXELS")]
+    pub(crate) texels_per_unit: Option<f32>,
+    /// Unwrap: faster row packing (less dense atlas).
+    #[arg(long)]
+    pub(crate) fast_pack: bool,
+    /// Falloff distance δ: world units (e.g. 0.5), a percentage of the scene's bounding-box diagonal (e.g. 10%), or inf (no falloff).
+    #[arg(long, default_value = "10%", value_parser = parse_max_distance)]
+    pub(crate) max_distance: MaxDistance,
+    /// Which triangles occlude each mesh.
+    #[arg(long, value_enum, default_value_t = OccludersArg::SelfOnly)]
+    pub(crate) occluders: OccludersArg,
+    /// Where to evaluate the occlusion.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub(crate) backend: BackendArg,
+    /// PNG bit depth [possible values: 8, 16].
+    #[arg(long, default_value_t = 8, value_parser = parse_png_bits)]
+    pub(crate) png_bits: u8,
+    /// Skip push-pull padding (uncovered texels then stay at 1.0).
+    #[arg(long)]
+    pub(crate) no_padding: bool,
+    /// Do not write <input-stem>.baked.glb.
+    #[arg(long)]
+    pub(crate) no_glb: bool,
+}
+
+fn parse_png_bits(s: &str) -> Result<u8, String> {
+    match s {
+        "8" => Ok(8),
+        "16" => Ok(16),
+        _ => Err(format!("expected 8 or 16, got {s:?}")),
+    }
+}
+
+/// Parses `0.5`, `10%` or `inf`.
+pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, String> {
+    let t = s.trim();
+    if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinite") {
+        return Ok(MaxDistance::Infinite);
+    }
+    if let Some(p) = t.strip_suffix('%') {
+        let v: f32 = p.trim().parse().map_err(|_| format!("not a percentage: {s:?}"))?;
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("percentage must be > 0, got {s:?}"));
+        }
+        return Ok(MaxDistance::SceneFraction(v / 100.0));
+    }
+    let v: f32 = t
+        .parse()
+        .map_err(|_| format!("expected world units (0.5), a percentage (10%) or inf, got {s:?}"))?;
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(format!("distance must be > 0, got {s:?}"));
+    }
+    Ok(MaxDistance::World(v))
+}
+
+impl BakeArgs {
+    /// Resolves the arguments into the library's configuration.
+    pub(crate) fn to_config(&self) -> BakeConfig {
+        BakeConfig {
+            input: self.input.clone(),
+            output_dir: self.output.clone(),
+            size: self.size,
+            uv: match self.texcoord {
+                Some(set) => UvSource::Existing(set),
+                None => UvSource::Unwrap(UnwrapOptions {
+                    padding_texels: self.padding,
+                    texels_per_unit: self.texels_per_unit,
+                    fast_packing: self.fast_pack,
+                }),
+            },
+            max_distance: self.max_distance,
+            occluders: match self.occluders {
+                OccludersArg::SelfOnly => OccluderScope::SelfOnly,
+                OccludersArg::Scene => OccluderScope::Scene,
+            },
+            backend: match self.backend {
+                BackendArg::Auto => Backend::Auto,
+                BackendArg::Gpu => Backend::Gpu,
+                BackendArg::Cpu => Backend::Cpu,
+            },
+            png_depth: if self.png_bits == 16 { PngDepth::Sixteen } else { PngDepth::Eight },
+            padding: PaddingOptions { enabled: !self.no_padding },
+            write_glb: !self.no_glb,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn max_distance_forms() {
+        assert_eq!(parse_max_distance("10%"), Ok(MaxDistance::SceneFraction(0.1)));
+        assert_eq!(parse_max_distance("0.5"), Ok(MaxDistance::World(0.5)));
+        assert_eq!(parse_max_distance("inf"), Ok(MaxDistance::Infinite));
+        assert!(parse_max_distance("-1").is_err());
+        assert!(parse_max_distance("0%").is_err());
+        assert!(parse_max_distance("abc").is_err());
+    }
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

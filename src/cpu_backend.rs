@@ -1,0 +1,45 @@
+//! CPU backend: the same occlusion sum as the GPU pass, from the Rust reference.
+//!
+//! Why it exists: asset pipelines often run on CI servers without a GPU, and the
+//! tests need an independent evaluation to hold the WGSL to. It evaluates the
+//! f32 mirror of `occlusion.wgsl` (`aobake_shaders::reference`) for every
+//! (covered texel, occluder) pair, rayon-parallel over rows, summing in the
+//! same order as the GPU's blend (occluder order) so the two agree closely.
+
+use aobake_shaders::reference::aov_occlusion;
+use aobake_shaders::AoParams;
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::texel_raster::TexelBuffer;
+
+/// Per texel: Σ sat(g_P·AO_P) over `occluders`, or −1 where uncovered (as the GPU pass).
+/// `progress(done_rows, total_rows)` is called as rows finish (from worker threads).
+pub fn occlusion_sum(
+    gbuffer: &TexelBuffer,
+    occluders: &[[Vec3; 3]],
+    params: AoParams,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Vec<f32> {
+    let w = gbuffer.width;
+    let total = gbuffer.height as u64;
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let mut out = vec![-1.0f32; w * gbuffer.height];
+    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        for (i, value) in row.iter_mut().enumerate() {
+            let k = j * w + i;
+            if !gbuffer.covered[k] {
+                continue;
+            }
+            let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);
+            let mut sum = 0.0f32;
+            for t in occluders {
+                sum += aov_occlusion(x, n, t[0], t[1], t[2], params);
+            }
+            *value = sum;
+        }
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d, total);
+    });
+    out
+}

@@ -1,0 +1,772 @@
+//! Writes the baked result: the input glTF/GLB as one GLB, with the bake UVs
+//! added to each baked mesh and every material of that mesh given an
+//! `occlusionTexture` that points at the mesh's embedded accessibility map.
+//!
+//! The document is edited as raw JSON (`serde_json::Value`, insertion order
+//! kept) rather than through a typed model such as `gltf-json`: a typed model
+//! only knows the fields and extensions it was compiled with, and writing it
+//! back silently drops the rest (vendor extensions, `extras` it does not keep,
+//! fields of newer spec revisions). A baker must hand the user's asset back
+//! with nothing lost, so this module follows indices by hand (each one
+//! bounds-checked, errors name the file), appends new objects and edits only
+//! what the bake changes: `bufferView.buffer`/`byteOffset` (all buffers are
+//! merged into the BIN chunk), external image `uri`s (embedded), the baked
+//! primitives' `attributes`/`targets`/`indices`/`mode`/`material`, the
+//! materials' `occlusionTexture`, and `buffers`.
+
+use std::collections::{HashMap, HashSet};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use base64::Engine as _;
+use serde_json::{json, Map, Value};
+
+/// Where a baked primitive's bake UVs come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PrimitiveUv {
+    /// The primitive keeps its geometry; its existing `TEXCOORD_<set>` is the bake UV set.
+    Existing {
+        /// The texture coordinate set the map was baked in.
+        set: u32,
+    },
+    /// The primitive was unwrapped: seams split vertices, so its vertex arrays
+    /// are rebuilt and it is rewritten as mode 4 (TRIANGLES).
+    Unwrapped {
+        /// `xref[v]`: the index, in the primitive's original vertex arrays, that new vertex `v` copies.
+        xref: Vec<u32>,
+        /// `uvs[v]`: the bake UV of new vertex `v` (glTF convention, v = 0 is the top row).
+        uvs: Vec<[f32; 2]>,
+        /// The new triangle list (3 per triangle) over the new vertices.
+        indices: Vec<u32>,
+    },
+}
+
+/// One baked primitive of a [`BakedMesh`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BakedPrimitive {
+    /// Index into the mesh's `primitives` array.
+    pub primitive: usize,
+    /// Where its bake UVs come from.
+    pub uv: PrimitiveUv,
+}
+
+/// The bake result of one glTF mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BakedMesh {
+    /// Index into the glTF `meshes` array.
+    pub mesh: usize,
+    /// Encoded PNG of the mesh's accessibility map (linear, R channel = occlusion).
+    pub map_png: Vec<u8>,
+    /// Name given to the embedded image (e.g. `"Duck.ao"`).
+    pub map_name: String,
+    /// The baked primitives only; other primitives (lines, points) are left as they are.
+    pub primitives: Vec<BakedPrimitive>,
+}
+
+/// What [`write_baked_glb`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GlbSummary {
+    /// Size of the written GLB.
+    pub bytes: u64,
+    /// `(mesh, texcoord set)` pairs the occlusion textures use, one per distinct pair.
+    pub texcoord_sets: Vec<(usize, u32)>,
+    /// Materials cloned because they were also used outside the baked primitives.
+    pub split_materials: usize,
+}
+
+/// Why the baked GLB could not be written. The messages end with the file concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum GlbError {
+    /// A file could not be read: the input, an external buffer or an external image.
+    #[error("cannot read {what} ({}): {}", io_reason(.error), .path.display())]
+    Read {
+        /// What was being read (`"input"`, `"buffer 0"`, `"image 2"`).
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// The I/O error (its reason is part of the message).
+        error: std::io::Error,
+    },
+    /// The input is not a well-formed glTF/GLB, or an index in it is out of range.
+    #[error("invalid glTF input ({detail}): {}", .path.display())]
+    Invalid {
+        /// What is wrong, and where in the document.
+        detail: String,
+        /// The input file.
+        path: PathBuf,
+    },
+    /// The bake data does not fit the input (mesh, primitive or vertex index out of range, ...).
+    #[error("bake does not fit the input ({detail}): {}", .path.display())]
+    Bake {
+        /// What does not fit.
+        detail: String,
+        /// The input file.
+        path: PathBuf,
+    },
+    /// The output could not be written (nothing is left behind).
+    #[error("cannot write output ({}): {}", io_reason(.error), .path.display())]
+    Write {
+        /// The output file.
+        path: PathBuf,
+        /// The I/O error (its reason is part of the message).
+        error: std::io::Error,
+    },
+}
+
+fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::NotFound => "file not found".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        _ => {
+            let s = e.to_string();
+            let s = s.split(" (os error").next().unwrap_or_default();
+            let mut c = s.chars();
+            c.next().map(|f| f.to_lowercase().chain(c).collect()).unwrap_or_default()
+        }
+    }
+}
+
+type Obj = Map<String, Value>;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const MAX_GLB: usize = u32::MAX as usize;
+const B64: base64::engine::GeneralPurpose = base64::engine::GeneralPurpose::new(
+    &base64::alphabet::STANDARD,
+    base64::engine::GeneralPurposeConfig::new()
+        .with_decode_padding_mode(base64::engine::DecodePaddingMode::Indifferent),
+);
+
+/// Reads `input` (.gltf with external or data-URI buffers/images, or .glb), applies the bake and
+/// writes one GLB atomically to `output` (a temporary file in its directory, then renamed: a
+/// failure leaves no partial file).
+pub fn write_baked_glb(input: &Path, meshes: &[BakedMesh], output: &Path) -> Result<GlbSummary, GlbError> {
+    let mut doc = Doc::read(input)?;
+    doc.embed_images()?;
+    let summary = doc.apply_bake(meshes)?;
+    let bytes = doc.write(output)?;
+    Ok(GlbSummary { bytes, ..summary })
+}
+
+/// The document being edited: its JSON root and all its buffers merged into one BIN.
+struct Doc<'a> {
+    root: Obj,
+    bin: Vec<u8>,
+    path: &'a Path,
+    dir: PathBuf,
+}
+
+/// Who uses a material: a primitive `(mesh, primitive)`, or `None` for a variant mapping.
+type Users = HashMap<usize, Vec<Option<(usize, usize)>>>;
+
+impl<'a> Doc<'a> {
+    fn invalid(&self, detail: impl Into<String>) -> GlbError {
+        GlbError::Invalid { detail: detail.into(), path: self.path.to_path_buf() }
+    }
+    fn bake(&self, detail: impl Into<String>) -> GlbError {
+        GlbError::Bake { detail: detail.into(), path: self.path.to_path_buf() }
+    }
+
+    fn read(path: &'a Path) -> Result<Self, GlbError> {
+        let bytes = std::fs::read(path)
+            .map_err(|error| GlbError::Read { what: "input".into(), path: path.to_path_buf(), error })?;
+        let dir = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
+        let mut doc = Doc { root: Obj::new(), bin: Vec::new(), path, dir };
+        let (json, mut glb_bin) = if bytes.starts_with(b"glTF") {
+            parse_glb(&bytes).map_err(|d| doc.invalid(d))?
+        } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
+            return Err(doc.invalid("not a GLB file: no glTF magic"));
+        } else {
+            (bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes), None)
+        };
+        doc.root = match serde_json::from_slice(json) {
+            Ok(Value::Object(o)) => o,
+            Ok(_) => return Err(doc.invalid("the JSON is not an object")),
+            Err(e) => return Err(doc.invalid(format!("malformed JSON: {e}"))),
+        };
+        for key in ["buffers", "bufferViews", "accessors", "images", "samplers", "textures", "materials", "meshes"] {
+            doc.count(key)?; // every array this module reads or appends to must be an array
+        }
+        // Merge every buffer into the one BIN, each start 8-byte aligned.
+        let mut bases = Vec::new();
+        for i in 0..doc.count("buffers")? {
+            let b = doc.obj("buffers", i)?;
+            let len = doc.req(b, "byteLength", &format!("buffers[{i}]"))?;
+            let data = match (b.get("uri"), glb_bin.take()) {
+                (Some(Value::String(uri)), _) => doc.load_uri(uri, &format!("buffer {i}"))?,
+                (None, Some(bin)) if i == 0 => bin,
+                (Some(_), _) => return Err(doc.invalid(format!("buffers[{i}].uri is not a string"))),
+                (None, _) => return Err(doc.invalid(format!("buffers[{i}] has no uri and is not the GLB BIN chunk"))),
+            };
+            if data.len() < len {
+                return Err(doc.invalid(format!("buffer {i} holds {} bytes but its byteLength is {len}", data.len())));
+            }
+            align(&mut doc.bin, 8);
+            bases.push((doc.bin.len(), len));
+            doc.bin.extend_from_slice(&data[..len]);
+        }
+        for i in 0..doc.count("bufferViews")? {
+            let (at, v) = (format!("bufferViews[{i}]"), doc.obj("bufferViews", i)?);
+            let b = doc.req(v, "buffer", &at)?;
+            let off = doc.uint(v, "byteOffset", &at)?.unwrap_or(0);
+            let len = doc.req(v, "byteLength", &at)?;
+            let &(base, blen) = bases.get(b).ok_or_else(|| doc.invalid(format!("{at}: buffers[{b}] does not exist")))?;
+            if off.checked_add(len).is_none_or(|end| end > blen) {
+                return Err(doc.invalid(format!("{at} runs past the end of buffer {b}")));
+            }
+            let v = doc.obj_mut("bufferViews", i)?;
+            v.insert("buffer".into(), json!(0));
+            v.insert("byteOffset".into(), json!(base + off));
+        }
+        Ok(doc)
+    }
+
+    /// Reads a buffer or image `uri`: a data URI, or a path relative to the input's directory.
+    fn load_uri(&self, uri: &str, what: &str) -> Result<Vec<u8>, GlbError> {
+        if is_data_uri(uri) {
+            return decode_data_uri(uri).ok_or_else(|| self.invalid(format!("{what}: malformed data URI")));
+        }
+        let path = self.uri_path(uri, what)?;
+        std::fs::read(&path).map_err(|error| GlbError::Read { what: what.into(), path, error })
+    }
+
+    fn uri_path(&self, uri: &str, what: &str) -> Result<PathBuf, GlbError> {
+        let scheme = uri.find(':').filter(|&i| i > 1).map(|i| &uri[..i]);
+        if scheme.is_some_and(|s| s.bytes().all(|c| c.is_ascii_alphanumeric() || b"+-.".contains(&c))) {
+            return Err(self.invalid(format!("{what}: unsupported URI {uri:?} (only relative paths and data URIs)")));
+        }
+        let rel = percent_decode(uri.as_bytes()).and_then(|b| String::from_utf8(b).ok());
+        Ok(self.dir.join(rel.ok_or_else(|| self.invalid(format!("{what}: malformed URI {uri:?}")))?))
+    }
+
+    /// Embeds images given by `uri` (files and data URIs: a GLB should hold no URI) as bufferViews.
+    fn embed_images(&mut self) -> Result<(), GlbError> {
+        for i in 0..self.count("images")? {
+            let (img, what) = (self.obj("images", i)?, format!("image {i}"));
+            let Some(uri) = img.get("uri") else { continue };
+            let uri = uri.as_str().ok_or_else(|| self.invalid(format!("images[{i}].uri is not a string")))?;
+            let data = self.load_uri(uri, &what)?;
+            let ext = if is_data_uri(uri) {
+                uri[5..].split([';', ',']).next().and_then(|m| m.strip_prefix("image/")).map(str::to_string)
+            } else {
+                self.uri_path(uri, &what)?.extension().and_then(|e| e.to_str()).map(str::to_string)
+            };
+            let mime = match ext.map(|e| e.to_ascii_lowercase()).as_deref() {
+                Some("png") => "image/png",
+                Some("jpg" | "jpeg") => "image/jpeg",
+                Some("webp") => "image/webp",
+                Some("ktx2") => "image/ktx2",
+                _ => img.get("mimeType").and_then(Value::as_str).or_else(|| sniff_mime(&data)).unwrap_or_default(),
+            }
+            .to_string();
+            if mime.is_empty() {
+                return Err(self.invalid(format!("{what}: unknown image type")));
+            }
+            let view = self.add_view(&data, None, None)?;
+            let img = self.obj_mut("images", i)?;
+            img.shift_remove("uri");
+            img.insert("bufferView".into(), json!(view));
+            img.insert("mimeType".into(), json!(mime));
+        }
+        Ok(())
+    }
+
+    /// Who uses each material, before any change.
+    fn material_users(&self) -> Result<Users, GlbError> {
+        let mut users = Users::new();
+        for m in 0..self.count("meshes")? {
+            for p in 0..self.primitives(m)?.len() {
+                let (at, prim) = (format!("meshes[{m}].primitives[{p}]"), self.prim(m, p)?);
+                let mut refs = vec![(Some((m, p)), self.uint(prim, "material", &at)?)];
+                let variants = prim.get("extensions").and_then(|e| e.get("KHR_materials_variants"));
+                let mappings = variants.and_then(|e| e.get("mappings")).and_then(Value::as_array);
+                for mapping in mappings.into_iter().flatten() {
+                    refs.push((None, mapping.get("material").and_then(Value::as_u64).map(|x| x as usize)));
+                }
+                for (user, mat) in refs.into_iter().filter_map(|(u, mat)| Some((u, mat?))) {
+                    if mat >= self.count("materials")? {
+                        return Err(self.invalid(format!("{at}: materials[{mat}] does not exist")));
+                    }
+                    users.entry(mat).or_default().push(user);
+                }
+            }
+        }
+        Ok(users)
+    }
+
+    fn apply_bake(&mut self, meshes: &[BakedMesh]) -> Result<GlbSummary, GlbError> {
+        let mut summary = GlbSummary { bytes: 0, texcoord_sets: Vec::new(), split_materials: 0 };
+        let users = self.material_users()?;
+        let (mut sampler, mut seen) = (None, HashSet::new());
+        for bm in meshes {
+            let m = bm.mesh;
+            if m >= self.count("meshes")? {
+                return Err(self.bake(format!("meshes[{m}] does not exist")));
+            }
+            if !seen.insert(m) {
+                return Err(self.bake(format!("mesh {m} is listed twice")));
+            }
+            if !bm.map_png.starts_with(b"\x89PNG\r\n\x1a\n") {
+                return Err(self.bake(format!("the map of mesh {m} is not a PNG")));
+            }
+            let prims = self.primitives(m)?;
+            // Bake set of unwrapped primitives: the smallest TEXCOORD_k no primitive of the mesh uses.
+            let used: HashSet<u32> = (prims.iter().filter_map(|p| p.get("attributes")?.as_object()))
+                .flat_map(|a| a.keys().filter_map(|k| k.strip_prefix("TEXCOORD_")?.parse().ok()))
+                .collect();
+            let k = (0..).find(|k| !used.contains(k)).unwrap_or_default();
+            let mut sets = HashMap::new(); // primitive -> set its occlusion texture uses
+            for bp in &bm.primitives {
+                let (p, at) = (bp.primitive, format!("meshes[{m}].primitives[{}]", bp.primitive));
+                let prim = prims.get(p).and_then(Value::as_object);
+                let prim = prim.ok_or_else(|| self.bake(format!("{at} does not exist")))?;
+                let mode = self.uint(prim, "mode", &at)?.unwrap_or(4);
+                if !(4..=6).contains(&mode) {
+                    return Err(self.bake(format!("{at} is not made of triangles (mode {mode})")));
+                }
+                let set = match &bp.uv {
+                    PrimitiveUv::Existing { set } => {
+                        let attrs = prim.get("attributes").and_then(Value::as_object);
+                        if !attrs.is_some_and(|a| a.contains_key(&format!("TEXCOORD_{set}"))) {
+                            return Err(self.bake(format!("{at} has no TEXCOORD_{set}")));
+                        }
+                        *set
+                    }
+                    PrimitiveUv::Unwrapped { .. } => k,
+                };
+                if sets.insert(p, set).is_some() {
+                    return Err(self.bake(format!("{at} is listed twice")));
+                }
+                if !summary.texcoord_sets.contains(&(m, set)) {
+                    summary.texcoord_sets.push((m, set));
+                }
+            }
+            for bp in &bm.primitives {
+                if let PrimitiveUv::Unwrapped { xref, uvs, indices } = &bp.uv {
+                    self.unwrap_primitive(m, bp.primitive, xref, uvs, indices, k)?;
+                }
+            }
+            // The map: bufferView, image, (one shared) sampler, texture.
+            let view = self.add_view(&bm.map_png, None, None)?;
+            let image = self.push("images", json!({"bufferView": view, "mimeType": "image/png", "name": bm.map_name}));
+            let s = *sampler.get_or_insert_with(|| {
+                self.push("samplers", json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}))
+            });
+            let texture = self.push("textures", json!({"sampler": s, "source": image, "name": bm.map_name}));
+            // Materials: edited in place when only these primitives (with the same set) use one, else cloned.
+            let mut assigned: HashMap<(Option<usize>, u32), usize> = HashMap::new();
+            for bp in &bm.primitives {
+                let (p, set) = (bp.primitive, sets[&bp.primitive]);
+                let orig = self.uint(self.prim(m, p)?, "material", &format!("meshes[{m}].primitives[{p}]"))?;
+                let target = match (assigned.get(&(orig, set)), orig) {
+                    (Some(&t), _) => t,
+                    (None, None) => self.push("materials", json!({"name": format!("default (baked {})", bm.map_name)})),
+                    (None, Some(mat)) => {
+                        let mut all = users.get(&mat).into_iter().flatten();
+                        if all.all(|u| u.is_some_and(|(um, up)| um == m && sets.get(&up) == Some(&set))) {
+                            mat
+                        } else {
+                            let mut clone = self.obj("materials", mat)?.clone();
+                            let name = clone.get("name").and_then(Value::as_str);
+                            let name = name.map_or(format!("material {mat}"), str::to_string);
+                            clone.insert("name".into(), json!(format!("{name} (baked {})", bm.map_name)));
+                            summary.split_materials += 1;
+                            self.push("materials", Value::Object(clone))
+                        }
+                    }
+                };
+                if assigned.insert((orig, set), target).is_none() {
+                    let occlusion = json!({"index": texture, "texCoord": set});
+                    self.obj_mut("materials", target)?.insert("occlusionTexture".into(), occlusion);
+                }
+                self.prim_mut(m, p)?.insert("material".into(), json!(target));
+            }
+        }
+        Ok(summary)
+    }
+
+    /// Rebuilds a primitive's vertex arrays by `xref`, adds TEXCOORD_k and a triangle list.
+    fn unwrap_primitive(
+        &mut self,
+        m: usize,
+        p: usize,
+        xref: &[u32],
+        uvs: &[[f32; 2]],
+        indices: &[u32],
+        k: u32,
+    ) -> Result<(), GlbError> {
+        let at = format!("meshes[{m}].primitives[{p}]");
+        let n = xref.len();
+        if n == 0 || n != uvs.len() || indices.is_empty() || !indices.len().is_multiple_of(3) {
+            let (nu, ni) = (uvs.len(), indices.len());
+            return Err(self.bake(format!("{at}: {n} xref, {nu} uvs and {ni} indices do not make a triangle list")));
+        }
+        if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
+            return Err(self.bake(format!("{at}: index {bad} is out of range ({n} vertices)")));
+        }
+        let prim = self.prim(m, p)?;
+        if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
+            return Err(self.bake(format!("{at} is Draco-compressed and cannot be rewritten")));
+        }
+        // attributes, then each morph target: (name, accessor) maps to rebuild
+        let mut maps = vec![(format!("{at}.attributes"), prim.get("attributes").cloned().unwrap_or(json!({})))];
+        match prim.get("targets") {
+            None => {}
+            Some(Value::Array(t)) => {
+                maps.extend(t.iter().enumerate().map(|(i, t)| (format!("{at}.targets[{i}]"), t.clone())))
+            }
+            Some(_) => return Err(self.invalid(format!("{at}.targets is not an array"))),
+        }
+        let mut done = HashMap::new(); // (old accessor, is POSITION) -> gathered one
+        let mut rebuilt: Vec<Obj> = Vec::new(); // attributes, then the targets
+        for (where_, map) in maps {
+            let map = map.as_object().ok_or_else(|| self.invalid(format!("{where_} is not an object")))?;
+            let mut new = Obj::new();
+            for (name, acc) in map {
+                let at = format!("{where_}.{name}");
+                let a = acc.as_u64().ok_or_else(|| self.invalid(format!("{at} is not an accessor index")))?;
+                let key = (a, name == "POSITION");
+                let g = match done.get(&key) {
+                    Some(&g) => g,
+                    None => self.gather(a as usize, xref, key.1, &at)?,
+                };
+                done.insert(key, g);
+                new.insert(name.clone(), json!(g));
+            }
+            rebuilt.push(new);
+        }
+        let uv_bytes: Vec<u8> = uvs.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.add_view(&uv_bytes, Some(ARRAY_BUFFER), None)?;
+        let uv = self.push("accessors", json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC2"}));
+        // Sets must be contiguous: a primitive lacking a lower set gets the bake UVs there too.
+        for j in 0..=k {
+            rebuilt[0].entry(format!("TEXCOORD_{j}")).or_insert(json!(uv));
+        }
+        let idx_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let view = self.add_view(&idx_bytes, Some(ELEMENT_ARRAY_BUFFER), None)?;
+        let idx = json!({"bufferView": view, "componentType": 5125, "count": indices.len(), "type": "SCALAR"});
+        let idx = self.push("accessors", idx);
+        let prim = self.prim_mut(m, p)?;
+        let targets: Vec<Value> = rebuilt.drain(1..).map(Value::Object).collect();
+        prim.insert("attributes".into(), Value::Object(rebuilt.swap_remove(0)));
+        if prim.contains_key("targets") {
+            prim.insert("targets".into(), Value::Array(targets));
+        }
+        prim.insert("indices".into(), json!(idx));
+        prim.insert("mode".into(), json!(4));
+        Ok(())
+    }
+
+    /// New accessor, in its own bufferView, with the elements of accessor `a` picked by `xref`
+    /// (honours byteOffset, byteStride and sparse; no bufferView means zeros).
+    fn gather(&mut self, a: usize, xref: &[u32], position: bool, at: &str) -> Result<usize, GlbError> {
+        let acc = self.obj("accessors", a).map_err(|_| self.invalid(format!("{at}: accessors[{a}] does not exist")))?;
+        let aat = format!("accessors[{a}]");
+        let ctype = self.req(acc, "componentType", &aat)?;
+        let csize = match ctype {
+            5120 | 5121 => 1,
+            5122 | 5123 => 2,
+            5125 | 5126 => 4,
+            _ => return Err(self.invalid(format!("{aat}: bad componentType {ctype}"))),
+        };
+        let ty = acc.get("type").and_then(Value::as_str).unwrap_or_default();
+        let comps = match ty {
+            "SCALAR" => 1,
+            "VEC2" => 2,
+            "VEC3" => 3,
+            "VEC4" | "MAT2" => 4,
+            "MAT3" => 9,
+            "MAT4" => 16,
+            _ => return Err(self.invalid(format!("{aat}: bad type {ty:?}"))),
+        };
+        let elem: usize = match (ty, csize) {
+            ("MAT2", 1) => 8, // matrix columns are padded to 4 bytes
+            ("MAT3", 1) => 12,
+            ("MAT3", 2) => 24,
+            _ => comps * csize,
+        };
+        let count = self.req(acc, "count", &aat)?;
+        if let Some(bad) = xref.iter().find(|&&x| x as usize >= count) {
+            return Err(self.bake(format!("{at}: xref vertex {bad} is out of range ({count} vertices)")));
+        }
+        let stride = elem.next_multiple_of(4); // vertex attribute elements are 4-byte aligned
+        let mut out = vec![0u8; xref.len() * stride];
+        if let Some(bv) = self.uint(acc, "bufferView", &aat)? {
+            let (view, vstride) = self.view(bv, &aat)?;
+            let (vstride, off) = (vstride.unwrap_or(elem), self.uint(acc, "byteOffset", &aat)?.unwrap_or(0));
+            let end = (count > 0).then(|| vstride.checked_mul(count - 1)?.checked_add(off)?.checked_add(elem));
+            if end.is_some_and(|e| e.is_none_or(|e| e > view.len())) {
+                return Err(self.invalid(format!("{aat} runs past the end of bufferViews[{bv}]")));
+            }
+            for (dst, &x) in out.chunks_exact_mut(stride).zip(xref) {
+                dst[..elem].copy_from_slice(&view[off + x as usize * vstride..][..elem]);
+            }
+        }
+        if let Some(sparse) = acc.get("sparse") {
+            let sat = format!("{aat}.sparse");
+            let part = |key: &str| sparse.get(key).and_then(Value::as_object);
+            let (Some(sp), Some(ind), Some(val)) = (sparse.as_object(), part("indices"), part("values")) else {
+                return Err(self.invalid(format!("{sat} needs indices and values")));
+            };
+            let n = self.req(sp, "count", &sat)?;
+            let ictype = self.req(ind, "componentType", &sat)?;
+            let isize = match ictype {
+                5121 => 1,
+                5123 => 2,
+                5125 => 4,
+                _ => return Err(self.invalid(format!("{sat}.indices: bad componentType {ictype}"))),
+            };
+            let (ib, vb) = (self.sparse_part(ind, n, isize, &sat)?, self.sparse_part(val, n, elem, &sat)?);
+            let mut subst = HashMap::new(); // element index -> its value in `vb`
+            for (j, i) in ib.chunks_exact(isize).map(|b| component(ictype as u32, b) as usize).enumerate() {
+                if i >= count {
+                    return Err(self.invalid(format!("{sat}: index {i} >= count {count}")));
+                }
+                subst.insert(i, &vb[j * elem..][..elem]);
+            }
+            for (dst, x) in out.chunks_exact_mut(stride).zip(xref) {
+                if let Some(v) = subst.get(&(*x as usize)) {
+                    dst[..elem].copy_from_slice(v);
+                }
+            }
+        }
+        let mut new = acc.clone();
+        let bounds = (position || new.contains_key("min") || new.contains_key("max")) && !ty.starts_with("MAT");
+        for key in ["sparse", "byteOffset", "min", "max"] {
+            new.shift_remove(key);
+        }
+        if bounds {
+            let (mut lo, mut hi) = (vec![f64::INFINITY; comps], vec![f64::NEG_INFINITY; comps]);
+            for e in out.chunks_exact(stride) {
+                for c in 0..comps {
+                    let v = component(ctype as u32, &e[c * csize..]);
+                    (lo[c], hi[c]) = (lo[c].min(v), hi[c].max(v));
+                }
+            }
+            let num = |v: f64| if ctype == 5126 { json!(v) } else { json!(v as i64) };
+            new.insert("min".into(), lo.into_iter().map(num).collect());
+            new.insert("max".into(), hi.into_iter().map(num).collect());
+        }
+        let view = self.add_view(&out, Some(ARRAY_BUFFER), (stride != elem).then_some(stride))?;
+        new.insert("bufferView".into(), json!(view));
+        new.insert("count".into(), json!(xref.len()));
+        Ok(self.push("accessors", Value::Object(new)))
+    }
+
+    /// The `n * each` bytes of a sparse `indices` or `values` part.
+    fn sparse_part(&self, o: &Obj, n: usize, each: usize, sat: &str) -> Result<&[u8], GlbError> {
+        let (view, _) = self.view(self.req(o, "bufferView", sat)?, sat)?;
+        let off = self.uint(o, "byteOffset", sat)?.unwrap_or(0);
+        let bytes = n.checked_mul(each).and_then(|len| view.get(off..)?.get(..len));
+        bytes.ok_or_else(|| self.invalid(format!("{sat} runs past the end of its bufferView")))
+    }
+
+    /// The bytes of bufferView `bv` (in the merged BIN) and its byteStride.
+    fn view(&self, bv: usize, at: &str) -> Result<(&[u8], Option<usize>), GlbError> {
+        let missing = |_| self.invalid(format!("{at}: bufferViews[{bv}] does not exist"));
+        let v = self.obj("bufferViews", bv).map_err(missing)?;
+        let vat = format!("bufferViews[{bv}]");
+        if v.get("extensions").and_then(|e| e.get("EXT_meshopt_compression")).is_some() {
+            return Err(self.bake(format!("{at}: {vat} is meshopt-compressed and cannot be rewritten")));
+        }
+        let off = self.uint(v, "byteOffset", &vat)?.unwrap_or(0);
+        let end = off.checked_add(self.req(v, "byteLength", &vat)?);
+        let bytes = end.and_then(|end| self.bin.get(off..end));
+        let bytes = bytes.ok_or_else(|| self.invalid(format!("{vat} is out of range")))?;
+        Ok((bytes, self.uint(v, "byteStride", &vat)?))
+    }
+
+    /// Appends `data` to the BIN (8-byte aligned) as a new bufferView.
+    fn add_view(&mut self, data: &[u8], target: Option<u32>, stride: Option<usize>) -> Result<usize, GlbError> {
+        align(&mut self.bin, 8);
+        if self.bin.len() + data.len() > MAX_GLB {
+            return Err(self.invalid("the output would exceed the 4 GiB GLB limit"));
+        }
+        let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": data.len()});
+        if let Some(s) = stride {
+            v["byteStride"] = json!(s);
+        }
+        if let Some(t) = target {
+            v["target"] = json!(t);
+        }
+        self.bin.extend_from_slice(data);
+        Ok(self.push("bufferViews", v))
+    }
+
+    fn write(&mut self, output: &Path) -> Result<u64, GlbError> {
+        align(&mut self.bin, 4);
+        if self.bin.is_empty() {
+            self.root.shift_remove("buffers");
+        } else {
+            self.root.insert("buffers".into(), json!([{"byteLength": self.bin.len()}]));
+        }
+        if let Some(asset) = self.root.get_mut("asset").and_then(Value::as_object_mut) {
+            asset.entry("generator").or_insert(json!(concat!("aobake ", env!("CARGO_PKG_VERSION"))));
+        }
+        let mut json = serde_json::to_vec(&self.root).map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
+        json.resize(json.len().next_multiple_of(4), b' ');
+        let bin_chunk = if self.bin.is_empty() { 0 } else { 8 + self.bin.len() };
+        let total = 12 + 8 + json.len() + bin_chunk;
+        if total > MAX_GLB {
+            return Err(self.invalid("the output would exceed the 4 GiB GLB limit"));
+        }
+        let le = |n: usize| (n as u32).to_le_bytes();
+        let mut head = [b"glTF".as_slice(), &le(2), &le(total), &le(json.len()), b"JSON", &json].concat();
+        if bin_chunk > 0 {
+            head.extend([le(self.bin.len()).as_slice(), b"BIN\0"].concat());
+        }
+        let werr = |error| GlbError::Write { path: output.to_path_buf(), error };
+        let dir = output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let mut tmp = tempfile::Builder::new().prefix(".aobake-").suffix(".glb.tmp").tempfile_in(dir).map_err(werr)?;
+        tmp.write_all(&head).and_then(|()| tmp.write_all(&self.bin)).map_err(werr)?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _; // a tempfile is 0600; the output is a normal file
+            tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(werr)?;
+        }
+        tmp.as_file().sync_all().map_err(werr)?;
+        tmp.persist(output).map_err(|e| werr(e.error))?;
+        Ok(total as u64)
+    }
+
+    // ---- JSON access, every index bounds-checked ----
+
+    fn count(&self, key: &str) -> Result<usize, GlbError> {
+        match self.root.get(key) {
+            None => Ok(0),
+            Some(Value::Array(a)) => Ok(a.len()),
+            Some(_) => Err(self.invalid(format!("{key} is not an array"))),
+        }
+    }
+    fn obj(&self, key: &str, i: usize) -> Result<&Obj, GlbError> {
+        let v = self.root.get(key).and_then(|a| a.get(i));
+        let v = v.ok_or_else(|| self.invalid(format!("{key}[{i}] does not exist")))?;
+        v.as_object().ok_or_else(|| self.invalid(format!("{key}[{i}] is not an object")))
+    }
+    fn obj_mut(&mut self, key: &str, i: usize) -> Result<&mut Obj, GlbError> {
+        let e = self.invalid(format!("{key}[{i}] is not an object"));
+        self.root.get_mut(key).and_then(|a| a.get_mut(i)).and_then(Value::as_object_mut).ok_or(e)
+    }
+    fn primitives(&self, m: usize) -> Result<&Vec<Value>, GlbError> {
+        let prims = self.obj("meshes", m)?.get("primitives").and_then(Value::as_array);
+        prims.ok_or_else(|| self.invalid(format!("meshes[{m}].primitives is missing")))
+    }
+    fn prim(&self, m: usize, p: usize) -> Result<&Obj, GlbError> {
+        let e = || self.invalid(format!("meshes[{m}].primitives[{p}] is not an object"));
+        self.primitives(m)?.get(p).and_then(Value::as_object).ok_or_else(e)
+    }
+    fn prim_mut(&mut self, m: usize, p: usize) -> Result<&mut Obj, GlbError> {
+        let e = self.invalid(format!("meshes[{m}].primitives[{p}] is not an object"));
+        let prims = self.root.get_mut("meshes").and_then(|a| a.get_mut(m)?.get_mut("primitives"));
+        prims.and_then(|a| a.get_mut(p)).and_then(Value::as_object_mut).ok_or(e)
+    }
+    /// Appends `v` to the array `key` (created if absent; read() checked it is an array) and returns its index.
+    fn push(&mut self, key: &str, v: Value) -> usize {
+        match self.root.entry(key).or_insert_with(|| json!([])) {
+            Value::Array(a) => {
+                a.push(v);
+                a.len() - 1
+            }
+            _ => unreachable!("read() rejects a non-array {key}"),
+        }
+    }
+    fn uint(&self, o: &Obj, key: &str, at: &str) -> Result<Option<usize>, GlbError> {
+        let Some(v) = o.get(key) else { return Ok(None) };
+        let n = v.as_u64().and_then(|n| usize::try_from(n).ok());
+        n.map(Some).ok_or_else(|| self.invalid(format!("{at}.{key} is not a non-negative integer")))
+    }
+    fn req(&self, o: &Obj, key: &str, at: &str) -> Result<usize, GlbError> {
+        self.uint(o, key, at)?.ok_or_else(|| self.invalid(format!("{at}.{key} is missing")))
+    }
+}
+
+/// One component, little-endian, as f64 (integers exactly).
+fn component(ctype: u32, b: &[u8]) -> f64 {
+    match ctype {
+        5120 => b[0] as i8 as f64,
+        5121 => b[0] as f64,
+        5122 => i16::from_le_bytes([b[0], b[1]]) as f64,
+        5123 => u16::from_le_bytes([b[0], b[1]]) as f64,
+        5125 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        _ => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+    }
+}
+
+fn align(v: &mut Vec<u8>, to: usize) {
+    v.resize(v.len().next_multiple_of(to), 0);
+}
+
+/// Splits a GLB into its JSON chunk and its first BIN chunk.
+fn parse_glb(b: &[u8]) -> Result<(&[u8], Option<Vec<u8>>), String> {
+    let word = |at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]) as usize;
+    if b.len() < 12 {
+        return Err(format!("truncated GLB: {} bytes, the header alone is 12", b.len()));
+    }
+    if word(4) != 2 {
+        return Err(format!("unsupported GLB version {}", word(4)));
+    }
+    let len = word(8);
+    if len > b.len() {
+        return Err(format!("truncated GLB: the header says {len} bytes, the file has {}", b.len()));
+    }
+    let (mut at, mut json, mut bin) = (12, None, None);
+    while at < len {
+        if len - at < 8 {
+            return Err(format!("truncated GLB: incomplete chunk header at byte {at}"));
+        }
+        let (clen, ctype, start) = (word(at), word(at + 4), at + 8);
+        if clen > len - start {
+            return Err(format!("truncated GLB: the chunk at byte {at} claims {clen} bytes, {} are left", len - start));
+        }
+        let chunk = &b[start..start + clen];
+        match (json.is_none(), ctype) {
+            (true, 0x4E4F_534A) => json = Some(chunk),
+            (true, _) => return Err("the first GLB chunk is not JSON".into()),
+            (false, 0x004E_4942) if bin.is_none() => bin = Some(chunk.to_vec()),
+            _ => {} // unknown chunks are skipped, as the spec says
+        }
+        at = start + clen;
+    }
+    Ok((json.ok_or("the GLB has no JSON chunk")?, bin))
+}
+
+fn is_data_uri(uri: &str) -> bool {
+    uri.get(..5).is_some_and(|s| s.eq_ignore_ascii_case("data:"))
+}
+
+fn decode_data_uri(uri: &str) -> Option<Vec<u8>> {
+    let (head, data) = uri[5..].split_once(',')?;
+    if head.ends_with(";base64") {
+        B64.decode(data.bytes().filter(|c| !c.is_ascii_whitespace()).collect::<Vec<u8>>()).ok()
+    } else {
+        percent_decode(data.as_bytes())
+    }
+}
+
+fn percent_decode(s: &[u8]) -> Option<Vec<u8>> {
+    let (mut out, mut i) = (Vec::with_capacity(s.len()), 0);
+    while i < s.len() {
+        if s[i] == b'%' {
+            let hex = s.get(i + 1..i + 3).filter(|h| h.iter().all(u8::is_ascii_hexdigit))?;
+            out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(s[i]);
+            i += 1;
+        }
+    }
+    Some(out)
+}
+
+fn sniff_mime(d: &[u8]) -> Option<&'static str> {
+    match d {
+        [0x89, b'P', b'N', b'G', ..] => Some("image/png"),
+        [0xFF, 0xD8, 0xFF, ..] => Some("image/jpeg"),
+        [b'R', b'I', b'F', b'F', _, _, _, _, b'W', b'E', b'B', b'P', ..] => Some("image/webp"),
+        [0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB, ..] => Some("image/ktx2"),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+#[path = "glb_out_tests.rs"]
+mod tests;

@@ -1,0 +1,14 @@
+//! GPU backend: texture-space G-buffer and the seed's occlusion pass on wgpu.
+//!
+//! Each pass is a struct built once per device (pipelines, layouts) with an
+//! `encode`/`run` per bake; device and queue are always passed explicitly.
+
+mod context;
+mod occlusion_pass;
+mod raster_pass;
+mod readback;
+
+pub use context::{AdapterPreference, GpuContext, GpuError};
+pub use occlusion_pass::{OcclusionInputs, OcclusionPass};
+pub use raster_pass::{GBuffer, RasterPass};
+pub use readback::read_r32_texture;

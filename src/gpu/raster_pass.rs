@@ -1,0 +1,162 @@
+//! Texture-space G-buffer pass (spec §6.2): world position, face normal, coverage per texel.
+
+use aobake_shaders::BAKE_RASTER;
+use wgpu::util::DeviceExt;
+
+use crate::texel_raster::UvTriangle;
+
+/// Format of both G-buffer targets.
+pub(super) const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// The G-buffer of one bake: two Rgba32Float textures, w = 1 where covered.
+#[derive(Debug)]
+pub struct GBuffer {
+    /// World position (xyz) and coverage (w).
+    pub position: wgpu::Texture,
+    /// Unit face normal (xyz) and coverage (w).
+    pub normal: wgpu::Texture,
+}
+
+/// Pipeline of the G-buffer pass, built once per device.
+#[derive(Debug)]
+pub struct RasterPass {
+    pipeline: wgpu::RenderPipeline,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct RasterVertex {
+    // keep in sync with RasterIn in bake_raster.wgsl
+    uv: [f32; 2],
+    world: [f32; 3],
+    normal: [f32; 3],
+}
+
+impl RasterPass {
+    /// Builds the pipeline.
+    pub fn new(device: &wgpu::Device) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("RasterPass::module"),
+            source: wgpu::ShaderSource::Wgsl(BAKE_RASTER.into()),
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("RasterPass::layout"),
+            bind_group_layouts: &[],
+            immediate_size: 0,
+        });
+        let target = Some(wgpu::ColorTargetState {
+            format: GBUFFER_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("RasterPass::pipeline"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_raster"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<RasterVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x3, 2 => Float32x3],
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_raster"),
+                compilation_options: Default::default(),
+                targets: &[target.clone(), target],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        RasterPass { pipeline }
+    }
+
+    /// Creates the G-buffer textures and records the pass that fills them.
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        size: u32,
+        triangles: &[UvTriangle],
+    ) -> GBuffer {
+        let make = |label| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: size,
+                    height: size,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: GBUFFER_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+        };
+        let gbuffer = GBuffer {
+            position: make("GBuffer::position"),
+            normal: make("GBuffer::normal"),
+        };
+        let mut vertices = Vec::with_capacity(triangles.len() * 3);
+        for t in triangles {
+            let n = (t.world[1] - t.world[0]).cross(t.world[2] - t.world[0]).normalize_or_zero();
+            if n == glam::Vec3::ZERO {
+                continue;
+            }
+            for k in 0..3 {
+                vertices.push(RasterVertex {
+                    uv: t.uv[k].to_array(),
+                    world: t.world[k].to_array(),
+                    normal: n.to_array(),
+                });
+            }
+        }
+        let vbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("RasterPass::vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let pos_view = gbuffer.position.create_view(&Default::default());
+        let nrm_view = gbuffer.normal.create_view(&Default::default());
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        };
+        encoder.push_debug_group("RasterPass");
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("RasterPass::pass"),
+                color_attachments: &[attachment(&pos_view), attachment(&nrm_view)],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            if !vertices.is_empty() {
+                pass.set_pipeline(&self.pipeline);
+                pass.set_vertex_buffer(0, vbuf.slice(..));
+                pass.draw(0..vertices.len() as u32, 0..1);
+            }
+        }
+        encoder.pop_debug_group();
+        gbuffer
+    }
+}

@@ -1,0 +1,66 @@
+//! The `aobake` binary: parse, run, exit code (0 ok, 1 bake failed, 2 usage).
+
+mod cli;
+mod report;
+
+use std::io::IsTerminal;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Parser;
+
+use cli::{Cli, Command};
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let usage = e.use_stderr();
+            let _ = e.print();
+            return if usage { ExitCode::from(2) } else { ExitCode::SUCCESS };
+        }
+    };
+    init_logger(&cli);
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn init_logger(cli: &Cli) {
+    let level = if cli.quiet {
+        "error"
+    } else {
+        match cli.verbose {
+            0 => "warn",
+            1 => "info",
+            _ => "debug",
+        }
+    };
+    // wgpu and naga are chatty at info level: keep them at warn unless asked.
+    let filter = format!("{level},wgpu_core=warn,wgpu_hal=warn,naga=warn");
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(filter))
+        .format_timestamp(None)
+        .format_target(false)
+        .init();
+}
+
+fn run(cli: &Cli) -> anyhow::Result<()> {
+    match &cli.command {
+        Command::Bake(args) => {
+            let config = args.to_config();
+            let progress = report::TerminalProgress::new(std::io::stderr().is_terminal() && !cli.quiet);
+            let started = std::time::Instant::now();
+            let result = aobake::bake(&config, &progress);
+            progress.finish();
+            let report = result.context("bake failed")?;
+            if !cli.quiet {
+                report::print_summary(&report, started.elapsed());
+            }
+            Ok(())
+        }
+    }
+}

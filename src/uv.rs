@@ -1,0 +1,293 @@
+//! Bake UVs: unwrap with `uvunwrap`, or check and use an existing TEXCOORD set.
+//!
+//! A texel can hold only one surface point's occlusion, so the bake needs UVs
+//! inside [0,1] where no two triangles share a texel at bake resolution. An
+//! existing set is accepted only after rasterising it at that resolution and
+//! finding no overlap; otherwise the user is told to unwrap instead.
+
+use glam::{Vec2, Vec3};
+
+use crate::scene::Object;
+use crate::texel_raster::{coverage_stats, UvTriangle};
+
+/// Options of the unwrap stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnwrapOptions {
+    /// Empty texels around each chart (charts are at least twice this apart),
+    /// in texels at the bake size. Default 4.
+    pub padding_texels: u32,
+    /// Fixed texel density in texels per world unit; `None` (default) picks the
+    /// highest density at which every chart fits one map.
+    pub texels_per_unit: Option<f32>,
+    /// Use uvunwrap's faster row packer instead of shape packing (less dense).
+    /// Default false.
+    pub fast_packing: bool,
+}
+
+impl Default for UnwrapOptions {
+    fn default() -> Self {
+        UnwrapOptions {
+            padding_texels: 4,
+            texels_per_unit: None,
+            fast_packing: false,
+        }
+    }
+}
+
+/// Where the bake UVs come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum UvSource {
+    /// Generate lightmap UVs (the default).
+    Unwrap(UnwrapOptions),
+    /// Use the existing TEXCOORD_n set.
+    Existing(u32),
+}
+
+impl Default for UvSource {
+    fn default() -> Self {
+        UvSource::Unwrap(UnwrapOptions::default())
+    }
+}
+
+/// Errors of the UV stage.
+#[derive(Debug, thiserror::Error)]
+pub enum UvError {
+    /// A primitive lacks the requested set.
+    #[error("mesh {mesh:?} has no TEXCOORD_{set}; omit --texcoord to unwrap new bake uvs")]
+    MissingSet {
+        /// Object name.
+        mesh: String,
+        /// The requested set.
+        set: u32,
+    },
+    /// The set leaves [0,1].
+    #[error("TEXCOORD_{set} of mesh {mesh:?} leaves [0,1] (found ({u}, {v})); omit --texcoord to unwrap new bake uvs")]
+    OutOfRange {
+        /// Object name.
+        mesh: String,
+        /// The set.
+        set: u32,
+        /// Offending u.
+        u: f32,
+        /// Offending v.
+        v: f32,
+    },
+    /// Two triangles share texels.
+    #[error("TEXCOORD_{set} of mesh {mesh:?} overlaps: {overlapping} of {covered} texels at {size}x{size} are claimed by more than one triangle; omit --texcoord to unwrap new bake uvs")]
+    Overlap {
+        /// Object name.
+        mesh: String,
+        /// The set.
+        set: u32,
+        /// Texels claimed twice or more.
+        overlapping: usize,
+        /// Texels covered.
+        covered: usize,
+        /// Map size.
+        size: u32,
+    },
+    /// uvunwrap failed.
+    #[error("cannot unwrap mesh {mesh:?}: {reason}")]
+    Unwrap {
+        /// Object name.
+        mesh: String,
+        /// uvunwrap's message.
+        reason: String,
+    },
+}
+
+/// Bake UVs of one primitive: the vertices the bake (and the baked GLB) uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrimitiveUvs {
+    /// Index of the primitive within its glTF mesh.
+    pub primitive: usize,
+    /// For unwrapped primitives, the original vertex each bake vertex copies;
+    /// `None` when an existing set is used (bake vertices = original vertices).
+    pub xref: Option<Vec<u32>>,
+    /// Bake UV per bake vertex (glTF convention, v = 0 top).
+    pub uvs: Vec<[f32; 2]>,
+    /// World position per bake vertex.
+    pub positions: Vec<Vec3>,
+    /// Triangles over bake vertices.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// The bake UV layout of one object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectUvs {
+    /// `Some(n)` when TEXCOORD_n was used as is.
+    pub existing_set: Option<u32>,
+    /// Per triangle primitive.
+    pub primitives: Vec<PrimitiveUvs>,
+    /// Number of charts (unwrap only; 0 for existing sets).
+    pub charts: u32,
+}
+
+impl ObjectUvs {
+    /// Every bake triangle with its UVs and world positions.
+    pub fn uv_triangles(&self) -> impl Iterator<Item = UvTriangle> + '_ {
+        self.primitives.iter().flat_map(|p| {
+            p.triangles.iter().map(move |t| UvTriangle {
+                uv: t.map(|i| Vec2::from(p.uvs[i as usize])),
+                world: t.map(|i| p.positions[i as usize]),
+            })
+        })
+    }
+}
+
+/// Computes the bake UVs of `object` for a `size × size` map.
+pub fn bake_uvs(object: &Object, source: &UvSource, size: u32) -> Result<ObjectUvs, UvError> {
+    match source {
+        UvSource::Existing(set) => existing(object, *set, size),
+        UvSource::Unwrap(opts) => unwrap(object, opts, size),
+    }
+}
+
+fn existing(object: &Object, set: u32, size: u32) -> Result<ObjectUvs, UvError> {
+    let mut prims = Vec::new();
+    for p in &object.primitives {
+        let uvs = p
+            .texcoords
+            .get(set as usize)
+            .and_then(|s| s.clone())
+            .ok_or_else(|| UvError::MissingSet {
+                mesh: object.name.clone(),
+                set,
+            })?;
+        for t in &p.triangles {
+            for &i in t {
+                let [u, v] = uvs[i as usize];
+                if !((0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v)) {
+                    return Err(UvError::OutOfRange {
+                        mesh: object.name.clone(),
+                        set,
+                        u,
+                        v,
+                    });
+                }
+            }
+        }
+        prims.push(PrimitiveUvs {
+            primitive: p.index,
+            xref: None,
+            uvs,
+            positions: p.positions.clone(),
+            triangles: p.triangles.clone(),
+        });
+    }
+    let layout = ObjectUvs {
+        existing_set: Some(set),
+        primitives: prims,
+        charts: 0,
+    };
+    let stats = coverage_stats(
+        size as usize,
+        size as usize,
+        layout.uv_triangles().map(|t| t.uv),
+    );
+    if stats.overlapping > 0 {
+        return Err(UvError::Overlap {
+            mesh: object.name.clone(),
+            set,
+            overlapping: stats.overlapping,
+            covered: stats.covered,
+            size,
+        });
+    }
+    Ok(layout)
+}
+
+fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs, UvError> {
+    // Only vertices that valid triangles use go to uvunwrap (dropped NaN/Inf or
+    // degenerate triangles may leave unusable vertices behind); `used[k]` maps a
+    // compact vertex back to the primitive's own vertex index.
+    let compact: Vec<(Vec<u32>, Vec<[f32; 3]>, Vec<u32>)> = object
+        .primitives
+        .iter()
+        .map(|p| {
+            let mut remap = vec![u32::MAX; p.positions.len()];
+            let mut used = Vec::new();
+            let mut indices = Vec::with_capacity(p.triangles.len() * 3);
+            for &v in p.triangles.iter().flatten() {
+                if remap[v as usize] == u32::MAX {
+                    remap[v as usize] = used.len() as u32;
+                    used.push(v);
+                }
+                indices.push(remap[v as usize]);
+            }
+            let positions = used.iter().map(|&v| p.positions[v as usize].to_array()).collect();
+            (used, positions, indices)
+        })
+        .collect();
+    let inputs: Vec<uvunwrap::MeshInput> = compact
+        .iter()
+        .filter(|(_, _, i)| !i.is_empty())
+        .map(|(_, p, i)| uvunwrap::MeshInput::new(p, i))
+        .collect();
+    let mut options = uvunwrap::Options {
+        padding: opts.padding_texels,
+        ..Default::default()
+    };
+    options.density = match opts.texels_per_unit {
+        None => uvunwrap::Density::Auto { page_size: size },
+        Some(t) => uvunwrap::Density::Fixed {
+            texels_per_unit: t,
+            page_size: Some(size),
+        },
+    };
+    if opts.fast_packing {
+        options.packing = uvunwrap::Packing::Fast;
+    }
+    let fail = |reason: String| UvError::Unwrap {
+        mesh: object.name.clone(),
+        reason,
+    };
+    let mut atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
+    // Auto density spills onto several pages only when the padding alone does not
+    // fit (many charts on a small map): halve the padding until one page holds all.
+    while atlas.page_count > 1 && opts.texels_per_unit.is_none() && options.padding > 0 {
+        options.padding /= 2;
+        log::warn!(
+            "mesh {:?}: charts do not fit one {size}x{size} map, padding lowered to {} texels",
+            object.name,
+            options.padding
+        );
+        atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
+    }
+    if atlas.page_count > 1 {
+        return Err(fail(format!(
+            "the charts need {} maps of {size}x{size}; lower --texels-per-unit or raise --size",
+            atlas.page_count
+        )));
+    }
+    // A single auto page is cropped to the rows it uses; its uvs are normalised
+    // to (width, height). Rescale v so the layout sits, with square texels, in
+    // the top rows of the size × size map.
+    let v_scale = atlas.height as f32 / size as f32;
+    let u_scale = atlas.width as f32 / size as f32;
+    let mut out_meshes = atlas.meshes.into_iter();
+    let mut prims = Vec::new();
+    for (p, (used, _, _)) in object.primitives.iter().zip(&compact) {
+        if p.triangles.is_empty() {
+            continue;
+        }
+        let m = out_meshes.next().expect("one output mesh per input mesh");
+        let xref: Vec<u32> = m.vertices.iter().map(|v| used[v.xref as usize]).collect();
+        prims.push(PrimitiveUvs {
+            primitive: p.index,
+            uvs: m
+                .vertices
+                .iter()
+                .map(|v| [v.uv[0] * u_scale, v.uv[1] * v_scale])
+                .collect(),
+            positions: xref.iter().map(|&x| p.positions[x as usize]).collect(),
+            xref: Some(xref),
+            triangles: m.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        });
+    }
+    Ok(ObjectUvs {
+        existing_set: None,
+        primitives: prims,
+        charts: atlas.chart_count,
+    })
+}

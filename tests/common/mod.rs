@@ -1,0 +1,166 @@
+//! Shared test helpers: generated glTF scenes with known answers, the test GPU,
+//! and per-texel access to a bake.
+#![allow(dead_code, unreachable_pub, missing_docs)]
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use aobake::bake::{Evaluator, ObjectBake};
+use aobake::gpu::{AdapterPreference, GpuContext, OcclusionPass, RasterPass};
+use aobake::texel_raster::{self, TexelBuffer, UvTriangle};
+use glam::Vec3;
+
+/// One mesh of a generated scene: positions, triangle indices, one node at identity.
+pub struct MeshSpec {
+    pub name: &'static str,
+    pub positions: Vec<[f32; 3]>,
+    pub indices: Vec<u32>,
+}
+
+/// Writes a minimal valid GLB with one node per mesh.
+pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
+    let mut bin: Vec<u8> = Vec::new();
+    let mut views = Vec::new();
+    let mut accessors = Vec::new();
+    let mut json_meshes = Vec::new();
+    let mut nodes = Vec::new();
+    for (k, m) in meshes.iter().enumerate() {
+        let pos_off = bin.len();
+        for p in &m.positions {
+            for c in p {
+                bin.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        let pos_len = bin.len() - pos_off;
+        let idx_off = bin.len();
+        for i in &m.indices {
+            bin.extend_from_slice(&i.to_le_bytes());
+        }
+        let idx_len = bin.len() - idx_off;
+        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        for p in &m.positions {
+            for c in 0..3 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let v0 = views.len();
+        views.push(format!(r#"{{"buffer":0,"byteOffset":{pos_off},"byteLength":{pos_len},"target":34962}}"#));
+        views.push(format!(r#"{{"buffer":0,"byteOffset":{idx_off},"byteLength":{idx_len},"target":34963}}"#));
+        let a0 = accessors.len();
+        accessors.push(format!(
+            r#"{{"bufferView":{v0},"componentType":5126,"count":{},"type":"VEC3","min":[{},{},{}],"max":[{},{},{}]}}"#,
+            m.positions.len(), lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":{},"componentType":5125,"count":{},"type":"SCALAR"}}"#,
+            v0 + 1,
+            m.indices.len()
+        ));
+        json_meshes.push(format!(
+            r#"{{"name":"{}","primitives":[{{"attributes":{{"POSITION":{a0}}},"indices":{}}}]}}"#,
+            m.name,
+            a0 + 1
+        ));
+        nodes.push(format!(r#"{{"mesh":{k},"name":"{}"}}"#, m.name));
+    }
+    let node_ids: Vec<String> = (0..meshes.len()).map(|i| i.to_string()).collect();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0","generator":"aobake tests"}},"scene":0,"scenes":[{{"nodes":[{}]}}],"nodes":[{}],"meshes":[{}],"accessors":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{}}}]}}"#,
+        node_ids.join(","),
+        nodes.join(","),
+        json_meshes.join(","),
+        accessors.join(","),
+        views.join(","),
+        bin.len()
+    );
+    let mut json = json.into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    std::fs::write(path, out).unwrap();
+}
+
+/// A quad (two triangles) with corners a, b, c, d in order; front side = (b-a)×(d-a).
+pub fn quad(positions: &mut Vec<[f32; 3]>, indices: &mut Vec<u32>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
+    let base = positions.len() as u32;
+    positions.extend([a, b, c, d].map(|v| v.to_array()));
+    indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+}
+
+/// An axis-aligned box with outward (or inward) facing quads, as its own mesh data.
+pub fn boxed(lo: Vec3, hi: Vec3, inward: bool) -> (Vec<[f32; 3]>, Vec<u32>) {
+    let (mut p, mut i) = (Vec::new(), Vec::new());
+    let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let (a, b) = (lo, hi);
+    let faces = [
+        [c(a.x, a.y, a.z), c(a.x, b.y, a.z), c(b.x, b.y, a.z), c(b.x, a.y, a.z)], // bottom, -z
+        [c(a.x, a.y, b.z), c(b.x, a.y, b.z), c(b.x, b.y, b.z), c(a.x, b.y, b.z)], // top, +z
+        [c(a.x, a.y, a.z), c(b.x, a.y, a.z), c(b.x, a.y, b.z), c(a.x, a.y, b.z)], // -y
+        [c(a.x, b.y, a.z), c(a.x, b.y, b.z), c(b.x, b.y, b.z), c(b.x, b.y, a.z)], // +y
+        [c(a.x, a.y, a.z), c(a.x, a.y, b.z), c(a.x, b.y, b.z), c(a.x, b.y, a.z)], // -x
+        [c(b.x, a.y, a.z), c(b.x, b.y, a.z), c(b.x, b.y, b.z), c(b.x, a.y, b.z)], // +x
+    ];
+    for f in faces {
+        if inward {
+            quad(&mut p, &mut i, f[0], f[3], f[2], f[1]);
+        } else {
+            quad(&mut p, &mut i, f[0], f[1], f[2], f[3]);
+        }
+    }
+    (p, i)
+}
+
+/// The GPU context used by tests: the CPU adapter (lavapipe) first, one per process.
+pub fn test_gpu() -> &'static Evaluator {
+    static GPU: OnceLock<Evaluator> = OnceLock::new();
+    GPU.get_or_init(|| {
+        let ctx = GpuContext::new(AdapterPreference::CpuFirst).unwrap_or_else(|e| {
+            panic!("{e}\nGPU tests need a Vulkan driver: apt-get install mesa-vulkan-drivers (or set AOBAKE_SKIP_GPU_TESTS=1 to report them as ignored)")
+        });
+        eprintln!("test gpu: {}", ctx.describe());
+        let raster = RasterPass::new(&ctx.device);
+        let occlusion = OcclusionPass::new(&ctx.device);
+        Evaluator::Gpu { ctx, raster, occlusion }
+    })
+}
+
+/// CPU texel G-buffer of a bake's receivers (for texel world positions in tests).
+pub fn texel_positions(size: u32, receivers: &[UvTriangle]) -> TexelBuffer {
+    texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied()).0
+}
+
+/// Texels whose 3×3 neighbourhood is covered in both the bake and the CPU G-buffer
+/// ("away from chart edges").
+pub fn interior_texels(bake: &ObjectBake, gbuf: &TexelBuffer) -> Vec<usize> {
+    let n = bake.size as usize;
+    let mut out = Vec::new();
+    for j in 1..n - 1 {
+        for i in 1..n - 1 {
+            let ok = (-1i64..=1).all(|dj| {
+                (-1i64..=1).all(|di| {
+                    let k = ((j as i64 + dj) as usize) * n + (i as i64 + di) as usize;
+                    bake.covered[k] && gbuf.covered[k]
+                })
+            });
+            if ok {
+                out.push(j * n + i);
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,159 @@
+//! The WGSL occlusion function and its Rust reference agree on 10,000 seeded
+//! random (receiver, triangle) cases (run through `cs_eval` of test_occlusion.wgsl).
+
+mod common;
+
+use aobake::bake::Evaluator;
+use aobake_shaders::reference::aov_occlusion;
+use aobake_shaders::{AoParams, TEST_OCCLUSION};
+use glam::Vec3;
+use wgpu::util::DeviceExt;
+
+/// xorshift64*: deterministic and dependency-free.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32) / (1u64 << 24) as f32
+    }
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.next()
+    }
+    fn vec(&mut self, s: f32) -> Vec3 {
+        Vec3::new(self.range(-s, s), self.range(-s, s), self.range(-s, s))
+    }
+    fn unit(&mut self) -> Vec3 {
+        loop {
+            let v = self.vec(1.0);
+            if v.length_squared() > 0.01 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct EvalCase {
+    // keep in sync with EvalCase in test_occlusion.wgsl
+    x: [f32; 4],
+    n: [f32; 4],
+    p0: [f32; 4],
+    p1: [f32; 4],
+    p2: [f32; 4],
+    params: [f32; 4],
+}
+
+fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    (0..count)
+        .map(|k| {
+            let x = rng.vec(1.0);
+            let n = rng.unit();
+            // Mix of near and far triangles, some small.
+            let centre = x + rng.vec(if k % 3 == 0 { 0.5 } else { 2.0 });
+            let s = if k % 5 == 0 { 0.05 } else { 1.0 };
+            let tri = [centre + rng.vec(s), centre + rng.vec(s), centre + rng.vec(s)];
+            let params = AoParams {
+                inv_max_distance: if k % 2 == 0 { 0.0 } else { 1.0 / rng.range(0.3, 3.0) },
+                eps_front: 1e-5,
+                eps_clip: 1e-4,
+                offset: if k % 4 == 0 { 0.0 } else { 5e-4 },
+            };
+            (x, n, tri, params)
+        })
+        .collect()
+}
+
+fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
+    let Evaluator::Gpu { ctx, .. } = evaluator else { unreachable!() };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("gpu_reference::module"),
+        source: wgpu::ShaderSource::Wgsl(TEST_OCCLUSION.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("gpu_reference::pipeline"),
+        layout: None,
+        module: &module,
+        entry_point: Some("cs_eval"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("gpu_reference::cases"),
+        contents: bytemuck::cast_slice(data),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let size = (data.len() * 4) as u64;
+    let output = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("gpu_reference::results"),
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("gpu_reference::staging"),
+        size,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("gpu_reference::bind"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: input.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: output.as_entire_binding() },
+        ],
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups((data.len() as u32).div_ceil(64), 1, 1);
+    }
+    encoder.copy_buffer_to_buffer(&output, 0, &staging, 0, size);
+    queue.submit([encoder.finish()]);
+    staging.map_async(wgpu::MapMode::Read, .., |r| r.unwrap());
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let view = staging.get_mapped_range(..).unwrap();
+    bytemuck::cast_slice(&view).to_vec()
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn wgsl_matches_reference_on_10k_cases() {
+    let cs = cases(10_000);
+    let data: Vec<EvalCase> = cs
+        .iter()
+        .map(|(x, n, t, p)| EvalCase {
+            x: x.extend(0.0).to_array(),
+            n: n.extend(0.0).to_array(),
+            p0: t[0].extend(0.0).to_array(),
+            p1: t[1].extend(0.0).to_array(),
+            p2: t[2].extend(0.0).to_array(),
+            params: [p.inv_max_distance, p.eps_front, p.eps_clip, p.offset],
+        })
+        .collect();
+    let gpu = run_gpu(common::test_gpu(), &data);
+    let mut worst = (0.0f32, 0usize);
+    let mut nonzero = 0;
+    for (k, (x, n, t, p)) in cs.iter().enumerate() {
+        let cpu = aov_occlusion(*x, *n, t[0], t[1], t[2], *p);
+        if cpu > 1e-3 {
+            nonzero += 1;
+        }
+        let e = (cpu - gpu[k]).abs();
+        if !(e <= worst.0) {
+            worst = (e, k);
+        }
+    }
+    // The cases must exercise the function, not just its early outs.
+    assert!(nonzero > 2_000, "only {nonzero} cases with a non-trivial value");
+    assert!(worst.0 <= 1e-4, "case {} differs by {} (cpu {} gpu {})", worst.1, worst.0,
+        { let (x, n, t, p) = cs[worst.1]; aov_occlusion(x, n, t[0], t[1], t[2], p) }, gpu[worst.1]);
+}

@@ -1,0 +1,193 @@
+//! Bakes of generated scenes with closed-form answers (spec §8), on both backends.
+//!
+//! Receivers are checked on texels away from chart edges (3×3 neighbourhood
+//! covered), comparing the baked accessibility with 1 − F at the texel's world
+//! position.
+
+mod common;
+
+use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
+use aobake::{BakeConfig, Stage};
+use common::{boxed, interior_texels, quad, test_gpu, texel_positions, write_glb, MeshSpec};
+use glam::Vec3;
+
+struct Baked {
+    name: String,
+    bake: bake::ObjectBake,
+    positions: aobake::texel_raster::TexelBuffer,
+}
+
+fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) -> Vec<Baked> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.glb");
+    write_glb(&path, meshes);
+    let scene = aobake::scene::load(&path).unwrap();
+    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
+    let all = bake::scene_occluders(&scene);
+    scene
+        .objects
+        .iter()
+        .map(|o| {
+            let inputs = bake::object_inputs(&scene, o, &config, delta, &all).unwrap();
+            let mut on_stage = |_: Stage, _: u64| {};
+            let b = evaluator
+                .evaluate(config.size, &inputs.receivers, &inputs.occluders, inputs.params, &mut on_stage, &|_, _| {})
+                .unwrap();
+            Baked {
+                name: o.name.clone(),
+                positions: texel_positions(config.size, &inputs.receivers),
+                bake: b,
+            }
+        })
+        .collect()
+}
+
+fn scene_config(size: u32, max_distance: MaxDistance) -> BakeConfig {
+    BakeConfig {
+        size,
+        max_distance,
+        occluders: OccluderScope::Scene,
+        ..Default::default()
+    }
+}
+
+/// Largest |baked − expected| over interior texels of `name`, with the count checked.
+fn max_error(baked: &[Baked], name: &str, expected: impl Fn(Vec3) -> f32) -> (f32, usize) {
+    let b = baked.iter().find(|b| b.name == name).expect("object baked");
+    let texels = interior_texels(&b.bake, &b.positions);
+    let mut worst = 0.0f32;
+    for &k in &texels {
+        let e = (b.bake.accessibility[k] - expected(b.positions.position[k])).abs();
+        worst = worst.max(e);
+    }
+    (worst, texels.len())
+}
+
+/// T5: floor beside a tall, very long wall at x = 0; F = ½(1 − d/√(d² + H²)).
+fn wall_case(evaluator: &Evaluator) {
+    let h = 1.0f32;
+    let (mut fp, mut fi) = (Vec::new(), Vec::new());
+    quad(&mut fp, &mut fi, Vec3::new(0.1, -1.0, 0.0), Vec3::new(2.0, -1.0, 0.0), Vec3::new(2.0, 1.0, 0.0), Vec3::new(0.1, 1.0, 0.0));
+    let (mut wp, mut wi) = (Vec::new(), Vec::new());
+    // Wall in the plane x = 0, facing +x, y in ±2000.
+    let l = 2000.0;
+    quad(&mut wp, &mut wi, Vec3::new(0.0, -l, 0.0), Vec3::new(0.0, l, 0.0), Vec3::new(0.0, l, h), Vec3::new(0.0, -l, h));
+    let meshes = [
+        MeshSpec { name: "floor", positions: fp, indices: fi },
+        MeshSpec { name: "wall", positions: wp, indices: wi },
+    ];
+    let baked = bake_scene(&meshes, scene_config(128, MaxDistance::Infinite), evaluator);
+    let (err, n) = max_error(&baked, "floor", |x| {
+        let d = x.x;
+        1.0 - 0.5 * (1.0 - d / (d * d + h * h).sqrt())
+    });
+    assert!(n > 1000, "too few interior texels: {n}");
+    assert!(err < 0.005, "T5 wall: max error {err} over {n} texels");
+}
+
+/// T6: floor in a crease with an infinite plane at dihedral angle α; F = cos²(α/2).
+fn crease_case(evaluator: &Evaluator, alpha_deg: f32) {
+    let a = alpha_deg.to_radians();
+    let (mut fp, mut fi) = (Vec::new(), Vec::new());
+    quad(&mut fp, &mut fi, Vec3::new(0.05, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.05, 1.0, 0.0));
+    // Plane through the y axis along (cos α, 0, sin α), front side into the wedge.
+    let dir = Vec3::new(a.cos(), 0.0, a.sin());
+    let (l, w) = (3000.0f32, 3000.0f32);
+    let (mut op, mut oi) = (Vec::new(), Vec::new());
+    let (p0, p1, p2, p3) = (Vec3::new(0.0, -w, 0.0), Vec3::new(0.0, w, 0.0), Vec3::new(0.0, w, 0.0) + dir * l, Vec3::new(0.0, -w, 0.0) + dir * l);
+    quad(&mut op, &mut oi, p0, p3, p2, p1);
+    let n_front = (p3 - p0).cross(p1 - p0).normalize();
+    assert!((n_front - Vec3::new(a.sin(), 0.0, -a.cos())).length() < 1e-4, "crease occluder faces the wedge");
+    let meshes = [
+        MeshSpec { name: "floor", positions: fp, indices: fi },
+        MeshSpec { name: "plane", positions: op, indices: oi },
+    ];
+    let baked = bake_scene(&meshes, scene_config(96, MaxDistance::Infinite), evaluator);
+    let expected = 1.0 - (a / 2.0).cos().powi(2);
+    let (err, n) = max_error(&baked, "floor", |_| expected);
+    assert!(n > 500, "too few interior texels: {n}");
+    assert!(err < 0.005, "T6 crease {alpha_deg}°: max error {err} over {n} texels (expected accessibility {expected})");
+}
+
+/// T7: every interior texel of a closed room (inward faces) with δ = ∞ is fully occluded.
+fn closed_box_case(evaluator: &Evaluator) {
+    let (p, i) = boxed(Vec3::new(-1.0, -1.5, 0.0), Vec3::new(2.0, 1.0, 1.2), true);
+    let meshes = [MeshSpec { name: "room", positions: p, indices: i }];
+    let config = BakeConfig { size: 128, max_distance: MaxDistance::Infinite, ..Default::default() };
+    let baked = bake_scene(&meshes, config, evaluator);
+    let (err, n) = max_error(&baked, "room", |_| 0.0);
+    assert!(n > 1000, "too few interior texels: {n}");
+    assert!(err < 0.005, "closed box: max accessibility {err} over {n} texels");
+}
+
+/// A cube resting on a ground plane: the ground under it and its bottom face are fully
+/// occluded (coplanar contact: what the m_k offset is for), at the default δ.
+fn cube_on_ground_case(evaluator: &Evaluator) {
+    let (mut gp, mut gi) = (Vec::new(), Vec::new());
+    quad(&mut gp, &mut gi, Vec3::new(-3.0, -3.0, 0.0), Vec3::new(3.0, -3.0, 0.0), Vec3::new(3.0, 3.0, 0.0), Vec3::new(-3.0, 3.0, 0.0));
+    let (cp, ci) = boxed(Vec3::new(-0.5, -0.5, 0.0), Vec3::new(0.5, 0.5, 1.0), false);
+    let meshes = [
+        MeshSpec { name: "ground", positions: gp, indices: gi },
+        MeshSpec { name: "cube", positions: cp, indices: ci },
+    ];
+    let baked = bake_scene(&meshes, scene_config(256, MaxDistance::SceneFraction(0.1)), evaluator);
+    let inside = |x: Vec3| x.x.abs() < 0.4 && x.y.abs() < 0.4 && x.z.abs() < 1e-4;
+    for name in ["ground", "cube"] {
+        let b = baked.iter().find(|b| b.name == name).unwrap();
+        let texels: Vec<usize> = interior_texels(&b.bake, &b.positions)
+            .into_iter()
+            .filter(|&k| inside(b.positions.position[k]) && (name == "ground" || b.positions.normal[k].z < -0.9))
+            .collect();
+        assert!(texels.len() > 30, "{name}: too few contact texels: {}", texels.len());
+        let worst = texels.iter().map(|&k| b.bake.accessibility[k]).fold(0.0f32, f32::max);
+        assert!(worst < 0.01, "{name}: contact texels not fully occluded, max accessibility {worst}");
+    }
+}
+
+#[test]
+fn cpu_wall_t5() {
+    wall_case(&Evaluator::Cpu);
+}
+
+#[test]
+fn cpu_crease_t6() {
+    for a in [30.0, 60.0, 90.0, 120.0, 150.0] {
+        crease_case(&Evaluator::Cpu, a);
+    }
+}
+
+#[test]
+fn cpu_closed_box_t7() {
+    closed_box_case(&Evaluator::Cpu);
+}
+
+#[test]
+fn cpu_cube_on_ground() {
+    cube_on_ground_case(&Evaluator::Cpu);
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_wall_t5() {
+    wall_case(test_gpu());
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_crease_t6() {
+    for a in [30.0, 60.0, 90.0, 120.0, 150.0] {
+        crease_case(test_gpu(), a);
+    }
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_closed_box_t7() {
+    closed_box_case(test_gpu());
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_cube_on_ground() {
+    cube_on_ground_case(test_gpu());
+}
