@@ -287,8 +287,11 @@ pub fn object_inputs(
     })?;
     let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
     let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
-    // Epsilons follow the receiver object's size: position error scales with it (spec §6.6).
-    let extent = Aabb::of_triangles(&own).diagonal().max(f32::MIN_POSITIVE);
+    // Epsilons follow the receiver object's size (spec §6.6), and its distance from
+    // the origin: f32 positions far from it carry proportionally larger errors.
+    let bounds = Aabb::of_triangles(&own);
+    let far = bounds.min.abs().max(bounds.max.abs()).max_element();
+    let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
     let occluders = match config.occluders {
         OccluderScope::SelfOnly => own,
         OccluderScope::Scene => scene_occluders.to_vec(),

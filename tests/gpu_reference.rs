@@ -56,7 +56,12 @@ fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
             // Mix of near and far triangles, some small.
             let centre = x + rng.vec(if k % 3 == 0 { 0.5 } else { 2.0 });
             let s = if k % 5 == 0 { 0.05 } else { 1.0 };
-            let tri = [centre + rng.vec(s), centre + rng.vec(s), centre + rng.vec(s)];
+            let mut tri = [centre + rng.vec(s), centre + rng.vec(s), centre + rng.vec(s)];
+            // Three cases in four face the receiver, so most cases get past the front test.
+            let front = (x - tri[0]).dot((tri[1] - tri[0]).cross(tri[2] - tri[0])) > 0.0;
+            if !front && k % 4 != 0 {
+                tri.swap(1, 2);
+            }
             let params = AoParams {
                 inv_max_distance: if k % 2 == 0 { 0.0 } else { 1.0 / rng.range(0.3, 3.0) },
                 eps_front: 1e-5,
@@ -153,7 +158,8 @@ fn wgsl_matches_reference_on_10k_cases() {
         }
     }
     // The cases must exercise the function, not just its early outs.
-    assert!(nonzero > 2_000, "only {nonzero} cases with a non-trivial value");
+    eprintln!("{nonzero} of {} cases non-trivial, worst difference {}", cs.len(), worst.0);
+    assert!(nonzero > 3_000, "only {nonzero} cases with a non-trivial value");
     assert!(worst.0 <= 1e-4, "case {} differs by {} (cpu {} gpu {})", worst.1, worst.0,
         { let (x, n, t, p) = cs[worst.1]; aov_occlusion(x, n, t[0], t[1], t[2], p) }, gpu[worst.1]);
 }

@@ -82,6 +82,7 @@ fn wall_case(evaluator: &Evaluator) {
         1.0 - 0.5 * (1.0 - d / (d * d + h * h).sqrt())
     });
     assert!(n > 1000, "too few interior texels: {n}");
+    eprintln!("T5 wall: max error {err} over {n} texels");
     assert!(err < 0.005, "T5 wall: max error {err} over {n} texels");
 }
 
@@ -95,8 +96,8 @@ fn crease_case(evaluator: &Evaluator, alpha_deg: f32) {
     let (l, w) = (3000.0f32, 3000.0f32);
     let (mut op, mut oi) = (Vec::new(), Vec::new());
     let (p0, p1, p2, p3) = (Vec3::new(0.0, -w, 0.0), Vec3::new(0.0, w, 0.0), Vec3::new(0.0, w, 0.0) + dir * l, Vec3::new(0.0, -w, 0.0) + dir * l);
-    quad(&mut op, &mut oi, p0, p3, p2, p1);
-    let n_front = (p3 - p0).cross(p1 - p0).normalize();
+    quad(&mut op, &mut oi, p0, p1, p2, p3);
+    let n_front = (p1 - p0).cross(p3 - p0).normalize();
     assert!((n_front - Vec3::new(a.sin(), 0.0, -a.cos())).length() < 1e-4, "crease occluder faces the wedge");
     let meshes = [
         MeshSpec { name: "floor", positions: fp, indices: fi },
@@ -106,6 +107,7 @@ fn crease_case(evaluator: &Evaluator, alpha_deg: f32) {
     let expected = 1.0 - (a / 2.0).cos().powi(2);
     let (err, n) = max_error(&baked, "floor", |_| expected);
     assert!(n > 500, "too few interior texels: {n}");
+    eprintln!("T6 crease {alpha_deg}°: max error {err} over {n} texels");
     assert!(err < 0.005, "T6 crease {alpha_deg}°: max error {err} over {n} texels (expected accessibility {expected})");
 }
 
@@ -117,6 +119,7 @@ fn closed_box_case(evaluator: &Evaluator) {
     let baked = bake_scene(&meshes, config, evaluator);
     let (err, n) = max_error(&baked, "room", |_| 0.0);
     assert!(n > 1000, "too few interior texels: {n}");
+    eprintln!("closed box: max accessibility {err} over {n} texels");
     assert!(err < 0.005, "closed box: max accessibility {err} over {n} texels");
 }
 
@@ -140,6 +143,7 @@ fn cube_on_ground_case(evaluator: &Evaluator) {
             .collect();
         assert!(texels.len() > 30, "{name}: too few contact texels: {}", texels.len());
         let worst = texels.iter().map(|&k| b.bake.accessibility[k]).fold(0.0f32, f32::max);
+        eprintln!("{name}: max accessibility {worst} over {} contact texels", texels.len());
         assert!(worst < 0.01, "{name}: contact texels not fully occluded, max accessibility {worst}");
     }
 }

@@ -69,8 +69,11 @@ macro_rules! aov_reference {
             ///
             /// Epsilons are relative to the object size, not absolute (spec 6.6,
             /// pitfall 5: UV-rasterised positions carry about 1e-7 * |x| error):
-            /// `eps_front = 1e-5 * size`, `eps_clip = 1e-4 * size`,
-            /// `offset = 5e-4 * size` (spec 6.5 suggests 1e-4..1e-3 * size).
+            /// `eps_front = 5e-6 * size`, `eps_clip = 5e-5 * size`,
+            /// `offset = 2e-4 * size` (spec 6.5 suggests 1e-4..1e-3 * size;
+            /// the low end, because the offset also opens slits of width
+            /// `offset` at concave corners: 2e-4 keeps the light leaking into a
+            /// closed room's corners below 0.003 at 128² maps, where 5e-4 gave 0.0055).
             /// The offset must exceed `eps_clip`: coplanar contact faces (a
             /// cube resting on a floor) then see each other at
             /// `s = offset > eps_clip` and are fully occluded, while a
@@ -79,9 +82,9 @@ macro_rules! aov_reference {
             pub fn for_scene(size: $f, max_distance: Option<$f>) -> Self {
                 Self {
                     inv_max_distance: max_distance.map_or(0.0, |d| 1.0 / d),
-                    eps_front: 1e-5 * size,
-                    eps_clip: 1e-4 * size,
-                    offset: 5e-4 * size,
+                    eps_front: 5e-6 * size,
+                    eps_clip: 5e-5 * size,
+                    offset: 2e-4 * size,
                 }
             }
 
