@@ -11,12 +11,12 @@ use aobake_shaders::AoParams;
 use glam::Vec3;
 
 use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
-use crate::gpu::{AdapterPreference, GpuContext, OcclusionInputs, OcclusionPass, RasterPass};
+use crate::gpu::{AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass};
 use crate::maps_out::{self, PngDepth};
 use crate::padding::{self, PaddingOptions};
 use crate::progress::{Progress, Stage};
 use crate::scene::{self, Aabb, Scene};
-use crate::texel_raster::{self, UvTriangle};
+use crate::texel_raster::{self, TexelBuffer, UvTriangle};
 use crate::uv::{self, ObjectUvs, UvSource};
 use crate::BakeError;
 
@@ -228,9 +228,37 @@ impl Evaluator {
                 crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, progress)
             }
         };
-        let covered: Vec<bool> = sums.iter().map(|&s| s >= 0.0).collect();
-        let accessibility = sums.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect();
-        Ok(ObjectBake { accessibility, covered, size })
+        Ok(ObjectBake::from_sums(&sums, size))
+    }
+
+    /// Evaluates the occlusion over a given CPU texel G-buffer (both backends
+    /// then see identical receivers: the GPU-vs-CPU test of the occlusion pass).
+    pub fn evaluate_texels(
+        &self,
+        texels: &TexelBuffer,
+        occluders: &[[Vec3; 3]],
+        params: AoParams,
+    ) -> Result<ObjectBake, BakeError> {
+        let sums = match self {
+            Evaluator::Gpu { ctx, occlusion, .. } => {
+                let gbuffer = GBuffer::from_texels(&ctx.device, &ctx.queue, texels);
+                let inputs = OcclusionInputs { gbuffer: &gbuffer, occluders, params };
+                occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |_, _| {})?
+            }
+            Evaluator::Cpu => crate::cpu_backend::occlusion_sum(texels, occluders, params, &|_, _| {}),
+        };
+        Ok(ObjectBake::from_sums(&sums, texels.width as u32))
+    }
+}
+
+impl ObjectBake {
+    /// Accessibility 1 − sat(sum) and coverage (sum ≥ 0) from the occlusion sums.
+    fn from_sums(sums: &[f32], size: u32) -> Self {
+        ObjectBake {
+            accessibility: sums.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect(),
+            covered: sums.iter().map(|&s| s >= 0.0).collect(),
+            size,
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 use aobake_shaders::BAKE_RASTER;
 use wgpu::util::DeviceExt;
 
-use crate::texel_raster::UvTriangle;
+use crate::texel_raster::{TexelBuffer, UvTriangle};
 
 /// Format of both G-buffer targets.
 pub(super) const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
@@ -15,6 +15,53 @@ pub struct GBuffer {
     pub position: wgpu::Texture,
     /// Unit face normal (xyz) and coverage (w).
     pub normal: wgpu::Texture,
+}
+
+fn gbuffer_texture(device: &wgpu::Device, label: &'static str, size: u32, usage: wgpu::TextureUsages) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size,
+            height: size,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: GBUFFER_FORMAT,
+        usage: usage | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    })
+}
+
+impl GBuffer {
+    /// Uploads a CPU-rasterised texel buffer (square), so both backends can be
+    /// fed the very same receivers (GPU-vs-CPU tests of the occlusion pass alone).
+    pub fn from_texels(device: &wgpu::Device, queue: &wgpu::Queue, texels: &TexelBuffer) -> Self {
+        assert_eq!(texels.width, texels.height, "bake maps are square");
+        let size = texels.width as u32;
+        let upload = |label, data: Vec<[f32; 4]>| {
+            let t = gbuffer_texture(device, label, size, wgpu::TextureUsages::COPY_DST);
+            queue.write_texture(
+                t.as_image_copy(),
+                bytemuck::cast_slice(&data),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(size * 16),
+                    rows_per_image: Some(size),
+                },
+                t.size(),
+            );
+            t
+        };
+        let w = |k: usize| if texels.covered[k] { 1.0 } else { 0.0 };
+        let pos = (0..texels.covered.len()).map(|k| texels.position[k].extend(w(k)).to_array()).collect();
+        let nrm = (0..texels.covered.len()).map(|k| texels.normal[k].extend(w(k)).to_array()).collect();
+        GBuffer {
+            position: upload("GBuffer::position_upload", pos),
+            normal: upload("GBuffer::normal_upload", nrm),
+        }
+    }
 }
 
 /// Pipeline of the G-buffer pass, built once per device.
@@ -88,22 +135,7 @@ impl RasterPass {
         size: u32,
         triangles: &[UvTriangle],
     ) -> GBuffer {
-        let make = |label| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: size,
-                    height: size,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: GBUFFER_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-        };
+        let make = |label| gbuffer_texture(device, label, size, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let gbuffer = GBuffer {
             position: make("GBuffer::position"),
             normal: make("GBuffer::normal"),
