@@ -11,7 +11,9 @@ use aobake_shaders::AoParams;
 use glam::Vec3;
 
 use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
-use crate::gpu::{AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass};
+use crate::gpu::{
+    AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass,
+};
 use crate::maps_out::{self, PngDepth};
 use crate::padding::{self, PaddingOptions};
 use crate::progress::{Progress, Stage};
@@ -172,14 +174,23 @@ impl Evaluator {
             let ctx = GpuContext::new(pref)?;
             let raster = RasterPass::new(&ctx.device);
             let occlusion = OcclusionPass::new(&ctx.device);
-            Ok(Evaluator::Gpu { ctx, raster, occlusion })
+            Ok(Evaluator::Gpu {
+                ctx,
+                raster,
+                occlusion,
+            })
         };
         match backend {
             Backend::Cpu => Ok(Evaluator::Cpu),
             Backend::Gpu => gpu(AdapterPreference::HardwareFirst),
             Backend::Auto => match gpu(AdapterPreference::HardwareFirst) {
-                Ok(Evaluator::Gpu { ctx, .. }) if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu => {
-                    log::info!("only a software gpu adapter ({}) is present: using the cpu backend", ctx.adapter_info.name);
+                Ok(Evaluator::Gpu { ctx, .. })
+                    if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu =>
+                {
+                    log::info!(
+                        "only a software gpu adapter ({}) is present: using the cpu backend",
+                        ctx.adapter_info.name
+                    );
                     Ok(Evaluator::Cpu)
                 }
                 Ok(e) => Ok(e),
@@ -210,20 +221,34 @@ impl Evaluator {
         progress: &(dyn Fn(u64, u64) + Sync),
     ) -> Result<ObjectBake, BakeError> {
         let sums = match self {
-            Evaluator::Gpu { ctx, raster, occlusion } => {
+            Evaluator::Gpu {
+                ctx,
+                raster,
+                occlusion,
+            } => {
                 on_stage(Stage::Raster, 0);
-                let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("bake::raster_encoder"),
-                });
+                let mut encoder =
+                    ctx.device
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                            label: Some("bake::raster_encoder"),
+                        });
                 let gbuffer = raster.encode(&ctx.device, &mut encoder, size, receivers);
                 ctx.queue.submit([encoder.finish()]);
                 on_stage(Stage::Occlusion, occluders.len() as u64);
-                let inputs = OcclusionInputs { gbuffer: &gbuffer, occluders, params };
+                let inputs = OcclusionInputs {
+                    gbuffer: &gbuffer,
+                    occluders,
+                    params,
+                };
                 occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |d, t| progress(d, t))?
             }
             Evaluator::Cpu => {
                 on_stage(Stage::Raster, 0);
-                let (gbuffer, _) = texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied());
+                let (gbuffer, _) = texel_raster::rasterize(
+                    size as usize,
+                    size as usize,
+                    receivers.iter().copied(),
+                );
                 on_stage(Stage::Occlusion, size as u64);
                 crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, progress)
             }
@@ -242,10 +267,16 @@ impl Evaluator {
         let sums = match self {
             Evaluator::Gpu { ctx, occlusion, .. } => {
                 let gbuffer = GBuffer::from_texels(&ctx.device, &ctx.queue, texels);
-                let inputs = OcclusionInputs { gbuffer: &gbuffer, occluders, params };
+                let inputs = OcclusionInputs {
+                    gbuffer: &gbuffer,
+                    occluders,
+                    params,
+                };
                 occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |_, _| {})?
             }
-            Evaluator::Cpu => crate::cpu_backend::occlusion_sum(texels, occluders, params, &|_, _| {}),
+            Evaluator::Cpu => {
+                crate::cpu_backend::occlusion_sum(texels, occluders, params, &|_, _| {})
+            }
         };
         Ok(ObjectBake::from_sums(&sums, texels.width as u32))
     }
@@ -297,7 +328,11 @@ pub struct ObjectInputs {
 
 /// Every triangle of every instance of the scene, for `OccluderScope::Scene`.
 pub fn scene_occluders(scene: &Scene) -> Vec<[Vec3; 3]> {
-    scene.objects.iter().flat_map(|o| o.all_instance_triangles()).collect()
+    scene
+        .objects
+        .iter()
+        .flat_map(|o| o.all_instance_triangles())
+        .collect()
 }
 
 /// Builds the UVs, receivers, occluders and parameters of `object`.
@@ -339,12 +374,23 @@ pub fn bake(config: &BakeConfig, progress: &dyn Progress) -> Result<BakeReport, 
 }
 
 /// [`bake`] with a backend the caller keeps (tests and batch runs reuse one device).
-pub fn bake_with(config: &BakeConfig, evaluator: &Evaluator, progress: &dyn Progress) -> Result<BakeReport, BakeError> {
+pub fn bake_with(
+    config: &BakeConfig,
+    evaluator: &Evaluator,
+    progress: &dyn Progress,
+) -> Result<BakeReport, BakeError> {
     if !(16..=8192).contains(&config.size) {
-        return Err(BakeError::Config(format!("--size must be within 16..=8192, got {}", config.size)));
+        return Err(BakeError::Config(format!(
+            "--size must be within 16..=8192, got {}",
+            config.size
+        )));
     }
-    let mut times: Vec<(Stage, Duration)> = Stage::ALL.iter().map(|&s| (s, Duration::ZERO)).collect();
-    let mut clock = Clock { times: &mut times, current: None };
+    let mut times: Vec<(Stage, Duration)> =
+        Stage::ALL.iter().map(|&s| (s, Duration::ZERO)).collect();
+    let mut clock = Clock {
+        times: &mut times,
+        current: None,
+    };
 
     progress.stage("", Stage::Load, 0);
     clock.start(Stage::Load);
@@ -356,13 +402,23 @@ pub fn bake_with(config: &BakeConfig, evaluator: &Evaluator, progress: &dyn Prog
     let delta = resolve_max_distance(config.max_distance, &scene.bounds);
     if let Some(d) = delta {
         if !(d.is_finite() && d > 0.0) {
-            return Err(BakeError::Config(format!("max distance must be a positive finite length, got {d}")));
+            return Err(BakeError::Config(format!(
+                "max distance must be a positive finite length, got {d}"
+            )));
         }
     }
-    let stem = config.input.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
+    let stem = config
+        .input
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scene")
+        .to_owned();
     let glb_path = config.output_dir.join(format!("{stem}.baked.glb"));
     if same_file(&glb_path, &config.input) {
-        return Err(BakeError::Config(format!("the output would overwrite the input: {}", config.input.display())));
+        return Err(BakeError::Config(format!(
+            "the output would overwrite the input: {}",
+            config.input.display()
+        )));
     }
     std::fs::create_dir_all(&config.output_dir).map_err(|source| BakeError::Write {
         path: config.output_dir.clone(),
@@ -380,20 +436,37 @@ pub fn bake_with(config: &BakeConfig, evaluator: &Evaluator, progress: &dyn Prog
         progress.stage(&object.name, Stage::Unwrap, 0);
         clock.start(Stage::Unwrap);
         let inputs = object_inputs(&scene, object, config, delta, &scene_occluders)?;
-        let (uvs, receivers, occluders, params) = (&inputs.uvs, &inputs.receivers, &inputs.occluders[..], inputs.params);
+        let (uvs, receivers, occluders, params) = (
+            &inputs.uvs,
+            &inputs.receivers,
+            &inputs.occluders[..],
+            inputs.params,
+        );
         let mut on_stage = |stage: Stage, total: u64| {
             clock.start(stage);
             progress.stage(&object.name, stage, total);
         };
         let advance = |done: u64, _total: u64| progress.advance(done);
-        let result = evaluator.evaluate(config.size, receivers, occluders, params, &mut on_stage, &advance)?;
+        let result = evaluator.evaluate(
+            config.size,
+            receivers,
+            occluders,
+            params,
+            &mut on_stage,
+            &advance,
+        )?;
 
         progress.stage(&object.name, Stage::Padding, 0);
         clock.start(Stage::Padding);
         let mut map = result.accessibility;
         let texels_covered = result.covered.iter().filter(|&&c| c).count();
         if config.padding.enabled {
-            padding::push_pull(&mut map, &result.covered, config.size as usize, config.size as usize);
+            padding::push_pull(
+                &mut map,
+                &result.covered,
+                config.size as usize,
+                config.size as usize,
+            );
         }
 
         progress.stage(&object.name, Stage::Write, 0);

@@ -120,7 +120,10 @@ pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, String> {
         return Ok(MaxDistance::Infinite);
     }
     if let Some(p) = t.strip_suffix('%') {
-        let v: f32 = p.trim().parse().map_err(|_| format!("not a percentage: {s:?}"))?;
+        let v: f32 = p
+            .trim()
+            .parse()
+            .map_err(|_| format!("not a percentage: {s:?}"))?;
         if !(v > 0.0 && v.is_finite()) {
             return Err(format!("percentage must be > 0, got {s:?}"));
         }
@@ -160,8 +163,14 @@ impl BakeArgs {
                 BackendArg::Gpu => Backend::Gpu,
                 BackendArg::Cpu => Backend::Cpu,
             },
-            png_depth: if self.png_bits == 16 { PngDepth::Sixteen } else { PngDepth::Eight },
-            padding: PaddingOptions { enabled: !self.no_padding },
+            png_depth: if self.png_bits == 16 {
+                PngDepth::Sixteen
+            } else {
+                PngDepth::Eight
+            },
+            padding: PaddingOptions {
+                enabled: !self.no_padding,
+            },
             write_glb: !self.no_glb,
         }
     }
@@ -173,7 +182,10 @@ mod tests {
 
     #[test]
     fn max_distance_forms() {
-        assert_eq!(parse_max_distance("10%"), Ok(MaxDistance::SceneFraction(0.1)));
+        assert_eq!(
+            parse_max_distance("10%"),
+            Ok(MaxDistance::SceneFraction(0.1))
+        );
         assert_eq!(parse_max_distance("0.5"), Ok(MaxDistance::World(0.5)));
         assert_eq!(parse_max_distance("inf"), Ok(MaxDistance::Infinite));
         assert!(parse_max_distance("-1").is_err());

@@ -121,7 +121,9 @@ fn io_reason(e: &std::io::Error) -> String {
             let s = e.to_string();
             let s = s.split(" (os error").next().unwrap_or_default();
             let mut c = s.chars();
-            c.next().map(|f| f.to_lowercase().chain(c).collect()).unwrap_or_default()
+            c.next()
+                .map(|f| f.to_lowercase().chain(c).collect())
+                .unwrap_or_default()
         }
     }
 }
@@ -139,7 +141,11 @@ const B64: base64::engine::GeneralPurpose = base64::engine::GeneralPurpose::new(
 /// Reads `input` (.gltf with external or data-URI buffers/images, or .glb), applies the bake and
 /// writes one GLB atomically to `output` (a temporary file in its directory, then renamed: a
 /// failure leaves no partial file).
-pub fn write_baked_glb(input: &Path, meshes: &[BakedMesh], output: &Path) -> Result<GlbSummary, GlbError> {
+pub fn write_baked_glb(
+    input: &Path,
+    meshes: &[BakedMesh],
+    output: &Path,
+) -> Result<GlbSummary, GlbError> {
     let mut doc = Doc::read(input)?;
     doc.embed_images()?;
     let summary = doc.apply_bake(meshes)?;
@@ -160,20 +166,37 @@ type Users = HashMap<usize, Vec<Option<(usize, usize)>>>;
 
 impl<'a> Doc<'a> {
     fn invalid(&self, detail: impl Into<String>) -> GlbError {
-        GlbError::Invalid { detail: detail.into(), path: self.path.to_path_buf() }
+        GlbError::Invalid {
+            detail: detail.into(),
+            path: self.path.to_path_buf(),
+        }
     }
     fn bake(&self, detail: impl Into<String>) -> GlbError {
-        GlbError::Bake { detail: detail.into(), path: self.path.to_path_buf() }
+        GlbError::Bake {
+            detail: detail.into(),
+            path: self.path.to_path_buf(),
+        }
     }
 
     fn read(path: &'a Path) -> Result<Self, GlbError> {
-        let bytes = std::fs::read(path)
-            .map_err(|error| GlbError::Read { what: "input".into(), path: path.to_path_buf(), error })?;
+        let bytes = std::fs::read(path).map_err(|error| GlbError::Read {
+            what: "input".into(),
+            path: path.to_path_buf(),
+            error,
+        })?;
         let dir = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
-        let mut doc = Doc { root: Obj::new(), bin: Vec::new(), path, dir };
+        let mut doc = Doc {
+            root: Obj::new(),
+            bin: Vec::new(),
+            path,
+            dir,
+        };
         let (json, mut glb_bin) = if bytes.starts_with(b"glTF") {
             parse_glb(&bytes).map_err(|d| doc.invalid(d))?
-        } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
+        } else if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+        {
             return Err(doc.invalid("not a GLB file: no glTF magic"));
         } else {
             (bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes), None)
@@ -183,7 +206,16 @@ impl<'a> Doc<'a> {
             Ok(_) => return Err(doc.invalid("the JSON is not an object")),
             Err(e) => return Err(doc.invalid(format!("malformed JSON: {e}"))),
         };
-        for key in ["buffers", "bufferViews", "accessors", "images", "samplers", "textures", "materials", "meshes"] {
+        for key in [
+            "buffers",
+            "bufferViews",
+            "accessors",
+            "images",
+            "samplers",
+            "textures",
+            "materials",
+            "meshes",
+        ] {
             doc.count(key)?; // every array this module reads or appends to must be an array
         }
         // Merge every buffer into the one BIN, each start 8-byte aligned.
@@ -194,11 +226,20 @@ impl<'a> Doc<'a> {
             let data = match (b.get("uri"), glb_bin.take()) {
                 (Some(Value::String(uri)), _) => doc.load_uri(uri, &format!("buffer {i}"))?,
                 (None, Some(bin)) if i == 0 => bin,
-                (Some(_), _) => return Err(doc.invalid(format!("buffers[{i}].uri is not a string"))),
-                (None, _) => return Err(doc.invalid(format!("buffers[{i}] has no uri and is not the GLB BIN chunk"))),
+                (Some(_), _) => {
+                    return Err(doc.invalid(format!("buffers[{i}].uri is not a string")))
+                }
+                (None, _) => {
+                    return Err(doc.invalid(format!(
+                        "buffers[{i}] has no uri and is not the GLB BIN chunk"
+                    )))
+                }
             };
             if data.len() < len {
-                return Err(doc.invalid(format!("buffer {i} holds {} bytes but its byteLength is {len}", data.len())));
+                return Err(doc.invalid(format!(
+                    "buffer {i} holds {} bytes but its byteLength is {len}",
+                    data.len()
+                )));
             }
             align(&mut doc.bin, 8);
             bases.push((doc.bin.len(), len));
@@ -209,7 +250,9 @@ impl<'a> Doc<'a> {
             let b = doc.req(v, "buffer", &at)?;
             let off = doc.uint(v, "byteOffset", &at)?.unwrap_or(0);
             let len = doc.req(v, "byteLength", &at)?;
-            let &(base, blen) = bases.get(b).ok_or_else(|| doc.invalid(format!("{at}: buffers[{b}] does not exist")))?;
+            let &(base, blen) = bases
+                .get(b)
+                .ok_or_else(|| doc.invalid(format!("{at}: buffers[{b}] does not exist")))?;
             if off.checked_add(len).is_none_or(|end| end > blen) {
                 return Err(doc.invalid(format!("{at} runs past the end of buffer {b}")));
             }
@@ -223,19 +266,31 @@ impl<'a> Doc<'a> {
     /// Reads a buffer or image `uri`: a data URI, or a path relative to the input's directory.
     fn load_uri(&self, uri: &str, what: &str) -> Result<Vec<u8>, GlbError> {
         if is_data_uri(uri) {
-            return decode_data_uri(uri).ok_or_else(|| self.invalid(format!("{what}: malformed data URI")));
+            return decode_data_uri(uri)
+                .ok_or_else(|| self.invalid(format!("{what}: malformed data URI")));
         }
         let path = self.uri_path(uri, what)?;
-        std::fs::read(&path).map_err(|error| GlbError::Read { what: what.into(), path, error })
+        std::fs::read(&path).map_err(|error| GlbError::Read {
+            what: what.into(),
+            path,
+            error,
+        })
     }
 
     fn uri_path(&self, uri: &str, what: &str) -> Result<PathBuf, GlbError> {
         let scheme = uri.find(':').filter(|&i| i > 1).map(|i| &uri[..i]);
-        if scheme.is_some_and(|s| s.bytes().all(|c| c.is_ascii_alphanumeric() || b"+-.".contains(&c))) {
-            return Err(self.invalid(format!("{what}: unsupported URI {uri:?} (only relative paths and data URIs)")));
+        if scheme.is_some_and(|s| {
+            s.bytes()
+                .all(|c| c.is_ascii_alphanumeric() || b"+-.".contains(&c))
+        }) {
+            return Err(self.invalid(format!(
+                "{what}: unsupported URI {uri:?} (only relative paths and data URIs)"
+            )));
         }
         let rel = percent_decode(uri.as_bytes()).and_then(|b| String::from_utf8(b).ok());
-        Ok(self.dir.join(rel.ok_or_else(|| self.invalid(format!("{what}: malformed URI {uri:?}")))?))
+        Ok(self
+            .dir
+            .join(rel.ok_or_else(|| self.invalid(format!("{what}: malformed URI {uri:?}")))?))
     }
 
     /// Embeds images given by `uri` (files and data URIs: a GLB should hold no URI) as bufferViews.
@@ -243,19 +298,32 @@ impl<'a> Doc<'a> {
         for i in 0..self.count("images")? {
             let (img, what) = (self.obj("images", i)?, format!("image {i}"));
             let Some(uri) = img.get("uri") else { continue };
-            let uri = uri.as_str().ok_or_else(|| self.invalid(format!("images[{i}].uri is not a string")))?;
+            let uri = uri
+                .as_str()
+                .ok_or_else(|| self.invalid(format!("images[{i}].uri is not a string")))?;
             let data = self.load_uri(uri, &what)?;
             let ext = if is_data_uri(uri) {
-                uri[5..].split([';', ',']).next().and_then(|m| m.strip_prefix("image/")).map(str::to_string)
+                uri[5..]
+                    .split([';', ','])
+                    .next()
+                    .and_then(|m| m.strip_prefix("image/"))
+                    .map(str::to_string)
             } else {
-                self.uri_path(uri, &what)?.extension().and_then(|e| e.to_str()).map(str::to_string)
+                self.uri_path(uri, &what)?
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_string)
             };
             let mime = match ext.map(|e| e.to_ascii_lowercase()).as_deref() {
                 Some("png") => "image/png",
                 Some("jpg" | "jpeg") => "image/jpeg",
                 Some("webp") => "image/webp",
                 Some("ktx2") => "image/ktx2",
-                _ => img.get("mimeType").and_then(Value::as_str).or_else(|| sniff_mime(&data)).unwrap_or_default(),
+                _ => img
+                    .get("mimeType")
+                    .and_then(Value::as_str)
+                    .or_else(|| sniff_mime(&data))
+                    .unwrap_or_default(),
             }
             .to_string();
             if mime.is_empty() {
@@ -277,10 +345,20 @@ impl<'a> Doc<'a> {
             for p in 0..self.primitives(m)?.len() {
                 let (at, prim) = (format!("meshes[{m}].primitives[{p}]"), self.prim(m, p)?);
                 let mut refs = vec![(Some((m, p)), self.uint(prim, "material", &at)?)];
-                let variants = prim.get("extensions").and_then(|e| e.get("KHR_materials_variants"));
-                let mappings = variants.and_then(|e| e.get("mappings")).and_then(Value::as_array);
+                let variants = prim
+                    .get("extensions")
+                    .and_then(|e| e.get("KHR_materials_variants"));
+                let mappings = variants
+                    .and_then(|e| e.get("mappings"))
+                    .and_then(Value::as_array);
                 for mapping in mappings.into_iter().flatten() {
-                    refs.push((None, mapping.get("material").and_then(Value::as_u64).map(|x| x as usize)));
+                    refs.push((
+                        None,
+                        mapping
+                            .get("material")
+                            .and_then(Value::as_u64)
+                            .map(|x| x as usize),
+                    ));
                 }
                 for (user, mat) in refs.into_iter().filter_map(|(u, mat)| Some((u, mat?))) {
                     if mat >= self.count("materials")? {
@@ -294,7 +372,11 @@ impl<'a> Doc<'a> {
     }
 
     fn apply_bake(&mut self, meshes: &[BakedMesh]) -> Result<GlbSummary, GlbError> {
-        let mut summary = GlbSummary { bytes: 0, texcoord_sets: Vec::new(), split_materials: 0 };
+        let mut summary = GlbSummary {
+            bytes: 0,
+            texcoord_sets: Vec::new(),
+            split_materials: 0,
+        };
         let users = self.material_users()?;
         let (mut sampler, mut seen) = (None, HashSet::new());
         for bm in meshes {
@@ -310,13 +392,21 @@ impl<'a> Doc<'a> {
             }
             let prims = self.primitives(m)?;
             // Bake set of unwrapped primitives: the smallest TEXCOORD_k no primitive of the mesh uses.
-            let used: HashSet<u32> = (prims.iter().filter_map(|p| p.get("attributes")?.as_object()))
-                .flat_map(|a| a.keys().filter_map(|k| k.strip_prefix("TEXCOORD_")?.parse().ok()))
-                .collect();
+            let used: HashSet<u32> = (prims
+                .iter()
+                .filter_map(|p| p.get("attributes")?.as_object()))
+            .flat_map(|a| {
+                a.keys()
+                    .filter_map(|k| k.strip_prefix("TEXCOORD_")?.parse().ok())
+            })
+            .collect();
             let k = (0..).find(|k| !used.contains(k)).unwrap_or_default();
             let mut sets = HashMap::new(); // primitive -> set its occlusion texture uses
             for bp in &bm.primitives {
-                let (p, at) = (bp.primitive, format!("meshes[{m}].primitives[{}]", bp.primitive));
+                let (p, at) = (
+                    bp.primitive,
+                    format!("meshes[{m}].primitives[{}]", bp.primitive),
+                );
                 let prim = prims.get(p).and_then(Value::as_object);
                 let prim = prim.ok_or_else(|| self.bake(format!("{at} does not exist")))?;
                 let mode = self.uint(prim, "mode", &at)?.unwrap_or(4);
@@ -347,28 +437,49 @@ impl<'a> Doc<'a> {
             }
             // The map: bufferView, image, (one shared) sampler, texture.
             let view = self.add_view(&bm.map_png, None, None)?;
-            let image = self.push("images", json!({"bufferView": view, "mimeType": "image/png", "name": bm.map_name}));
+            let image = self.push(
+                "images",
+                json!({"bufferView": view, "mimeType": "image/png", "name": bm.map_name}),
+            );
             let s = *sampler.get_or_insert_with(|| {
-                self.push("samplers", json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}))
+                self.push(
+                    "samplers",
+                    json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}),
+                )
             });
-            let texture = self.push("textures", json!({"sampler": s, "source": image, "name": bm.map_name}));
+            let texture = self.push(
+                "textures",
+                json!({"sampler": s, "source": image, "name": bm.map_name}),
+            );
             // Materials: edited in place when only these primitives (with the same set) use one, else cloned.
             let mut assigned: HashMap<(Option<usize>, u32), usize> = HashMap::new();
             for bp in &bm.primitives {
                 let (p, set) = (bp.primitive, sets[&bp.primitive]);
-                let orig = self.uint(self.prim(m, p)?, "material", &format!("meshes[{m}].primitives[{p}]"))?;
+                let orig = self.uint(
+                    self.prim(m, p)?,
+                    "material",
+                    &format!("meshes[{m}].primitives[{p}]"),
+                )?;
                 let target = match (assigned.get(&(orig, set)), orig) {
                     (Some(&t), _) => t,
-                    (None, None) => self.push("materials", json!({"name": format!("default (baked {})", bm.map_name)})),
+                    (None, None) => self.push(
+                        "materials",
+                        json!({"name": format!("default (baked {})", bm.map_name)}),
+                    ),
                     (None, Some(mat)) => {
                         let mut all = users.get(&mat).into_iter().flatten();
-                        if all.all(|u| u.is_some_and(|(um, up)| um == m && sets.get(&up) == Some(&set))) {
+                        if all.all(|u| {
+                            u.is_some_and(|(um, up)| um == m && sets.get(&up) == Some(&set))
+                        }) {
                             mat
                         } else {
                             let mut clone = self.obj("materials", mat)?.clone();
                             let name = clone.get("name").and_then(Value::as_str);
                             let name = name.map_or(format!("material {mat}"), str::to_string);
-                            clone.insert("name".into(), json!(format!("{name} (baked {})", bm.map_name)));
+                            clone.insert(
+                                "name".into(),
+                                json!(format!("{name} (baked {})", bm.map_name)),
+                            );
                             summary.split_materials += 1;
                             self.push("materials", Value::Object(clone))
                         }
@@ -376,9 +487,11 @@ impl<'a> Doc<'a> {
                 };
                 if assigned.insert((orig, set), target).is_none() {
                     let occlusion = json!({"index": texture, "texCoord": set});
-                    self.obj_mut("materials", target)?.insert("occlusionTexture".into(), occlusion);
+                    self.obj_mut("materials", target)?
+                        .insert("occlusionTexture".into(), occlusion);
                 }
-                self.prim_mut(m, p)?.insert("material".into(), json!(target));
+                self.prim_mut(m, p)?
+                    .insert("material".into(), json!(target));
             }
         }
         Ok(summary)
@@ -398,32 +511,47 @@ impl<'a> Doc<'a> {
         let n = xref.len();
         if n == 0 || n != uvs.len() || indices.is_empty() || !indices.len().is_multiple_of(3) {
             let (nu, ni) = (uvs.len(), indices.len());
-            return Err(self.bake(format!("{at}: {n} xref, {nu} uvs and {ni} indices do not make a triangle list")));
+            return Err(self.bake(format!(
+                "{at}: {n} xref, {nu} uvs and {ni} indices do not make a triangle list"
+            )));
         }
         if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
             return Err(self.bake(format!("{at}: index {bad} is out of range ({n} vertices)")));
         }
         let prim = self.prim(m, p)?;
-        if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
+        if prim
+            .get("extensions")
+            .and_then(|e| e.get("KHR_draco_mesh_compression"))
+            .is_some()
+        {
             return Err(self.bake(format!("{at} is Draco-compressed and cannot be rewritten")));
         }
         // attributes, then each morph target: (name, accessor) maps to rebuild
-        let mut maps = vec![(format!("{at}.attributes"), prim.get("attributes").cloned().unwrap_or(json!({})))];
+        let mut maps = vec![(
+            format!("{at}.attributes"),
+            prim.get("attributes").cloned().unwrap_or(json!({})),
+        )];
         match prim.get("targets") {
             None => {}
-            Some(Value::Array(t)) => {
-                maps.extend(t.iter().enumerate().map(|(i, t)| (format!("{at}.targets[{i}]"), t.clone())))
-            }
+            Some(Value::Array(t)) => maps.extend(
+                t.iter()
+                    .enumerate()
+                    .map(|(i, t)| (format!("{at}.targets[{i}]"), t.clone())),
+            ),
             Some(_) => return Err(self.invalid(format!("{at}.targets is not an array"))),
         }
         let mut done = HashMap::new(); // (old accessor, is POSITION) -> gathered one
         let mut rebuilt: Vec<Obj> = Vec::new(); // attributes, then the targets
         for (where_, map) in maps {
-            let map = map.as_object().ok_or_else(|| self.invalid(format!("{where_} is not an object")))?;
+            let map = map
+                .as_object()
+                .ok_or_else(|| self.invalid(format!("{where_} is not an object")))?;
             let mut new = Obj::new();
             for (name, acc) in map {
                 let at = format!("{where_}.{name}");
-                let a = acc.as_u64().ok_or_else(|| self.invalid(format!("{at} is not an accessor index")))?;
+                let a = acc
+                    .as_u64()
+                    .ok_or_else(|| self.invalid(format!("{at} is not an accessor index")))?;
                 let key = (a, name == "POSITION");
                 let g = match done.get(&key) {
                     Some(&g) => g,
@@ -436,10 +564,15 @@ impl<'a> Doc<'a> {
         }
         let uv_bytes: Vec<u8> = uvs.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
         let view = self.add_view(&uv_bytes, Some(ARRAY_BUFFER), None)?;
-        let uv = self.push("accessors", json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC2"}));
+        let uv = self.push(
+            "accessors",
+            json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC2"}),
+        );
         // Sets must be contiguous: a primitive lacking a lower set gets the bake UVs there too.
         for j in 0..=k {
-            rebuilt[0].entry(format!("TEXCOORD_{j}")).or_insert(json!(uv));
+            rebuilt[0]
+                .entry(format!("TEXCOORD_{j}"))
+                .or_insert(json!(uv));
         }
         let idx_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = self.add_view(&idx_bytes, Some(ELEMENT_ARRAY_BUFFER), None)?;
@@ -458,8 +591,16 @@ impl<'a> Doc<'a> {
 
     /// New accessor, in its own bufferView, with the elements of accessor `a` picked by `xref`
     /// (honours byteOffset, byteStride and sparse; no bufferView means zeros).
-    fn gather(&mut self, a: usize, xref: &[u32], position: bool, at: &str) -> Result<usize, GlbError> {
-        let acc = self.obj("accessors", a).map_err(|_| self.invalid(format!("{at}: accessors[{a}] does not exist")))?;
+    fn gather(
+        &mut self,
+        a: usize,
+        xref: &[u32],
+        position: bool,
+        at: &str,
+    ) -> Result<usize, GlbError> {
+        let acc = self
+            .obj("accessors", a)
+            .map_err(|_| self.invalid(format!("{at}: accessors[{a}] does not exist")))?;
         let aat = format!("accessors[{a}]");
         let ctype = self.req(acc, "componentType", &aat)?;
         let csize = match ctype {
@@ -486,14 +627,24 @@ impl<'a> Doc<'a> {
         };
         let count = self.req(acc, "count", &aat)?;
         if let Some(bad) = xref.iter().find(|&&x| x as usize >= count) {
-            return Err(self.bake(format!("{at}: xref vertex {bad} is out of range ({count} vertices)")));
+            return Err(self.bake(format!(
+                "{at}: xref vertex {bad} is out of range ({count} vertices)"
+            )));
         }
         let stride = elem.next_multiple_of(4); // vertex attribute elements are 4-byte aligned
         let mut out = vec![0u8; xref.len() * stride];
         if let Some(bv) = self.uint(acc, "bufferView", &aat)? {
             let (view, vstride) = self.view(bv, &aat)?;
-            let (vstride, off) = (vstride.unwrap_or(elem), self.uint(acc, "byteOffset", &aat)?.unwrap_or(0));
-            let end = (count > 0).then(|| vstride.checked_mul(count - 1)?.checked_add(off)?.checked_add(elem));
+            let (vstride, off) = (
+                vstride.unwrap_or(elem),
+                self.uint(acc, "byteOffset", &aat)?.unwrap_or(0),
+            );
+            let end = (count > 0).then(|| {
+                vstride
+                    .checked_mul(count - 1)?
+                    .checked_add(off)?
+                    .checked_add(elem)
+            });
             if end.is_some_and(|e| e.is_none_or(|e| e > view.len())) {
                 return Err(self.invalid(format!("{aat} runs past the end of bufferViews[{bv}]")));
             }
@@ -504,7 +655,9 @@ impl<'a> Doc<'a> {
         if let Some(sparse) = acc.get("sparse") {
             let sat = format!("{aat}.sparse");
             let part = |key: &str| sparse.get(key).and_then(Value::as_object);
-            let (Some(sp), Some(ind), Some(val)) = (sparse.as_object(), part("indices"), part("values")) else {
+            let (Some(sp), Some(ind), Some(val)) =
+                (sparse.as_object(), part("indices"), part("values"))
+            else {
                 return Err(self.invalid(format!("{sat} needs indices and values")));
             };
             let n = self.req(sp, "count", &sat)?;
@@ -515,9 +668,16 @@ impl<'a> Doc<'a> {
                 5125 => 4,
                 _ => return Err(self.invalid(format!("{sat}.indices: bad componentType {ictype}"))),
             };
-            let (ib, vb) = (self.sparse_part(ind, n, isize, &sat)?, self.sparse_part(val, n, elem, &sat)?);
+            let (ib, vb) = (
+                self.sparse_part(ind, n, isize, &sat)?,
+                self.sparse_part(val, n, elem, &sat)?,
+            );
             let mut subst = HashMap::new(); // element index -> its value in `vb`
-            for (j, i) in ib.chunks_exact(isize).map(|b| component(ictype as u32, b) as usize).enumerate() {
+            for (j, i) in ib
+                .chunks_exact(isize)
+                .map(|b| component(ictype as u32, b) as usize)
+                .enumerate()
+            {
                 if i >= count {
                     return Err(self.invalid(format!("{sat}: index {i} >= count {count}")));
                 }
@@ -530,7 +690,8 @@ impl<'a> Doc<'a> {
             }
         }
         let mut new = acc.clone();
-        let bounds = (position || new.contains_key("min") || new.contains_key("max")) && !ty.starts_with("MAT");
+        let bounds = (position || new.contains_key("min") || new.contains_key("max"))
+            && !ty.starts_with("MAT");
         for key in ["sparse", "byteOffset", "min", "max"] {
             new.shift_remove(key);
         }
@@ -542,7 +703,13 @@ impl<'a> Doc<'a> {
                     (lo[c], hi[c]) = (lo[c].min(v), hi[c].max(v));
                 }
             }
-            let num = |v: f64| if ctype == 5126 { json!(v) } else { json!(v as i64) };
+            let num = |v: f64| {
+                if ctype == 5126 {
+                    json!(v)
+                } else {
+                    json!(v as i64)
+                }
+            };
             new.insert("min".into(), lo.into_iter().map(num).collect());
             new.insert("max".into(), hi.into_iter().map(num).collect());
         }
@@ -556,7 +723,9 @@ impl<'a> Doc<'a> {
     fn sparse_part(&self, o: &Obj, n: usize, each: usize, sat: &str) -> Result<&[u8], GlbError> {
         let (view, _) = self.view(self.req(o, "bufferView", sat)?, sat)?;
         let off = self.uint(o, "byteOffset", sat)?.unwrap_or(0);
-        let bytes = n.checked_mul(each).and_then(|len| view.get(off..)?.get(..len));
+        let bytes = n
+            .checked_mul(each)
+            .and_then(|len| view.get(off..)?.get(..len));
         bytes.ok_or_else(|| self.invalid(format!("{sat} runs past the end of its bufferView")))
     }
 
@@ -565,8 +734,13 @@ impl<'a> Doc<'a> {
         let missing = |_| self.invalid(format!("{at}: bufferViews[{bv}] does not exist"));
         let v = self.obj("bufferViews", bv).map_err(missing)?;
         let vat = format!("bufferViews[{bv}]");
-        if v.get("extensions").and_then(|e| e.get("EXT_meshopt_compression")).is_some() {
-            return Err(self.bake(format!("{at}: {vat} is meshopt-compressed and cannot be rewritten")));
+        if v.get("extensions")
+            .and_then(|e| e.get("EXT_meshopt_compression"))
+            .is_some()
+        {
+            return Err(self.bake(format!(
+                "{at}: {vat} is meshopt-compressed and cannot be rewritten"
+            )));
         }
         let off = self.uint(v, "byteOffset", &vat)?.unwrap_or(0);
         let end = off.checked_add(self.req(v, "byteLength", &vat)?);
@@ -576,7 +750,12 @@ impl<'a> Doc<'a> {
     }
 
     /// Appends `data` to the BIN (8-byte aligned) as a new bufferView.
-    fn add_view(&mut self, data: &[u8], target: Option<u32>, stride: Option<usize>) -> Result<usize, GlbError> {
+    fn add_view(
+        &mut self,
+        data: &[u8],
+        target: Option<u32>,
+        stride: Option<usize>,
+    ) -> Result<usize, GlbError> {
         align(&mut self.bin, 8);
         if self.bin.len() + data.len() > MAX_GLB {
             return Err(self.invalid("the output would exceed the 4 GiB GLB limit"));
@@ -597,31 +776,61 @@ impl<'a> Doc<'a> {
         if self.bin.is_empty() {
             self.root.shift_remove("buffers");
         } else {
-            self.root.insert("buffers".into(), json!([{"byteLength": self.bin.len()}]));
+            self.root
+                .insert("buffers".into(), json!([{"byteLength": self.bin.len()}]));
         }
         if let Some(asset) = self.root.get_mut("asset").and_then(Value::as_object_mut) {
-            asset.entry("generator").or_insert(json!(concat!("aobake ", env!("CARGO_PKG_VERSION"))));
+            asset
+                .entry("generator")
+                .or_insert(json!(concat!("aobake ", env!("CARGO_PKG_VERSION"))));
         }
-        let mut json = serde_json::to_vec(&self.root).map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
+        let mut json = serde_json::to_vec(&self.root)
+            .map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
         json.resize(json.len().next_multiple_of(4), b' ');
-        let bin_chunk = if self.bin.is_empty() { 0 } else { 8 + self.bin.len() };
+        let bin_chunk = if self.bin.is_empty() {
+            0
+        } else {
+            8 + self.bin.len()
+        };
         let total = 12 + 8 + json.len() + bin_chunk;
         if total > MAX_GLB {
             return Err(self.invalid("the output would exceed the 4 GiB GLB limit"));
         }
         let le = |n: usize| (n as u32).to_le_bytes();
-        let mut head = [b"glTF".as_slice(), &le(2), &le(total), &le(json.len()), b"JSON", &json].concat();
+        let mut head = [
+            b"glTF".as_slice(),
+            &le(2),
+            &le(total),
+            &le(json.len()),
+            b"JSON",
+            &json,
+        ]
+        .concat();
         if bin_chunk > 0 {
             head.extend([le(self.bin.len()).as_slice(), b"BIN\0"].concat());
         }
-        let werr = |error| GlbError::Write { path: output.to_path_buf(), error };
-        let dir = output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let mut tmp = tempfile::Builder::new().prefix(".aobake-").suffix(".glb.tmp").tempfile_in(dir).map_err(werr)?;
-        tmp.write_all(&head).and_then(|()| tmp.write_all(&self.bin)).map_err(werr)?;
+        let werr = |error| GlbError::Write {
+            path: output.to_path_buf(),
+            error,
+        };
+        let dir = output
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let mut tmp = tempfile::Builder::new()
+            .prefix(".aobake-")
+            .suffix(".glb.tmp")
+            .tempfile_in(dir)
+            .map_err(werr)?;
+        tmp.write_all(&head)
+            .and_then(|()| tmp.write_all(&self.bin))
+            .map_err(werr)?;
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt as _; // a tempfile is 0600; the output is a normal file
-            tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(werr)?;
+            tmp.as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644))
+                .map_err(werr)?;
         }
         tmp.as_file().sync_all().map_err(werr)?;
         tmp.persist(output).map_err(|e| werr(e.error))?;
@@ -640,24 +849,41 @@ impl<'a> Doc<'a> {
     fn obj(&self, key: &str, i: usize) -> Result<&Obj, GlbError> {
         let v = self.root.get(key).and_then(|a| a.get(i));
         let v = v.ok_or_else(|| self.invalid(format!("{key}[{i}] does not exist")))?;
-        v.as_object().ok_or_else(|| self.invalid(format!("{key}[{i}] is not an object")))
+        v.as_object()
+            .ok_or_else(|| self.invalid(format!("{key}[{i}] is not an object")))
     }
     fn obj_mut(&mut self, key: &str, i: usize) -> Result<&mut Obj, GlbError> {
         let e = self.invalid(format!("{key}[{i}] is not an object"));
-        self.root.get_mut(key).and_then(|a| a.get_mut(i)).and_then(Value::as_object_mut).ok_or(e)
+        self.root
+            .get_mut(key)
+            .and_then(|a| a.get_mut(i))
+            .and_then(Value::as_object_mut)
+            .ok_or(e)
     }
     fn primitives(&self, m: usize) -> Result<&Vec<Value>, GlbError> {
-        let prims = self.obj("meshes", m)?.get("primitives").and_then(Value::as_array);
+        let prims = self
+            .obj("meshes", m)?
+            .get("primitives")
+            .and_then(Value::as_array);
         prims.ok_or_else(|| self.invalid(format!("meshes[{m}].primitives is missing")))
     }
     fn prim(&self, m: usize, p: usize) -> Result<&Obj, GlbError> {
         let e = || self.invalid(format!("meshes[{m}].primitives[{p}] is not an object"));
-        self.primitives(m)?.get(p).and_then(Value::as_object).ok_or_else(e)
+        self.primitives(m)?
+            .get(p)
+            .and_then(Value::as_object)
+            .ok_or_else(e)
     }
     fn prim_mut(&mut self, m: usize, p: usize) -> Result<&mut Obj, GlbError> {
         let e = self.invalid(format!("meshes[{m}].primitives[{p}] is not an object"));
-        let prims = self.root.get_mut("meshes").and_then(|a| a.get_mut(m)?.get_mut("primitives"));
-        prims.and_then(|a| a.get_mut(p)).and_then(Value::as_object_mut).ok_or(e)
+        let prims = self
+            .root
+            .get_mut("meshes")
+            .and_then(|a| a.get_mut(m)?.get_mut("primitives"));
+        prims
+            .and_then(|a| a.get_mut(p))
+            .and_then(Value::as_object_mut)
+            .ok_or(e)
     }
     /// Appends `v` to the array `key` (created if absent; read() checked it is an array) and returns its index.
     fn push(&mut self, key: &str, v: Value) -> usize {
@@ -672,10 +898,12 @@ impl<'a> Doc<'a> {
     fn uint(&self, o: &Obj, key: &str, at: &str) -> Result<Option<usize>, GlbError> {
         let Some(v) = o.get(key) else { return Ok(None) };
         let n = v.as_u64().and_then(|n| usize::try_from(n).ok());
-        n.map(Some).ok_or_else(|| self.invalid(format!("{at}.{key} is not a non-negative integer")))
+        n.map(Some)
+            .ok_or_else(|| self.invalid(format!("{at}.{key} is not a non-negative integer")))
     }
     fn req(&self, o: &Obj, key: &str, at: &str) -> Result<usize, GlbError> {
-        self.uint(o, key, at)?.ok_or_else(|| self.invalid(format!("{at}.{key} is missing")))
+        self.uint(o, key, at)?
+            .ok_or_else(|| self.invalid(format!("{at}.{key} is missing")))
     }
 }
 
@@ -699,23 +927,34 @@ fn align(v: &mut Vec<u8>, to: usize) {
 fn parse_glb(b: &[u8]) -> Result<(&[u8], Option<Vec<u8>>), String> {
     let word = |at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]) as usize;
     if b.len() < 12 {
-        return Err(format!("truncated GLB: {} bytes, the header alone is 12", b.len()));
+        return Err(format!(
+            "truncated GLB: {} bytes, the header alone is 12",
+            b.len()
+        ));
     }
     if word(4) != 2 {
         return Err(format!("unsupported GLB version {}", word(4)));
     }
     let len = word(8);
     if len > b.len() {
-        return Err(format!("truncated GLB: the header says {len} bytes, the file has {}", b.len()));
+        return Err(format!(
+            "truncated GLB: the header says {len} bytes, the file has {}",
+            b.len()
+        ));
     }
     let (mut at, mut json, mut bin) = (12, None, None);
     while at < len {
         if len - at < 8 {
-            return Err(format!("truncated GLB: incomplete chunk header at byte {at}"));
+            return Err(format!(
+                "truncated GLB: incomplete chunk header at byte {at}"
+            ));
         }
         let (clen, ctype, start) = (word(at), word(at + 4), at + 8);
         if clen > len - start {
-            return Err(format!("truncated GLB: the chunk at byte {at} claims {clen} bytes, {} are left", len - start));
+            return Err(format!(
+                "truncated GLB: the chunk at byte {at} claims {clen} bytes, {} are left",
+                len - start
+            ));
         }
         let chunk = &b[start..start + clen];
         match (json.is_none(), ctype) {
@@ -730,13 +969,19 @@ fn parse_glb(b: &[u8]) -> Result<(&[u8], Option<Vec<u8>>), String> {
 }
 
 fn is_data_uri(uri: &str) -> bool {
-    uri.get(..5).is_some_and(|s| s.eq_ignore_ascii_case("data:"))
+    uri.get(..5)
+        .is_some_and(|s| s.eq_ignore_ascii_case("data:"))
 }
 
 fn decode_data_uri(uri: &str) -> Option<Vec<u8>> {
     let (head, data) = uri[5..].split_once(',')?;
     if head.ends_with(";base64") {
-        B64.decode(data.bytes().filter(|c| !c.is_ascii_whitespace()).collect::<Vec<u8>>()).ok()
+        B64.decode(
+            data.bytes()
+                .filter(|c| !c.is_ascii_whitespace())
+                .collect::<Vec<u8>>(),
+        )
+        .ok()
     } else {
         percent_decode(data.as_bytes())
     }
@@ -746,7 +991,9 @@ fn percent_decode(s: &[u8]) -> Option<Vec<u8>> {
     let (mut out, mut i) = (Vec::with_capacity(s.len()), 0);
     while i < s.len() {
         if s[i] == b'%' {
-            let hex = s.get(i + 1..i + 3).filter(|h| h.iter().all(u8::is_ascii_hexdigit))?;
+            let hex = s
+                .get(i + 1..i + 3)
+                .filter(|h| h.iter().all(u8::is_ascii_hexdigit))?;
             out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
             i += 3;
         } else {

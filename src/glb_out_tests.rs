@@ -6,7 +6,9 @@ use std::path::Path;
 
 /// A file of the shared test assets (`shared/` lies beside the repository).
 fn asset(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/assets")
+        .join(rel)
 }
 
 /// An RGB PNG (R = G = B) with a deterministic pattern.
@@ -20,7 +22,11 @@ fn map_png(w: u32, h: u32, seed: u32) -> Vec<u8> {
     out.into_inner()
 }
 
-type Imported = (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>);
+type Imported = (
+    gltf::Document,
+    Vec<gltf::buffer::Data>,
+    Vec<gltf::image::Data>,
+);
 
 fn import(p: &Path) -> Imported {
     gltf::import(p).unwrap_or_else(|e| panic!("gltf::import {}: {e}", p.display()))
@@ -50,23 +56,46 @@ fn glb_json(p: &Path) -> Value {
 }
 
 fn positions(d: &Imported, mesh: usize, prim: usize) -> Vec<[f32; 3]> {
-    let p = d.0.meshes().nth(mesh).unwrap().primitives().nth(prim).unwrap();
-    p.reader(|b| Some(&d.1[b.index()])).read_positions().unwrap().collect()
+    let p =
+        d.0.meshes()
+            .nth(mesh)
+            .unwrap()
+            .primitives()
+            .nth(prim)
+            .unwrap();
+    p.reader(|b| Some(&d.1[b.index()]))
+        .read_positions()
+        .unwrap()
+        .collect()
 }
 
 /// Checks that the occlusion texture of `prim` uses `set` and holds exactly `png`.
 fn check_occlusion(d: &Imported, prim: &gltf::Primitive, set: u32, png: &[u8]) {
-    let occ = prim.material().occlusion_texture().expect("occlusionTexture");
+    let occ = prim
+        .material()
+        .occlusion_texture()
+        .expect("occlusionTexture");
     assert_eq!(occ.tex_coord(), set);
     assert_eq!(occ.strength(), 1.0);
     let tex = occ.texture();
-    assert_eq!(tex.sampler().min_filter(), Some(gltf::texture::MinFilter::LinearMipmapLinear));
-    assert_eq!(tex.sampler().wrap_s(), gltf::texture::WrappingMode::ClampToEdge);
-    let gltf::image::Source::View { view, mime_type } = tex.source().source() else { panic!("map not embedded") };
+    assert_eq!(
+        tex.sampler().min_filter(),
+        Some(gltf::texture::MinFilter::LinearMipmapLinear)
+    );
+    assert_eq!(
+        tex.sampler().wrap_s(),
+        gltf::texture::WrappingMode::ClampToEdge
+    );
+    let gltf::image::Source::View { view, mime_type } = tex.source().source() else {
+        panic!("map not embedded")
+    };
     assert_eq!(mime_type, "image/png");
     assert_eq!(&d.1[0][view.offset()..view.offset() + view.length()], png);
     let decoded = &d.2[tex.source().index()];
-    assert_eq!(decoded.pixels, image::load_from_memory(png).unwrap().into_rgb8().into_raw());
+    assert_eq!(
+        decoded.pixels,
+        image::load_from_memory(png).unwrap().into_rgb8().into_raw()
+    );
 }
 
 /// Counts of the top-level arrays of a glTF JSON.
@@ -76,12 +105,19 @@ fn count(j: &Value, key: &str) -> usize {
 
 /// A mesh with one baked primitive.
 fn one(mesh: usize, map_png: Vec<u8>, name: &str, primitive: usize, uv: PrimitiveUv) -> BakedMesh {
-    BakedMesh { mesh, map_png, map_name: name.into(), primitives: vec![BakedPrimitive { primitive, uv }] }
+    BakedMesh {
+        mesh,
+        map_png,
+        map_name: name.into(),
+        primitives: vec![BakedPrimitive { primitive, uv }],
+    }
 }
 
 fn unwrapped_identity_plus(n: usize, dups: &[u32], tris: &[u32]) -> (Vec<u32>, Vec<[f32; 2]>) {
     let xref: Vec<u32> = (0..n as u32).chain(dups.iter().copied()).collect();
-    let uvs = (0..xref.len()).map(|v| [(v % 97) as f32 / 97.0, (v % 89) as f32 / 89.0]).collect();
+    let uvs = (0..xref.len())
+        .map(|v| [(v % 97) as f32 / 97.0, (v % 89) as f32 / 89.0])
+        .collect();
     assert!(tris.iter().all(|&i| (i as usize) < xref.len()));
     (xref, uvs)
 }
@@ -107,7 +143,11 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
         map_name: "Duck.ao".into(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
-            uv: PrimitiveUv::Unwrapped { xref: xref.clone(), uvs: uvs.clone(), indices: indices.clone() },
+            uv: PrimitiveUv::Unwrapped {
+                xref: xref.clone(),
+                uvs: uvs.clone(),
+                indices: indices.clone(),
+            },
         }],
     };
     let (_dir, out, summary) = bake(&input, &[baked]);
@@ -118,19 +158,40 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
     let prim = d.0.meshes().next().unwrap().primitives().next().unwrap();
     assert_eq!(prim.mode(), gltf::mesh::Mode::Triangles);
     let r = prim.reader(|b| Some(&d.1[b.index()]));
-    assert_eq!(r.read_tex_coords(1).unwrap().into_f32().collect::<Vec<_>>(), uvs);
+    assert_eq!(
+        r.read_tex_coords(1).unwrap().into_f32().collect::<Vec<_>>(),
+        uvs
+    );
     let gathered = |src: &[[f32; 3]]| xref.iter().map(|&x| src[x as usize]).collect::<Vec<_>>();
-    assert_eq!(r.read_positions().unwrap().collect::<Vec<_>>(), gathered(&pos));
-    assert_eq!(r.read_normals().unwrap().collect::<Vec<_>>(), gathered(&normals));
+    assert_eq!(
+        r.read_positions().unwrap().collect::<Vec<_>>(),
+        gathered(&pos)
+    );
+    assert_eq!(
+        r.read_normals().unwrap().collect::<Vec<_>>(),
+        gathered(&normals)
+    );
     let uv0_new: Vec<[f32; 2]> = r.read_tex_coords(0).unwrap().into_f32().collect();
-    assert_eq!(uv0_new, xref.iter().map(|&x| uv0[x as usize]).collect::<Vec<_>>());
-    assert_eq!(r.read_indices().unwrap().into_u32().collect::<Vec<_>>(), indices);
+    assert_eq!(
+        uv0_new,
+        xref.iter().map(|&x| uv0[x as usize]).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        r.read_indices().unwrap().into_u32().collect::<Vec<_>>(),
+        indices
+    );
     let bb = prim.bounding_box();
-    let lo = gathered(&pos).iter().fold([f32::MAX; 3], |a, p| [a[0].min(p[0]), a[1].min(p[1]), a[2].min(p[2])]);
+    let lo = gathered(&pos).iter().fold([f32::MAX; 3], |a, p| {
+        [a[0].min(p[0]), a[1].min(p[1]), a[2].min(p[2])]
+    });
     assert_eq!(bb.min, lo);
     check_occlusion(&d, &prim, 1, &png);
     // The base colour texture is still there and still decodes to the same pixels.
-    let base = prim.material().pbr_metallic_roughness().base_color_texture().unwrap();
+    let base = prim
+        .material()
+        .pbr_metallic_roughness()
+        .base_color_texture()
+        .unwrap();
     assert_eq!(base.texture().source().index(), 0);
     assert_eq!(d.2[0].pixels, orig.2[0].pixels);
 
@@ -141,9 +202,22 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
     assert_eq!(j["cameras"], orig_json["cameras"]);
     assert_eq!(j["asset"], orig_json["asset"]);
     assert_eq!(j["samplers"][0], orig_json["samplers"][0]);
-    assert_eq!(j["materials"][0]["extras"], orig_json["materials"][0]["extras"]);
-    assert_eq!(j["materials"][0]["pbrMetallicRoughness"], orig_json["materials"][0]["pbrMetallicRoughness"]);
-    let added = [("nodes", 0), ("meshes", 0), ("materials", 0), ("textures", 1), ("images", 1), ("samplers", 1)];
+    assert_eq!(
+        j["materials"][0]["extras"],
+        orig_json["materials"][0]["extras"]
+    );
+    assert_eq!(
+        j["materials"][0]["pbrMetallicRoughness"],
+        orig_json["materials"][0]["pbrMetallicRoughness"]
+    );
+    let added = [
+        ("nodes", 0),
+        ("meshes", 0),
+        ("materials", 0),
+        ("textures", 1),
+        ("images", 1),
+        ("samplers", 1),
+    ];
     for (key, added) in added {
         assert_eq!(count(&j, key), count(&orig_json, key) + added, "{key}");
     }
@@ -162,12 +236,18 @@ fn box_textured_existing_set_keeps_geometry() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "BoxTextured.ao".into(),
-        primitives: vec![BakedPrimitive { primitive: 0, uv: PrimitiveUv::Existing { set: 0 } }],
+        primitives: vec![BakedPrimitive {
+            primitive: 0,
+            uv: PrimitiveUv::Existing { set: 0 },
+        }],
     };
     let (_dir, out, summary) = bake(&input, &[baked]);
     assert_eq!(summary.texcoord_sets, vec![(0, 0)]);
     let j = glb_json(&out);
-    let (p, op) = (&j["meshes"][0]["primitives"][0], &orig_json["meshes"][0]["primitives"][0]);
+    let (p, op) = (
+        &j["meshes"][0]["primitives"][0],
+        &orig_json["meshes"][0]["primitives"][0],
+    );
     assert_eq!(p["attributes"], op["attributes"]);
     assert_eq!(p["indices"], op["indices"]);
     assert_eq!(j["accessors"], orig_json["accessors"]);
@@ -183,7 +263,9 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
     let orig = import(&input);
     let pos = positions(&orig, 0, 0);
     let quads = (0..pos.len() as u32 / 4).map(|q| q * 4);
-    let indices: Vec<u32> = quads.flat_map(|q| [q, q + 1, q + 2, q, q + 2, q + 3]).collect();
+    let indices: Vec<u32> = quads
+        .flat_map(|q| [q, q + 1, q + 2, q, q + 2, q + 3])
+        .collect();
     let (xref, uvs) = unwrapped_identity_plus(pos.len(), &[3], &indices);
     let png = map_png(8, 8, 3);
     let mesh = |uv| BakedMesh {
@@ -192,20 +274,39 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
         map_name: "Cube.ao".into(),
         primitives: vec![BakedPrimitive { primitive: 0, uv }],
     };
-    let (_dir, out, summary) = bake(&input, &[mesh(PrimitiveUv::Unwrapped { xref, uvs: uvs.clone(), indices })]);
+    let (_dir, out, summary) = bake(
+        &input,
+        &[mesh(PrimitiveUv::Unwrapped {
+            xref,
+            uvs: uvs.clone(),
+            indices,
+        })],
+    );
     assert_eq!(summary.texcoord_sets, vec![(0, 2)]);
     let d = import(&out);
     let prim = d.0.meshes().next().unwrap().primitives().next().unwrap();
     let r = prim.reader(|b| Some(&d.1[b.index()]));
-    assert_eq!(r.read_tex_coords(2).unwrap().into_f32().collect::<Vec<_>>(), uvs);
+    assert_eq!(
+        r.read_tex_coords(2).unwrap().into_f32().collect::<Vec<_>>(),
+        uvs
+    );
     check_occlusion(&d, &prim, 2, &png);
-    let mr = prim.material().pbr_metallic_roughness().metallic_roughness_texture().unwrap();
+    let mr = prim
+        .material()
+        .pbr_metallic_roughness()
+        .metallic_roughness_texture()
+        .unwrap();
     assert_eq!(mr.tex_coord(), 1);
 
     let (_dir, out, summary) = bake(&input, &[mesh(PrimitiveUv::Existing { set: 1 })]);
     assert_eq!(summary.texcoord_sets, vec![(0, 1)]);
     let d = import(&out);
-    check_occlusion(&d, &d.0.meshes().next().unwrap().primitives().next().unwrap(), 1, &png);
+    check_occlusion(
+        &d,
+        &d.0.meshes().next().unwrap().primitives().next().unwrap(),
+        1,
+        &png,
+    );
 }
 
 #[test]
@@ -215,7 +316,10 @@ fn external_image_is_embedded() {
         mesh: 0,
         map_png: map_png(4, 4, 4),
         map_name: "boxTexcoords.ao".into(),
-        primitives: vec![BakedPrimitive { primitive: 0, uv: PrimitiveUv::Existing { set: 0 } }],
+        primitives: vec![BakedPrimitive {
+            primitive: 0,
+            uv: PrimitiveUv::Existing { set: 0 },
+        }],
     };
     let (_dir, out, _) = bake(&input, &[baked]);
     let j = glb_json(&out);
@@ -223,21 +327,33 @@ fn external_image_is_embedded() {
     assert!(img.get("uri").is_none(), "{img}");
     assert_eq!(img["mimeType"], "image/png");
     let d = import(&out);
-    let view = d.0.views().nth(img["bufferView"].as_u64().unwrap() as usize).unwrap();
+    let view =
+        d.0.views()
+            .nth(img["bufferView"].as_u64().unwrap() as usize)
+            .unwrap();
     let png = std::fs::read(input.with_file_name("texture.png")).unwrap();
-    assert_eq!(&d.1[0][view.offset()..view.offset() + view.length()], &png[..]);
+    assert_eq!(
+        &d.1[0][view.offset()..view.offset() + view.length()],
+        &png[..]
+    );
     assert_eq!(count(&j, "buffers"), 1);
     assert_eq!(d.2[0].pixels, import(&input).2[0].pixels);
 }
 
 #[test]
 fn gltf_with_external_bin_and_no_material() {
-    let input = asset("bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.gltf");
+    let input = asset(
+        "bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.gltf",
+    );
     let pos = positions(&import(&input), 0, 0);
     let indices: Vec<u32> = (0..pos.len() as u32).chain([6, 1, 0]).collect();
     let (xref, uvs) = unwrapped_identity_plus(pos.len(), &[2], &indices);
     let png = map_png(8, 8, 5);
-    let uv = PrimitiveUv::Unwrapped { xref: xref.clone(), uvs, indices };
+    let uv = PrimitiveUv::Unwrapped {
+        xref: xref.clone(),
+        uvs,
+        indices,
+    };
     let (_dir, out, summary) = bake(&input, &[one(0, png.clone(), "Mode06.ao", 0, uv)]);
     assert_eq!(summary.texcoord_sets, vec![(0, 0)]);
     assert_eq!(summary.split_materials, 0);
@@ -246,14 +362,22 @@ fn gltf_with_external_bin_and_no_material() {
     assert_eq!(prim.material().index(), Some(0));
     assert_eq!(prim.material().name(), Some("default (baked Mode06.ao)"));
     check_occlusion(&d, &prim, 0, &png);
-    assert_eq!(positions(&d, 0, 0), xref.iter().map(|&x| pos[x as usize]).collect::<Vec<_>>());
-    assert_eq!(glb_json(&out)["buffers"], json!([{"byteLength": d.1[0].len()}]));
+    assert_eq!(
+        positions(&d, 0, 0),
+        xref.iter().map(|&x| pos[x as usize]).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        glb_json(&out)["buffers"],
+        json!([{"byteLength": d.1[0].len()}])
+    );
 }
 
 /// A .gltf in a tempdir: two meshes over Mode_06's positions, both using material 0;
 /// mesh 0 has two primitives. The buffer's file name has a space (percent-encoded uri).
 fn shared_material_gltf(dir: &Path) -> PathBuf {
-    let bin = asset("bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.bin");
+    let bin = asset(
+        "bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.bin",
+    );
     std::fs::copy(bin, dir.join("my bin.bin")).unwrap();
     let prim = json!({"attributes": {"POSITION": 0}, "material": 0, "extras": {"keep": true}});
     let j = json!({
@@ -277,7 +401,11 @@ fn shared_material_gltf(dir: &Path) -> PathBuf {
 
 fn unwrapped6() -> PrimitiveUv {
     let (xref, uvs) = unwrapped_identity_plus(6, &[0], &[0, 1, 2, 3, 4, 5, 6, 1, 2]);
-    PrimitiveUv::Unwrapped { xref, uvs, indices: vec![0, 1, 2, 3, 4, 5, 6, 1, 2] }
+    PrimitiveUv::Unwrapped {
+        xref,
+        uvs,
+        indices: vec![0, 1, 2, 3, 4, 5, 6, 1, 2],
+    }
 }
 
 #[test]
@@ -285,19 +413,38 @@ fn material_shared_with_other_mesh_is_split_once() {
     let src = tempfile::tempdir().unwrap();
     let input = shared_material_gltf(src.path());
     let png = map_png(8, 8, 6);
-    let prims = (0..2).map(|p| BakedPrimitive { primitive: p, uv: unwrapped6() }).collect();
-    let baked = BakedMesh { mesh: 0, map_png: png.clone(), map_name: "m0.ao".into(), primitives: prims };
+    let prims = (0..2)
+        .map(|p| BakedPrimitive {
+            primitive: p,
+            uv: unwrapped6(),
+        })
+        .collect();
+    let baked = BakedMesh {
+        mesh: 0,
+        map_png: png.clone(),
+        map_name: "m0.ao".into(),
+        primitives: prims,
+    };
     let (_dir, out, summary) = bake(&input, &[baked]);
     assert_eq!(summary.split_materials, 1);
     let j = glb_json(&out);
     assert_eq!(count(&j, "materials"), 2);
-    assert_eq!(j["materials"][0], json!({"name": "Red", "pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 1]},
-                                         "extensions": {"VENDOR_thing": {"x": 1}}}));
+    assert_eq!(
+        j["materials"][0],
+        json!({"name": "Red", "pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 1]},
+                                         "extensions": {"VENDOR_thing": {"x": 1}}})
+    );
     assert_eq!(j["materials"][1]["name"], "Red (baked m0.ao)");
-    assert_eq!(j["materials"][1]["extensions"], j["materials"][0]["extensions"]);
+    assert_eq!(
+        j["materials"][1]["extensions"],
+        j["materials"][0]["extensions"]
+    );
     assert_eq!(j["meshes"][0]["primitives"][0]["material"], 1);
     assert_eq!(j["meshes"][0]["primitives"][1]["material"], 1);
-    assert_eq!(j["meshes"][0]["primitives"][1]["extras"], json!({"keep": true}));
+    assert_eq!(
+        j["meshes"][0]["primitives"][1]["extras"],
+        json!({"keep": true})
+    );
     let untouched = json!({"attributes": {"POSITION": 0}, "material": 0, "extras": {"keep": true}});
     assert_eq!(j["meshes"][1]["primitives"][0], untouched);
     assert_eq!(j["extensionsUsed"], json!(["VENDOR_thing"]));
@@ -306,7 +453,17 @@ fn material_shared_with_other_mesh_is_split_once() {
     for prim in mesh0.primitives() {
         check_occlusion(&d, &prim, 0, &png);
     }
-    assert!(d.0.meshes().nth(1).unwrap().primitives().next().unwrap().material().occlusion_texture().is_none());
+    assert!(d
+        .0
+        .meshes()
+        .nth(1)
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap()
+        .material()
+        .occlusion_texture()
+        .is_none());
 
     // Baking both meshes: each gets its own map; material 0 is used by both, so both clone it.
     let m1 = one(1, map_png(4, 4, 7), "m1.ao", 0, unwrapped6());
@@ -316,7 +473,10 @@ fn material_shared_with_other_mesh_is_split_once() {
     let j = glb_json(&out);
     assert_eq!(j["meshes"][0]["primitives"][1]["material"], 0);
     assert_eq!(j["meshes"][1]["primitives"][0]["material"], 2);
-    assert_eq!(j["materials"][2]["occlusionTexture"], json!({"index": 1, "texCoord": 0}));
+    assert_eq!(
+        j["materials"][2]["occlusionTexture"],
+        json!({"index": 1, "texCoord": 0})
+    );
     assert!(j["materials"][0].get("occlusionTexture").is_none());
 }
 
@@ -324,7 +484,12 @@ fn material_shared_with_other_mesh_is_split_once() {
 /// triangle strip, a sparse morph target without bufferView, all in a data-URI buffer.
 #[test]
 fn strided_sparse_morph_strip_primitive() {
-    let pos = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.5]];
+    let pos = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 1.0, 0.5],
+    ];
     let mut buf = Vec::new();
     for (i, p) in pos.iter().enumerate() {
         buf.extend(p.iter().flat_map(|f| f.to_le_bytes()));
@@ -358,7 +523,11 @@ fn strided_sparse_morph_strip_primitive() {
     let xref = vec![0, 1, 2, 3, 2];
     let uvs: Vec<[f32; 2]> = vec![[0.0, 0.0], [0.5, 0.0], [0.0, 0.5], [0.5, 0.5], [1.0, 1.0]];
     let indices = vec![0, 1, 2, 4, 1, 3];
-    let uv = PrimitiveUv::Unwrapped { xref: xref.clone(), uvs: uvs.clone(), indices: indices.clone() };
+    let uv = PrimitiveUv::Unwrapped {
+        xref: xref.clone(),
+        uvs: uvs.clone(),
+        indices: indices.clone(),
+    };
     let (_dir, out, _) = bake(&input, &[one(0, map_png(4, 4, 8), "strip.ao", 0, uv)]);
     let d = import(&out);
     let prim = d.0.meshes().next().unwrap().primitives().next().unwrap();
@@ -367,30 +536,65 @@ fn strided_sparse_morph_strip_primitive() {
     let gathered: Vec<[f32; 3]> = xref.iter().map(|&x| pos[x as usize]).collect();
     assert_eq!(r.read_positions().unwrap().collect::<Vec<_>>(), gathered);
     let colors: Vec<[u8; 3]> = r.read_colors(0).unwrap().into_rgb_u8().collect();
-    assert_eq!(colors, xref.iter().map(|&x| [x as u8 * 60, 100, 200]).collect::<Vec<_>>());
+    assert_eq!(
+        colors,
+        xref.iter()
+            .map(|&x| [x as u8 * 60, 100, 200])
+            .collect::<Vec<_>>()
+    );
     let (morph, _, _) = r.read_morph_targets().next().unwrap();
     let morph: Vec<[f32; 3]> = morph.unwrap().collect();
-    assert_eq!(morph, vec![[0.0; 3], [0.0; 3], [0.0, 0.0, 1.0], [0.0; 3], [0.0, 0.0, 1.0]]);
-    assert_eq!(r.read_indices().unwrap().into_u32().collect::<Vec<_>>(), indices);
-    assert_eq!(r.read_tex_coords(0).unwrap().into_f32().collect::<Vec<_>>(), uvs);
+    assert_eq!(
+        morph,
+        vec![
+            [0.0; 3],
+            [0.0; 3],
+            [0.0, 0.0, 1.0],
+            [0.0; 3],
+            [0.0, 0.0, 1.0]
+        ]
+    );
+    assert_eq!(
+        r.read_indices().unwrap().into_u32().collect::<Vec<_>>(),
+        indices
+    );
+    assert_eq!(
+        r.read_tex_coords(0).unwrap().into_f32().collect::<Vec<_>>(),
+        uvs
+    );
     let j = glb_json(&out);
     let prim_json = &j["meshes"][0]["primitives"][0];
     let color_acc = &j["accessors"][prim_json["attributes"]["COLOR_0"].as_u64().unwrap() as usize];
     assert_eq!(color_acc["normalized"], true);
-    assert_eq!(j["bufferViews"][color_acc["bufferView"].as_u64().unwrap() as usize]["byteStride"], 4);
+    assert_eq!(
+        j["bufferViews"][color_acc["bufferView"].as_u64().unwrap() as usize]["byteStride"],
+        4
+    );
     let target = &j["accessors"][prim_json["targets"][0]["POSITION"].as_u64().unwrap() as usize];
-    assert_eq!((&target["min"], &target["max"]), (&json!([0.0, 0.0, 0.0]), &json!([0.0, 0.0, 1.0])));
+    assert_eq!(
+        (&target["min"], &target["max"]),
+        (&json!([0.0, 0.0, 0.0]), &json!([0.0, 0.0, 1.0]))
+    );
     assert!(target.get("sparse").is_none());
     assert_eq!(j["meshes"][0]["weights"], json!([0.5]));
 }
 
 fn assert_empty(dir: &Path) {
-    let left: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let left: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 fn duck_existing() -> BakedMesh {
-    one(0, map_png(4, 4, 9), "x.ao", 0, PrimitiveUv::Existing { set: 0 })
+    one(
+        0,
+        map_png(4, 4, 9),
+        "x.ao",
+        0,
+        PrimitiveUv::Existing { set: 0 },
+    )
 }
 
 #[test]
@@ -400,14 +604,22 @@ fn truncated_glb_is_an_error_naming_the_file() {
     let out = tempfile::tempdir().unwrap();
     let mut chunk_too_long = bytes.clone();
     chunk_too_long[12..16].copy_from_slice(&(bytes.len() as u32).to_le_bytes());
-    let cases = [("half.glb", &bytes[..bytes.len() / 2]), ("tiny.glb", &bytes[..7]), ("chunk.glb", &chunk_too_long[..])];
+    let cases = [
+        ("half.glb", &bytes[..bytes.len() / 2]),
+        ("tiny.glb", &bytes[..7]),
+        ("chunk.glb", &chunk_too_long[..]),
+    ];
     for (name, data) in cases {
         let input = src.path().join(name);
         std::fs::write(&input, data).unwrap();
-        let err = write_baked_glb(&input, &[duck_existing()], &out.path().join("o.glb")).unwrap_err();
+        let err =
+            write_baked_glb(&input, &[duck_existing()], &out.path().join("o.glb")).unwrap_err();
         let msg = err.to_string();
         assert!(matches!(err, GlbError::Invalid { .. }), "{msg}");
-        assert!(msg.contains("truncated GLB") && msg.ends_with(&input.display().to_string()), "{msg}");
+        assert!(
+            msg.contains("truncated GLB") && msg.ends_with(&input.display().to_string()),
+            "{msg}"
+        );
     }
     assert_empty(out.path());
 }
@@ -416,12 +628,17 @@ fn truncated_glb_is_an_error_naming_the_file() {
 fn missing_external_buffer_is_an_error_naming_the_file() {
     let src = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
-    let gltf = asset("bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.gltf");
+    let gltf = asset(
+        "bad-input/assimp-gltf2/glTF-Asset-Generator/Mesh_PrimitiveMode/Mesh_PrimitiveMode_06.gltf",
+    );
     let input = src.path().join("Mesh_PrimitiveMode_06.gltf");
     std::fs::copy(gltf, &input).unwrap();
     let err = write_baked_glb(&input, &[], &out.path().join("o.glb")).unwrap_err();
     let bin = src.path().join("Mesh_PrimitiveMode_06.bin");
-    assert_eq!(err.to_string(), format!("cannot read buffer 0 (file not found): {}", bin.display()));
+    assert_eq!(
+        err.to_string(),
+        format!("cannot read buffer 0 (file not found): {}", bin.display())
+    );
     assert_empty(out.path());
 }
 
@@ -433,35 +650,74 @@ fn bad_indices_are_errors_not_panics() {
     let o = out.path().join("o.glb");
     let run = |meshes: &[BakedMesh], input: &Path| write_baked_glb(input, meshes, &o).unwrap_err();
     let m = |mesh, primitive, uv| one(mesh, map_png(2, 2, 0), "e", primitive, uv);
-    let bad_xref = PrimitiveUv::Unwrapped { xref: vec![0, 1, 6], uvs: vec![[0.0; 2]; 3], indices: vec![0, 1, 2] };
-    let bad_index = PrimitiveUv::Unwrapped { xref: vec![0, 1, 2], uvs: vec![[0.0; 2]; 3], indices: vec![0, 1, 3] };
+    let bad_xref = PrimitiveUv::Unwrapped {
+        xref: vec![0, 1, 6],
+        uvs: vec![[0.0; 2]; 3],
+        indices: vec![0, 1, 2],
+    };
+    let bad_index = PrimitiveUv::Unwrapped {
+        xref: vec![0, 1, 2],
+        uvs: vec![[0.0; 2]; 3],
+        indices: vec![0, 1, 3],
+    };
     for (meshes, what) in [
         (vec![m(5, 0, unwrapped6())], "meshes[5] does not exist"),
-        (vec![m(0, 2, unwrapped6())], "meshes[0].primitives[2] does not exist"),
+        (
+            vec![m(0, 2, unwrapped6())],
+            "meshes[0].primitives[2] does not exist",
+        ),
         (vec![m(0, 0, bad_xref)], "xref vertex 6 is out of range"),
         (vec![m(0, 0, bad_index)], "index 3 is out of range"),
-        (vec![m(0, 0, PrimitiveUv::Existing { set: 0 })], "has no TEXCOORD_0"),
-        (vec![m(0, 0, unwrapped6()), m(0, 1, unwrapped6())], "mesh 0 is listed twice"),
+        (
+            vec![m(0, 0, PrimitiveUv::Existing { set: 0 })],
+            "has no TEXCOORD_0",
+        ),
+        (
+            vec![m(0, 0, unwrapped6()), m(0, 1, unwrapped6())],
+            "mesh 0 is listed twice",
+        ),
     ] {
         let msg = run(&meshes, &input).to_string();
-        assert!(msg.contains(what) && msg.ends_with(&input.display().to_string()), "{msg}");
+        assert!(
+            msg.contains(what) && msg.ends_with(&input.display().to_string()),
+            "{msg}"
+        );
     }
     // Out-of-range indices inside the document.
     let text = std::fs::read_to_string(&input).unwrap();
     const VIEW_72: &str = "\"byteLength\": 72\n    }\n  ],\n  \"accessors";
     let view_80 = VIEW_72.replace("72", "80");
     for (from, to, what) in [
-        ("\"POSITION\": 0", "\"POSITION\": 9", "accessors[9] does not exist"),
-        ("\"material\": 0", "\"material\": 4", "materials[4] does not exist"),
-        ("\"bufferView\": 0", "\"bufferView\": 3", "bufferViews[3] does not exist"),
+        (
+            "\"POSITION\": 0",
+            "\"POSITION\": 9",
+            "accessors[9] does not exist",
+        ),
+        (
+            "\"material\": 0",
+            "\"material\": 4",
+            "materials[4] does not exist",
+        ),
+        (
+            "\"bufferView\": 0",
+            "\"bufferView\": 3",
+            "bufferViews[3] does not exist",
+        ),
         (VIEW_72, view_80.as_str(), "runs past the end of buffer 0"),
-        ("\"count\": 6", "\"count\": 7", "runs past the end of bufferViews[0]"),
+        (
+            "\"count\": 6",
+            "\"count\": 7",
+            "runs past the end of bufferViews[0]",
+        ),
     ] {
         assert!(text.contains(from), "{from}");
         let bad = src.path().join("bad.gltf");
         std::fs::write(&bad, text.replacen(from, to, 1)).unwrap();
         let msg = run(&[m(0, 0, unwrapped6())], &bad).to_string();
-        assert!(msg.contains(what) && msg.ends_with(&bad.display().to_string()), "{msg}");
+        assert!(
+            msg.contains(what) && msg.ends_with(&bad.display().to_string()),
+            "{msg}"
+        );
     }
     assert_empty(out.path());
 }
@@ -474,11 +730,20 @@ fn output_replaces_existing_file_and_reports_unwritable_dir() {
     std::fs::write(&o, b"old").unwrap();
     let s = write_baked_glb(&input, &[duck_existing()], &o).unwrap();
     assert_eq!(std::fs::metadata(&o).unwrap().len(), s.bytes);
-    let names: Vec<_> = std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(out.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("Duck.baked.glb")]);
     let missing = out.path().join("no/such/dir/x.glb");
     let err = write_baked_glb(&input, &[duck_existing()], &missing).unwrap_err();
-    assert_eq!(err.to_string(), format!("cannot write output (file not found): {}", missing.display()));
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "cannot write output (file not found): {}",
+            missing.display()
+        )
+    );
 }
 
 /// Data-URI buffer and image; meshes with TEXCOORD_1 but no TEXCOORD_0. Mesh 1 gets a second
@@ -489,19 +754,31 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
     let src = asset("bad-input/assimp-gltf2/issue_3269/texcoord_crash.gltf");
     let mut j: Value = serde_json::from_slice(&std::fs::read(src).unwrap()).unwrap();
     let extra = j["meshes"][0]["primitives"][0].clone();
-    j["meshes"][1]["primitives"].as_array_mut().unwrap().push(extra);
+    j["meshes"][1]["primitives"]
+        .as_array_mut()
+        .unwrap()
+        .push(extra);
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("gaps.gltf");
     std::fs::write(&input, serde_json::to_vec(&j).unwrap()).unwrap();
     let quad = |n: usize| {
         let (xref, uvs) = unwrapped_identity_plus(n, &[1], &[0, 1, 2, 4, 2, 3]);
-        PrimitiveUv::Unwrapped { xref, uvs, indices: vec![0, 1, 2, 4, 2, 3] }
+        PrimitiveUv::Unwrapped {
+            xref,
+            uvs,
+            indices: vec![0, 1, 2, 4, 2, 3],
+        }
     };
     let bm = |mesh, prims: usize| BakedMesh {
         mesh,
         map_png: map_png(4, 4, mesh as u32),
         map_name: format!("m{mesh}.ao"),
-        primitives: (0..prims).map(|p| BakedPrimitive { primitive: p, uv: quad(4) }).collect(),
+        primitives: (0..prims)
+            .map(|p| BakedPrimitive {
+                primitive: p,
+                uv: quad(4),
+            })
+            .collect(),
     };
     let (_dir, out, summary) = bake(&input, &[bm(1, 2), bm(0, 1), bm(3, 1)]);
     assert_eq!(summary.texcoord_sets, vec![(1, 2), (0, 0), (3, 0)]);
@@ -518,7 +795,10 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
     let d = import(&out);
     for (m, set) in [(1, 2), (0, 0), (3, 0)] {
         for prim in d.0.meshes().nth(m).unwrap().primitives() {
-            assert_eq!(prim.material().occlusion_texture().unwrap().tex_coord(), set);
+            assert_eq!(
+                prim.material().occlusion_texture().unwrap().tex_coord(),
+                set
+            );
         }
     }
     assert_eq!(d.2[0].pixels, import(&input).2[0].pixels);

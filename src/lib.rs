@@ -33,7 +33,10 @@ pub mod scene;
 pub mod texel_raster;
 pub mod uv;
 
-pub use bake::{bake, bake_with, Backend, BakeConfig, BakeReport, Evaluator, MaxDistance, OccluderScope, ObjectReport};
+pub use bake::{
+    bake, bake_with, Backend, BakeConfig, BakeReport, Evaluator, MaxDistance, ObjectReport,
+    OccluderScope,
+};
 pub use progress::{NoProgress, Progress, Stage};
 
 /// Why a bake failed. Messages are lowercase with the path last.

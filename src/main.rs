@@ -17,7 +17,11 @@ fn main() -> ExitCode {
         Err(e) => {
             let usage = e.use_stderr();
             let _ = e.print();
-            return if usage { ExitCode::from(2) } else { ExitCode::SUCCESS };
+            return if usage {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
         }
     };
     init_logger(&cli);
@@ -52,7 +56,8 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Bake(args) => {
             let config = args.to_config();
-            let progress = report::TerminalProgress::new(std::io::stderr().is_terminal() && !cli.quiet);
+            let progress =
+                report::TerminalProgress::new(std::io::stderr().is_terminal() && !cli.quiet);
             let started = std::time::Instant::now();
             let result = aobake::bake(&config, &progress);
             progress.finish();

@@ -26,7 +26,10 @@ impl TerminalProgress {
             b.enable_steady_tick(Duration::from_millis(120));
             b
         });
-        TerminalProgress { bar, last_log: Mutex::new((Instant::now(), 0, 0)) }
+        TerminalProgress {
+            bar,
+            last_log: Mutex::new((Instant::now(), 0, 0)),
+        }
     }
 
     /// Clears the bar.
@@ -48,7 +51,16 @@ impl Progress for TerminalProgress {
             }
             None => {
                 if stage == Stage::Occlusion || stage == Stage::Load {
-                    eprintln!("{} {}{}", stage.name(), object, if total > 0 { format!(" ({total} steps)") } else { String::new() });
+                    eprintln!(
+                        "{} {}{}",
+                        stage.name(),
+                        object,
+                        if total > 0 {
+                            format!(" ({total} steps)")
+                        } else {
+                            String::new()
+                        }
+                    );
                 }
                 if let Ok(mut l) = self.last_log.lock() {
                     *l = (Instant::now(), 0, total);
@@ -83,7 +95,10 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         None => "inf".into(),
     };
     eprintln!("backend: {}   max distance: {delta}", report.backend);
-    eprintln!("{:<28} {:>9} {:>10} {:>11} {:>8}", "object", "triangles", "occluders", "texels", "charts");
+    eprintln!(
+        "{:<28} {:>9} {:>10} {:>11} {:>8}",
+        "object", "triangles", "occluders", "texels", "charts"
+    );
     for o in &report.objects {
         eprintln!(
             "{:<28} {:>9} {:>10} {:>11} {:>8}",
@@ -109,6 +124,10 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         wall.as_secs_f64()
     );
     if let Some(g) = &report.glb {
-        eprintln!("wrote {} maps and {}", report.objects.len() * 2, g.display());
+        eprintln!(
+            "wrote {} maps and {}",
+            report.objects.len() * 2,
+            g.display()
+        );
     }
 }

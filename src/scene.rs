@@ -232,12 +232,13 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
     };
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| malformed(e.to_string()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone()).map_err(
-        |e| LoadError::Buffers {
-            path: path.to_owned(),
-            reason: describe_import_error(&e),
-        },
-    )?;
+    let buffers =
+        gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone()).map_err(|e| {
+            LoadError::Buffers {
+                path: path.to_owned(),
+                reason: describe_import_error(&e),
+            }
+        })?;
     let doc = &gltf.document;
     let invalid = |reason: String| LoadError::Invalid {
         path: path.to_owned(),
@@ -255,10 +256,8 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
 
     // Walk the node tree, refusing cycles (the validator's NODE_LOOP).
     let mut instances: Vec<Vec<Mat4>> = vec![Vec::new(); doc.meshes().len()];
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene
-        .nodes()
-        .map(|n| (n, Mat4::IDENTITY, 0usize))
-        .collect();
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
+        scene.nodes().map(|n| (n, Mat4::IDENTITY, 0usize)).collect();
     let max_depth = doc.nodes().len();
     let mut visits = 0usize;
     while let Some((node, parent, depth)) = stack.pop() {
@@ -296,9 +295,13 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         warnings.shared_mesh_instances += inst.len() - 1;
         let mut prims = Vec::new();
         for prim in mesh.primitives() {
-            if let Some(p) = load_primitive(&prim, &buffers, first, &mut warnings)
-                .map_err(|r| invalid(format!("mesh {} primitive {}: {r}", mesh.index(), prim.index())))?
-            {
+            if let Some(p) = load_primitive(&prim, &buffers, first, &mut warnings).map_err(|r| {
+                invalid(format!(
+                    "mesh {} primitive {}: {r}",
+                    mesh.index(),
+                    prim.index()
+                ))
+            })? {
                 prims.push(p);
             }
         }
@@ -345,7 +348,13 @@ fn unique_name(used: &mut HashSet<String>, name: Option<&str>, index: usize) -> 
     let base: String = match name {
         Some(n) if !n.trim().is_empty() => n
             .chars()
-            .map(|c| if c.is_alphanumeric() || "-_.".contains(c) { c } else { '_' })
+            .map(|c| {
+                if c.is_alphanumeric() || "-_.".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
             .collect(),
         _ => format!("mesh{index}"),
     };
@@ -400,7 +409,10 @@ fn load_primitive(
     warnings: &mut LoadWarnings,
 ) -> Result<Option<Primitive>, String> {
     let mode = prim.mode();
-    if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+    if matches!(
+        mode,
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+    ) {
         warnings.skipped_line_point_primitives += 1;
         return Ok(None);
     }
@@ -426,7 +438,10 @@ fn load_primitive(
                 .map(|t| t.into_f32().collect())
                 .unwrap_or_default();
             if uv.len() != n {
-                return Err(format!("TEXCOORD_{set} has {} entries for {n} vertices", uv.len()));
+                return Err(format!(
+                    "TEXCOORD_{set} has {} entries for {n} vertices",
+                    uv.len()
+                ));
             }
             texcoords.resize(set as usize + 1, None);
             texcoords[set as usize] = Some(uv);
@@ -479,7 +494,10 @@ fn filter_triangles(
                 return false;
             }
             let cross = (b - a).cross(c - a).length();
-            let scale = (b - a).length_squared().max((c - a).length_squared()).max((c - b).length_squared());
+            let scale = (b - a)
+                .length_squared()
+                .max((c - a).length_squared())
+                .max((c - b).length_squared());
             // Area relative to the longest edge squared: slivers thinner than
             // ~1e-7 of their length have no usable normal in f32.
             if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || !(cross > 1e-7 * scale) {
@@ -506,7 +524,10 @@ mod tests {
             assemble_triangles(&idx, Mode::TriangleFan),
             vec![[0, 1, 2], [0, 2, 3], [0, 3, 4]]
         );
-        assert_eq!(assemble_triangles(&idx[..4], Mode::Triangles), vec![[0, 1, 2]]);
+        assert_eq!(
+            assemble_triangles(&idx[..4], Mode::Triangles),
+            vec![[0, 1, 2]]
+        );
     }
 
     #[test]

@@ -84,10 +84,16 @@ pub fn rasterize(
 }
 
 /// Counts covered and overlapping texels without building a G-buffer.
-pub fn coverage_stats(width: usize, height: usize, tris: impl IntoIterator<Item = [Vec2; 3]>) -> RasterStats {
+pub fn coverage_stats(
+    width: usize,
+    height: usize,
+    tris: impl IntoIterator<Item = [Vec2; 3]>,
+) -> RasterStats {
     let mut claims = vec![0u8; width * height];
     for uv in tris {
-        for_each_texel(width, height, uv, |idx, _| claims[idx] = claims[idx].saturating_add(1));
+        for_each_texel(width, height, uv, |idx, _| {
+            claims[idx] = claims[idx].saturating_add(1)
+        });
     }
     RasterStats {
         covered: claims.iter().filter(|&&c| c > 0).count(),
@@ -141,11 +147,19 @@ fn for_each_texel(width: usize, height: usize, uv: [Vec2; 3], mut f: impl FnMut(
     if i1 < 0 || j1 < 0 {
         return;
     }
-    let ties = [owns_tie(p[1], p[2]), owns_tie(p[2], p[0]), owns_tie(p[0], p[1])];
+    let ties = [
+        owns_tie(p[1], p[2]),
+        owns_tie(p[2], p[0]),
+        owns_tie(p[0], p[1]),
+    ];
     for j in j0..=j1 as usize {
         for i in i0..=i1 as usize {
             let c = DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
-            let w = [edge(p[1], p[2], c), edge(p[2], p[0], c), edge(p[0], p[1], c)];
+            let w = [
+                edge(p[1], p[2], c),
+                edge(p[2], p[0], c),
+                edge(p[0], p[1], c),
+            ];
             let inside = (0..3).all(|k| w[k] > 0.0 || (w[k] == 0.0 && ties[k]));
             if inside {
                 let mut bary = [0.0; 3];
@@ -194,7 +208,11 @@ mod tests {
     fn texel_centres_follow_the_convention() {
         // A triangle covering only the top-left texel centre (0.5/W, 0.5/H).
         let t = UvTriangle {
-            uv: [Vec2::new(0.0, 0.0), Vec2::new(0.3, 0.0), Vec2::new(0.0, 0.3)],
+            uv: [
+                Vec2::new(0.0, 0.0),
+                Vec2::new(0.3, 0.0),
+                Vec2::new(0.0, 0.3),
+            ],
             world: [Vec3::ZERO, Vec3::X, Vec3::Y],
         };
         let (buf, s) = rasterize(4, 4, [t]);

@@ -215,7 +215,10 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
                 }
                 indices.push(remap[v as usize]);
             }
-            let positions = used.iter().map(|&v| p.positions[v as usize].to_array()).collect();
+            let positions = used
+                .iter()
+                .map(|&v| p.positions[v as usize].to_array())
+                .collect();
             (used, positions, indices)
         })
         .collect();
@@ -282,7 +285,11 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
                 .collect(),
             positions: xref.iter().map(|&x| p.positions[x as usize]).collect(),
             xref: Some(xref),
-            triangles: m.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            triangles: m
+                .indices
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
         });
     }
     Ok(ObjectUvs {

@@ -19,7 +19,10 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
     for o in &scene.objects {
         let inputs = bake::object_inputs(&scene, o, config, delta, &all).unwrap();
         let texels = common::texel_positions(config.size, &inputs.receivers);
-        let run = |e: &Evaluator| e.evaluate_texels(&texels, &inputs.occluders, inputs.params).unwrap();
+        let run = |e: &Evaluator| {
+            e.evaluate_texels(&texels, &inputs.occluders, inputs.params)
+                .unwrap()
+        };
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
         assert_eq!(g.covered, c.covered);
         for k in 0..g.covered.len() {
@@ -41,8 +44,15 @@ fn bake_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
         let inputs = bake::object_inputs(&scene, o, config, delta, &all).unwrap();
         let run = |e: &Evaluator| {
             let mut on_stage = |_: Stage, _: u64| {};
-            e.evaluate(config.size, &inputs.receivers, &inputs.occluders, inputs.params, &mut on_stage, &|_, _| {})
-                .unwrap()
+            e.evaluate(
+                config.size,
+                &inputs.receivers,
+                &inputs.occluders,
+                inputs.params,
+                &mut on_stage,
+                &|_, _| {},
+            )
+            .unwrap()
         };
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
         for k in 0..g.covered.len() {
@@ -61,25 +71,48 @@ fn check(name: &str, pairs: &[(f32, f32)], p99_limit: f32, max_limit: f32) {
     let p999 = diffs[(diffs.len() * 999) / 1000];
     let max = *diffs.last().unwrap();
     let occluded = pairs.iter().filter(|(_, c)| *c < 0.95).count();
-    eprintln!("{name}: {} texels ({occluded} occluded), p99 {p99:e}, p99.9 {p999:e}, max {max:e}", pairs.len());
-    assert!(occluded > pairs.len() / 20, "{name}: too little occlusion to compare");
+    eprintln!(
+        "{name}: {} texels ({occluded} occluded), p99 {p99:e}, p99.9 {p999:e}, max {max:e}",
+        pairs.len()
+    );
+    assert!(
+        occluded > pairs.len() / 20,
+        "{name}: too little occlusion to compare"
+    );
     assert!(p99 <= p99_limit, "{name}: p99 difference {p99}");
     assert!(max <= max_limit, "{name}: max difference {max}");
 }
 
 fn shared(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/assets")
+        .join(rel)
 }
 
 /// The occlusion pass alone, on identical receivers: the function must agree to 1e-4 everywhere.
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn occlusion_pass_matches_cpu_on_identical_texels() {
-    let config = BakeConfig { size: 96, ..Default::default() };
-    let pairs = occlusion_both(&shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"), &config);
+    let config = BakeConfig {
+        size: 96,
+        ..Default::default()
+    };
+    let pairs = occlusion_both(
+        &shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"),
+        &config,
+    );
     check("bunny, shared g-buffer", &pairs, 1e-4, 1e-4);
-    let config = BakeConfig { size: 64, occluders: OccluderScope::Scene, ..Default::default() };
-    check("sample-room, shared g-buffer", &occlusion_both(&shared("sample-room/sample-room.glb"), &config), 1e-4, 1e-4);
+    let config = BakeConfig {
+        size: 64,
+        occluders: OccluderScope::Scene,
+        ..Default::default()
+    };
+    check(
+        "sample-room, shared g-buffer",
+        &occlusion_both(&shared("sample-room/sample-room.glb"), &config),
+        1e-4,
+        1e-4,
+    );
 }
 
 /// The full pipeline: the GPU rasteriser's fixed-point edge rule may give a texel
@@ -88,8 +121,19 @@ fn occlusion_pass_matches_cpu_on_identical_texels() {
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn bunny_self_occlusion_agrees() {
-    let config = BakeConfig { size: 128, ..Default::default() };
-    check("bunny", &bake_both(&shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"), &config), 1e-4, 0.1);
+    let config = BakeConfig {
+        size: 128,
+        ..Default::default()
+    };
+    check(
+        "bunny",
+        &bake_both(
+            &shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"),
+            &config,
+        ),
+        1e-4,
+        0.1,
+    );
 }
 
 #[test]
@@ -101,5 +145,10 @@ fn cornell_box_scene_occlusion_agrees() {
         max_distance: bake::MaxDistance::Infinite,
         ..Default::default()
     };
-    check("cornell box", &bake_both(&shared("cornell-box/cornell-box-original.glb"), &config), 1e-4, 1e-4);
+    check(
+        "cornell box",
+        &bake_both(&shared("cornell-box/cornell-box-original.glb"), &config),
+        1e-4,
+        1e-4,
+    );
 }

@@ -56,14 +56,22 @@ fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
             // Mix of near and far triangles, some small.
             let centre = x + rng.vec(if k % 3 == 0 { 0.5 } else { 2.0 });
             let s = if k % 5 == 0 { 0.05 } else { 1.0 };
-            let mut tri = [centre + rng.vec(s), centre + rng.vec(s), centre + rng.vec(s)];
+            let mut tri = [
+                centre + rng.vec(s),
+                centre + rng.vec(s),
+                centre + rng.vec(s),
+            ];
             // Three cases in four face the receiver, so most cases get past the front test.
             let front = (x - tri[0]).dot((tri[1] - tri[0]).cross(tri[2] - tri[0])) > 0.0;
             if !front && k % 4 != 0 {
                 tri.swap(1, 2);
             }
             let params = AoParams {
-                inv_max_distance: if k % 2 == 0 { 0.0 } else { 1.0 / rng.range(0.3, 3.0) },
+                inv_max_distance: if k % 2 == 0 {
+                    0.0
+                } else {
+                    1.0 / rng.range(0.3, 3.0)
+                },
                 eps_front: 1e-5,
                 eps_clip: 1e-4,
                 offset: if k % 4 == 0 { 0.0 } else { 5e-4 },
@@ -74,7 +82,9 @@ fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
 }
 
 fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
-    let Evaluator::Gpu { ctx, .. } = evaluator else { unreachable!() };
+    let Evaluator::Gpu { ctx, .. } = evaluator else {
+        unreachable!()
+    };
     let (device, queue) = (&ctx.device, &ctx.queue);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("gpu_reference::module"),
@@ -110,8 +120,14 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
         label: Some("gpu_reference::bind"),
         layout: &pipeline.get_bind_group_layout(0),
         entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: input.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: output.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: output.as_entire_binding(),
+            },
         ],
     });
     let mut encoder = device.create_command_encoder(&Default::default());
@@ -158,8 +174,24 @@ fn wgsl_matches_reference_on_10k_cases() {
         }
     }
     // The cases must exercise the function, not just its early outs.
-    eprintln!("{nonzero} of {} cases non-trivial, worst difference {}", cs.len(), worst.0);
-    assert!(nonzero > 3_000, "only {nonzero} cases with a non-trivial value");
-    assert!(worst.0 <= 1e-4, "case {} differs by {} (cpu {} gpu {})", worst.1, worst.0,
-        { let (x, n, t, p) = cs[worst.1]; aov_occlusion(x, n, t[0], t[1], t[2], p) }, gpu[worst.1]);
+    eprintln!(
+        "{nonzero} of {} cases non-trivial, worst difference {}",
+        cs.len(),
+        worst.0
+    );
+    assert!(
+        nonzero > 3_000,
+        "only {nonzero} cases with a non-trivial value"
+    );
+    assert!(
+        worst.0 <= 1e-4,
+        "case {} differs by {} (cpu {} gpu {})",
+        worst.1,
+        worst.0,
+        {
+            let (x, n, t, p) = cs[worst.1];
+            aov_occlusion(x, n, t[0], t[1], t[2], p)
+        },
+        gpu[worst.1]
+    );
 }

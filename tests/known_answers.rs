@@ -31,7 +31,14 @@ fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) ->
             let inputs = bake::object_inputs(&scene, o, &config, delta, &all).unwrap();
             let mut on_stage = |_: Stage, _: u64| {};
             let b = evaluator
-                .evaluate(config.size, &inputs.receivers, &inputs.occluders, inputs.params, &mut on_stage, &|_, _| {})
+                .evaluate(
+                    config.size,
+                    &inputs.receivers,
+                    &inputs.occluders,
+                    inputs.params,
+                    &mut on_stage,
+                    &|_, _| {},
+                )
                 .unwrap();
             Baked {
                 name: o.name.clone(),
@@ -67,14 +74,36 @@ fn max_error(baked: &[Baked], name: &str, expected: impl Fn(Vec3) -> f32) -> (f3
 fn wall_case(evaluator: &Evaluator) {
     let h = 1.0f32;
     let (mut fp, mut fi) = (Vec::new(), Vec::new());
-    quad(&mut fp, &mut fi, Vec3::new(0.1, -1.0, 0.0), Vec3::new(2.0, -1.0, 0.0), Vec3::new(2.0, 1.0, 0.0), Vec3::new(0.1, 1.0, 0.0));
+    quad(
+        &mut fp,
+        &mut fi,
+        Vec3::new(0.1, -1.0, 0.0),
+        Vec3::new(2.0, -1.0, 0.0),
+        Vec3::new(2.0, 1.0, 0.0),
+        Vec3::new(0.1, 1.0, 0.0),
+    );
     let (mut wp, mut wi) = (Vec::new(), Vec::new());
     // Wall in the plane x = 0, facing +x, y in ±2000.
     let l = 2000.0;
-    quad(&mut wp, &mut wi, Vec3::new(0.0, -l, 0.0), Vec3::new(0.0, l, 0.0), Vec3::new(0.0, l, h), Vec3::new(0.0, -l, h));
+    quad(
+        &mut wp,
+        &mut wi,
+        Vec3::new(0.0, -l, 0.0),
+        Vec3::new(0.0, l, 0.0),
+        Vec3::new(0.0, l, h),
+        Vec3::new(0.0, -l, h),
+    );
     let meshes = [
-        MeshSpec { name: "floor", positions: fp, indices: fi },
-        MeshSpec { name: "wall", positions: wp, indices: wi },
+        MeshSpec {
+            name: "floor",
+            positions: fp,
+            indices: fi,
+        },
+        MeshSpec {
+            name: "wall",
+            positions: wp,
+            indices: wi,
+        },
     ];
     let baked = bake_scene(&meshes, scene_config(128, MaxDistance::Infinite), evaluator);
     let (err, n) = max_error(&baked, "floor", |x| {
@@ -90,18 +119,41 @@ fn wall_case(evaluator: &Evaluator) {
 fn crease_case(evaluator: &Evaluator, alpha_deg: f32) {
     let a = alpha_deg.to_radians();
     let (mut fp, mut fi) = (Vec::new(), Vec::new());
-    quad(&mut fp, &mut fi, Vec3::new(0.05, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.05, 1.0, 0.0));
+    quad(
+        &mut fp,
+        &mut fi,
+        Vec3::new(0.05, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.05, 1.0, 0.0),
+    );
     // Plane through the y axis along (cos α, 0, sin α), front side into the wedge.
     let dir = Vec3::new(a.cos(), 0.0, a.sin());
     let (l, w) = (3000.0f32, 3000.0f32);
     let (mut op, mut oi) = (Vec::new(), Vec::new());
-    let (p0, p1, p2, p3) = (Vec3::new(0.0, -w, 0.0), Vec3::new(0.0, w, 0.0), Vec3::new(0.0, w, 0.0) + dir * l, Vec3::new(0.0, -w, 0.0) + dir * l);
+    let (p0, p1, p2, p3) = (
+        Vec3::new(0.0, -w, 0.0),
+        Vec3::new(0.0, w, 0.0),
+        Vec3::new(0.0, w, 0.0) + dir * l,
+        Vec3::new(0.0, -w, 0.0) + dir * l,
+    );
     quad(&mut op, &mut oi, p0, p1, p2, p3);
     let n_front = (p1 - p0).cross(p3 - p0).normalize();
-    assert!((n_front - Vec3::new(a.sin(), 0.0, -a.cos())).length() < 1e-4, "crease occluder faces the wedge");
+    assert!(
+        (n_front - Vec3::new(a.sin(), 0.0, -a.cos())).length() < 1e-4,
+        "crease occluder faces the wedge"
+    );
     let meshes = [
-        MeshSpec { name: "floor", positions: fp, indices: fi },
-        MeshSpec { name: "plane", positions: op, indices: oi },
+        MeshSpec {
+            name: "floor",
+            positions: fp,
+            indices: fi,
+        },
+        MeshSpec {
+            name: "plane",
+            positions: op,
+            indices: oi,
+        },
     ];
     let baked = bake_scene(&meshes, scene_config(96, MaxDistance::Infinite), evaluator);
     let expected = 1.0 - (a / 2.0).cos().powi(2);
@@ -114,37 +166,83 @@ fn crease_case(evaluator: &Evaluator, alpha_deg: f32) {
 /// T7: every interior texel of a closed room (inward faces) with δ = ∞ is fully occluded.
 fn closed_box_case(evaluator: &Evaluator) {
     let (p, i) = boxed(Vec3::new(-1.0, -1.5, 0.0), Vec3::new(2.0, 1.0, 1.2), true);
-    let meshes = [MeshSpec { name: "room", positions: p, indices: i }];
-    let config = BakeConfig { size: 128, max_distance: MaxDistance::Infinite, ..Default::default() };
+    let meshes = [MeshSpec {
+        name: "room",
+        positions: p,
+        indices: i,
+    }];
+    let config = BakeConfig {
+        size: 128,
+        max_distance: MaxDistance::Infinite,
+        ..Default::default()
+    };
     let baked = bake_scene(&meshes, config, evaluator);
     let (err, n) = max_error(&baked, "room", |_| 0.0);
     assert!(n > 1000, "too few interior texels: {n}");
     eprintln!("closed box: max accessibility {err} over {n} texels");
-    assert!(err < 0.005, "closed box: max accessibility {err} over {n} texels");
+    assert!(
+        err < 0.005,
+        "closed box: max accessibility {err} over {n} texels"
+    );
 }
 
 /// A cube resting on a ground plane: the ground under it and its bottom face are fully
 /// occluded (coplanar contact: what the m_k offset is for), at the default δ.
 fn cube_on_ground_case(evaluator: &Evaluator) {
     let (mut gp, mut gi) = (Vec::new(), Vec::new());
-    quad(&mut gp, &mut gi, Vec3::new(-3.0, -3.0, 0.0), Vec3::new(3.0, -3.0, 0.0), Vec3::new(3.0, 3.0, 0.0), Vec3::new(-3.0, 3.0, 0.0));
+    quad(
+        &mut gp,
+        &mut gi,
+        Vec3::new(-3.0, -3.0, 0.0),
+        Vec3::new(3.0, -3.0, 0.0),
+        Vec3::new(3.0, 3.0, 0.0),
+        Vec3::new(-3.0, 3.0, 0.0),
+    );
     let (cp, ci) = boxed(Vec3::new(-0.5, -0.5, 0.0), Vec3::new(0.5, 0.5, 1.0), false);
     let meshes = [
-        MeshSpec { name: "ground", positions: gp, indices: gi },
-        MeshSpec { name: "cube", positions: cp, indices: ci },
+        MeshSpec {
+            name: "ground",
+            positions: gp,
+            indices: gi,
+        },
+        MeshSpec {
+            name: "cube",
+            positions: cp,
+            indices: ci,
+        },
     ];
-    let baked = bake_scene(&meshes, scene_config(256, MaxDistance::SceneFraction(0.1)), evaluator);
+    let baked = bake_scene(
+        &meshes,
+        scene_config(256, MaxDistance::SceneFraction(0.1)),
+        evaluator,
+    );
     let inside = |x: Vec3| x.x.abs() < 0.4 && x.y.abs() < 0.4 && x.z.abs() < 1e-4;
     for name in ["ground", "cube"] {
         let b = baked.iter().find(|b| b.name == name).unwrap();
         let texels: Vec<usize> = interior_texels(&b.bake, &b.positions)
             .into_iter()
-            .filter(|&k| inside(b.positions.position[k]) && (name == "ground" || b.positions.normal[k].z < -0.9))
+            .filter(|&k| {
+                inside(b.positions.position[k])
+                    && (name == "ground" || b.positions.normal[k].z < -0.9)
+            })
             .collect();
-        assert!(texels.len() > 30, "{name}: too few contact texels: {}", texels.len());
-        let worst = texels.iter().map(|&k| b.bake.accessibility[k]).fold(0.0f32, f32::max);
-        eprintln!("{name}: max accessibility {worst} over {} contact texels", texels.len());
-        assert!(worst < 0.01, "{name}: contact texels not fully occluded, max accessibility {worst}");
+        assert!(
+            texels.len() > 30,
+            "{name}: too few contact texels: {}",
+            texels.len()
+        );
+        let worst = texels
+            .iter()
+            .map(|&k| b.bake.accessibility[k])
+            .fold(0.0f32, f32::max);
+        eprintln!(
+            "{name}: max accessibility {worst} over {} contact texels",
+            texels.len()
+        );
+        assert!(
+            worst < 0.01,
+            "{name}: contact texels not fully occluded, max accessibility {worst}"
+        );
     }
 }
 

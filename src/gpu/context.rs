@@ -72,7 +72,8 @@ impl GpuContext {
     }
 
     async fn new_async(preference: AdapterPreference) -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
         let mut adapters = instance.enumerate_adapters(backends).await;
         if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
@@ -98,7 +99,10 @@ impl GpuContext {
         });
         let adapter = adapters.into_iter().next().ok_or(GpuError::NoAdapter)?;
         let info = adapter.get_info();
-        if !adapter.features().contains(wgpu::Features::FLOAT32_BLENDABLE) {
+        if !adapter
+            .features()
+            .contains(wgpu::Features::FLOAT32_BLENDABLE)
+        {
             return Err(GpuError::MissingFeature {
                 adapter: info.name,
                 feature: "FLOAT32_BLENDABLE (additive blending into R32Float)",

@@ -128,7 +128,10 @@ impl OcclusionPass {
             "OcclusionPass::occlusion",
             &[Some(&group0)],
             "fs_occlusion",
-            Some(wgpu::BlendState { color: add, alpha: add }),
+            Some(wgpu::BlendState {
+                color: add,
+                alpha: add,
+            }),
         );
         let resolve = make(
             "OcclusionPass::resolve",
@@ -154,7 +157,10 @@ impl OcclusionPass {
         inputs: &OcclusionInputs,
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<Vec<f32>, GpuError> {
-        let (w, h) = (inputs.gbuffer.position.width(), inputs.gbuffer.position.height());
+        let (w, h) = (
+            inputs.gbuffer.position.width(),
+            inputs.gbuffer.position.height(),
+        );
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let accum = make_target(device, "OcclusionPass::accum", w, h);
@@ -198,10 +204,22 @@ impl OcclusionPass {
                 label: Some("OcclusionPass::bind0"),
                 layout: &self.group0,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&pos_view) },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&nrm_view) },
-                    wgpu::BindGroupEntry { binding: 2, resource: tri_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: params.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&pos_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&nrm_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: tri_buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: params.as_entire_binding(),
+                    },
                 ],
             });
             let n = chunk.len() as u32;
@@ -225,7 +243,10 @@ impl OcclusionPass {
                 queue.submit([encoder.finish()]);
                 device
                     .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| GpuError::Pass { pass: "occlusion", reason: e.to_string() })?;
+                    .map_err(|e| GpuError::Pass {
+                        pass: "occlusion",
+                        reason: e.to_string(),
+                    })?;
                 done += (end - start) as u64;
                 progress(done, total);
                 start = end;
@@ -239,8 +260,14 @@ impl OcclusionPass {
             label: Some("OcclusionPass::resolve_bind0"),
             layout: &self.group0,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&pos_view) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&nrm_view) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&pos_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&nrm_view),
+                },
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: device
@@ -251,13 +278,19 @@ impl OcclusionPass {
                         })
                         .as_entire_binding(),
                 },
-                wgpu::BindGroupEntry { binding: 3, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: params.as_entire_binding(),
+                },
             ],
         });
         let bind1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("OcclusionPass::resolve_bind1"),
             layout: &self.group1,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&accum_view) }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&accum_view),
+            }],
         });
         let resolved_view = resolved.create_view(&Default::default());
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -280,7 +313,11 @@ impl OcclusionPass {
 fn make_target(device: &wgpu::Device, label: &'static str, w: u32, h: u32) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
@@ -305,7 +342,11 @@ fn begin<'e>(
             depth_slice: None,
             resolve_target: None,
             ops: wgpu::Operations {
-                load: if clear { wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT) } else { wgpu::LoadOp::Load },
+                load: if clear {
+                    wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                } else {
+                    wgpu::LoadOp::Load
+                },
                 store: wgpu::StoreOp::Store,
             },
         })],

@@ -17,7 +17,12 @@ pub struct GBuffer {
     pub normal: wgpu::Texture,
 }
 
-fn gbuffer_texture(device: &wgpu::Device, label: &'static str, size: u32, usage: wgpu::TextureUsages) -> wgpu::Texture {
+fn gbuffer_texture(
+    device: &wgpu::Device,
+    label: &'static str,
+    size: u32,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
@@ -55,8 +60,12 @@ impl GBuffer {
             t
         };
         let w = |k: usize| if texels.covered[k] { 1.0 } else { 0.0 };
-        let pos = (0..texels.covered.len()).map(|k| texels.position[k].extend(w(k)).to_array()).collect();
-        let nrm = (0..texels.covered.len()).map(|k| texels.normal[k].extend(w(k)).to_array()).collect();
+        let pos = (0..texels.covered.len())
+            .map(|k| texels.position[k].extend(w(k)).to_array())
+            .collect();
+        let nrm = (0..texels.covered.len())
+            .map(|k| texels.normal[k].extend(w(k)).to_array())
+            .collect();
         GBuffer {
             position: upload("GBuffer::position_upload", pos),
             normal: upload("GBuffer::normal_upload", nrm),
@@ -135,14 +144,17 @@ impl RasterPass {
         size: u32,
         triangles: &[UvTriangle],
     ) -> GBuffer {
-        let make = |label| gbuffer_texture(device, label, size, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let make =
+            |label| gbuffer_texture(device, label, size, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let gbuffer = GBuffer {
             position: make("GBuffer::position"),
             normal: make("GBuffer::normal"),
         };
         let mut vertices = Vec::with_capacity(triangles.len() * 3);
         for t in triangles {
-            let n = (t.world[1] - t.world[0]).cross(t.world[2] - t.world[0]).normalize_or_zero();
+            let n = (t.world[1] - t.world[0])
+                .cross(t.world[2] - t.world[0])
+                .normalize_or_zero();
             if n == glam::Vec3::ZERO {
                 continue;
             }

@@ -57,7 +57,9 @@ pub fn read_r32_texture(
     rx.recv()
         .map_err(|e| fail(e.to_string()))?
         .map_err(|e| fail(e.to_string()))?;
-    let view = buffer.get_mapped_range(..).map_err(|e| fail(e.to_string()))?;
+    let view = buffer
+        .get_mapped_range(..)
+        .map_err(|e| fail(e.to_string()))?;
     let mut out = Vec::with_capacity((w * h) as usize);
     for row in view.chunks_exact(padded as usize) {
         out.extend_from_slice(bytemuck::cast_slice::<u8, f32>(&row[..unpadded as usize]));

@@ -45,8 +45,12 @@ pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
             }
         }
         let v0 = views.len();
-        views.push(format!(r#"{{"buffer":0,"byteOffset":{pos_off},"byteLength":{pos_len},"target":34962}}"#));
-        views.push(format!(r#"{{"buffer":0,"byteOffset":{idx_off},"byteLength":{idx_len},"target":34963}}"#));
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{pos_off},"byteLength":{pos_len},"target":34962}}"#
+        ));
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{idx_off},"byteLength":{idx_len},"target":34963}}"#
+        ));
         let a0 = accessors.len();
         accessors.push(format!(
             r#"{{"bufferView":{v0},"componentType":5126,"count":{},"type":"VEC3","min":[{},{},{}],"max":[{},{},{}]}}"#,
@@ -96,7 +100,14 @@ pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
 }
 
 /// A quad (two triangles) with corners a, b, c, d in order; front side = (b-a)×(d-a).
-pub fn quad(positions: &mut Vec<[f32; 3]>, indices: &mut Vec<u32>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
+pub fn quad(
+    positions: &mut Vec<[f32; 3]>,
+    indices: &mut Vec<u32>,
+    a: Vec3,
+    b: Vec3,
+    c: Vec3,
+    d: Vec3,
+) {
     let base = positions.len() as u32;
     positions.extend([a, b, c, d].map(|v| v.to_array()));
     indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
@@ -108,12 +119,42 @@ pub fn boxed(lo: Vec3, hi: Vec3, inward: bool) -> (Vec<[f32; 3]>, Vec<u32>) {
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let (a, b) = (lo, hi);
     let faces = [
-        [c(a.x, a.y, a.z), c(a.x, b.y, a.z), c(b.x, b.y, a.z), c(b.x, a.y, a.z)], // bottom, -z
-        [c(a.x, a.y, b.z), c(b.x, a.y, b.z), c(b.x, b.y, b.z), c(a.x, b.y, b.z)], // top, +z
-        [c(a.x, a.y, a.z), c(b.x, a.y, a.z), c(b.x, a.y, b.z), c(a.x, a.y, b.z)], // -y
-        [c(a.x, b.y, a.z), c(a.x, b.y, b.z), c(b.x, b.y, b.z), c(b.x, b.y, a.z)], // +y
-        [c(a.x, a.y, a.z), c(a.x, a.y, b.z), c(a.x, b.y, b.z), c(a.x, b.y, a.z)], // -x
-        [c(b.x, a.y, a.z), c(b.x, b.y, a.z), c(b.x, b.y, b.z), c(b.x, a.y, b.z)], // +x
+        [
+            c(a.x, a.y, a.z),
+            c(a.x, b.y, a.z),
+            c(b.x, b.y, a.z),
+            c(b.x, a.y, a.z),
+        ], // bottom, -z
+        [
+            c(a.x, a.y, b.z),
+            c(b.x, a.y, b.z),
+            c(b.x, b.y, b.z),
+            c(a.x, b.y, b.z),
+        ], // top, +z
+        [
+            c(a.x, a.y, a.z),
+            c(b.x, a.y, a.z),
+            c(b.x, a.y, b.z),
+            c(a.x, a.y, b.z),
+        ], // -y
+        [
+            c(a.x, b.y, a.z),
+            c(a.x, b.y, b.z),
+            c(b.x, b.y, b.z),
+            c(b.x, b.y, a.z),
+        ], // +y
+        [
+            c(a.x, a.y, a.z),
+            c(a.x, a.y, b.z),
+            c(a.x, b.y, b.z),
+            c(a.x, b.y, a.z),
+        ], // -x
+        [
+            c(b.x, a.y, a.z),
+            c(b.x, b.y, a.z),
+            c(b.x, b.y, b.z),
+            c(b.x, a.y, b.z),
+        ], // +x
     ];
     for f in faces {
         if inward {
