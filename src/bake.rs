@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use aobake_shaders::AoParams;
 use glam::Vec3;
 
+use crate::cull::{self, CullMode, CullPlan};
 use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::gpu::{
     AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass,
@@ -84,6 +85,8 @@ pub struct BakeConfig {
     pub padding: PaddingOptions,
     /// Write `<stem>.baked.glb`. Default true.
     pub write_glb: bool,
+    /// Pair culling. Default tiles (exact: culled pairs contribute 0).
+    pub cull: CullMode,
 }
 
 impl Default for BakeConfig {
@@ -99,6 +102,7 @@ impl Default for BakeConfig {
             png_depth: PngDepth::default(),
             padding: PaddingOptions::default(),
             write_glb: true,
+            cull: CullMode::default(),
         }
     }
 }
@@ -114,8 +118,10 @@ pub struct ObjectReport {
     pub occluders: usize,
     /// Texels covered by the object's UVs.
     pub texels_covered: usize,
-    /// (texel, triangle) pairs evaluated.
+    /// (covered texel, triangle) pairs evaluated after culling.
     pub pairs: u64,
+    /// (covered texel, triangle) pairs of the exhaustive method.
+    pub pairs_exhaustive: u64,
     /// UV charts (0 when an existing set was used).
     pub charts: u32,
     /// The EXR map written.
@@ -217,6 +223,7 @@ impl Evaluator {
         receivers: &[UvTriangle],
         occluders: &[[Vec3; 3]],
         params: AoParams,
+        plan: &CullPlan,
         on_stage: &mut dyn FnMut(Stage, u64),
         progress: &(dyn Fn(u64, u64) + Sync),
     ) -> Result<ObjectBake, BakeError> {
@@ -239,6 +246,7 @@ impl Evaluator {
                     gbuffer: &gbuffer,
                     occluders,
                     params,
+                    plan,
                 };
                 occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |d, t| progress(d, t))?
             }
@@ -250,7 +258,7 @@ impl Evaluator {
                     receivers.iter().copied(),
                 );
                 on_stage(Stage::Occlusion, size as u64);
-                crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, progress)
+                crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, plan, progress)
             }
         };
         Ok(ObjectBake::from_sums(&sums, size))
@@ -263,6 +271,7 @@ impl Evaluator {
         texels: &TexelBuffer,
         occluders: &[[Vec3; 3]],
         params: AoParams,
+        plan: &CullPlan,
     ) -> Result<ObjectBake, BakeError> {
         let sums = match self {
             Evaluator::Gpu { ctx, occlusion, .. } => {
@@ -271,11 +280,12 @@ impl Evaluator {
                     gbuffer: &gbuffer,
                     occluders,
                     params,
+                    plan,
                 };
                 occlusion.run(&ctx.device, &ctx.queue, &inputs, &mut |_, _| {})?
             }
             Evaluator::Cpu => {
-                crate::cpu_backend::occlusion_sum(texels, occluders, params, &|_, _| {})
+                crate::cpu_backend::occlusion_sum(texels, occluders, params, plan, &|_, _| {})
             }
         };
         Ok(ObjectBake::from_sums(&sums, texels.width as u32))
@@ -324,6 +334,8 @@ pub struct ObjectInputs {
     pub occluders: Vec<[Vec3; 3]>,
     /// Epsilons (relative to the object's size), offset and δ.
     pub params: AoParams,
+    /// Which occluders each tile of the map evaluates.
+    pub plan: CullPlan,
 }
 
 /// Every triangle of every instance of the scene, for `OccluderScope::Scene`.
@@ -359,11 +371,14 @@ pub fn object_inputs(
         OccluderScope::SelfOnly => own,
         OccluderScope::Scene => scene_occluders.to_vec(),
     };
+    let params = AoParams::for_scene(extent, delta);
+    let plan = cull::plan(config.size, &receivers, &occluders, &params, config.cull);
     Ok(ObjectInputs {
         uvs,
         receivers,
         occluders,
-        params: AoParams::for_scene(extent, delta),
+        params,
+        plan,
     })
 }
 
@@ -442,6 +457,7 @@ pub fn bake_with(
             &inputs.occluders[..],
             inputs.params,
         );
+        let plan = &inputs.plan;
         let mut on_stage = |stage: Stage, total: u64| {
             clock.start(stage);
             progress.stage(&object.name, stage, total);
@@ -452,6 +468,7 @@ pub fn bake_with(
             receivers,
             occluders,
             params,
+            plan,
             &mut on_stage,
             &advance,
         )?;
@@ -505,7 +522,8 @@ pub fn bake_with(
             triangles: object.triangle_count(),
             occluders: occluders.len(),
             texels_covered,
-            pairs: texels_covered as u64 * occluders.len() as u64,
+            pairs: plan.texel_pairs(),
+            pairs_exhaustive: texels_covered as u64 * occluders.len() as u64,
             charts: uvs.charts,
             exr,
             png,

@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use aobake::maps_out::PngDepth;
 use aobake::padding::PaddingOptions;
 use aobake::uv::{UnwrapOptions, UvSource};
-use aobake::{Backend, BakeConfig, MaxDistance, OccluderScope};
+use aobake::{Backend, BakeConfig, CullMode, MaxDistance, OccluderScope};
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
 #[derive(Debug, Parser)]
@@ -73,7 +73,7 @@ pub(crate) struct BakeArgs {
     /// Map width and height in texels [range: 16..=8192].
     #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(16..=8192))]
     pub(crate) size: u32,
-    /// Use the existing TEXCOORD_N set as bake UVs (must lie in [0,1] and not overlap) instead of unwrapping.
+    /// Use the existing TEXCOORD_N set as bake UVs (must lie in [0,1] and not overlap) instead of unwrapping [range: 0..=7].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=7))]
     pub(crate) texcoord: Option<u32>,
     /// Unwrap: empty texels around each chart (charts are twice this apart) [range: 0..=64].
@@ -103,6 +103,18 @@ pub(crate) struct BakeArgs {
     /// Do not write <input-stem>.baked.glb.
     #[arg(long)]
     pub(crate) no_glb: bool,
+    /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
+    #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
+    pub(crate) cull: CullArg,
+}
+
+/// Culling on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum CullArg {
+    /// Tile culling against occlusion volumes and planes.
+    Tiles,
+    /// Every occluder over every texel.
+    None,
 }
 
 fn parse_png_bits(s: &str) -> Result<u8, String> {
@@ -172,6 +184,10 @@ impl BakeArgs {
                 enabled: !self.no_padding,
             },
             write_glb: !self.no_glb,
+            cull: match self.cull {
+                CullArg::Tiles => CullMode::Tiles,
+                CullArg::None => CullMode::None,
+            },
         }
     }
 }

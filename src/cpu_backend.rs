@@ -11,16 +11,22 @@ use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
+use crate::cull::CullPlan;
 use crate::texel_raster::TexelBuffer;
 
-/// Per texel: Σ sat(g_P·AO_P) over `occluders`, or −1 where uncovered (as the GPU pass).
+/// Per texel: Σ sat(g_P·AO_P) over the occluders the plan assigns to its tile
+/// (ascending, as the exhaustive sum), or −1 where uncovered (as the GPU pass).
 /// `progress(done_rows, total_rows)` is called as rows finish (from worker threads).
 pub fn occlusion_sum(
     gbuffer: &TexelBuffer,
     occluders: &[[Vec3; 3]],
     params: AoParams,
+    plan: &CullPlan,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Vec<f32> {
+    let per_tile = plan.per_tile();
+    let tile = plan.tile as usize;
+    let per_row = plan.tiles_per_row as usize;
     let w = gbuffer.width;
     let total = gbuffer.height as u64;
     let done = std::sync::atomic::AtomicU64::new(0);
@@ -33,7 +39,8 @@ pub fn occlusion_sum(
             }
             let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);
             let mut sum = 0.0f32;
-            for t in occluders {
+            for &ti in &per_tile[(j / tile) * per_row + i / tile] {
+                let t = &occluders[ti as usize];
                 sum += aov_occlusion(x, n, t[0], t[1], t[2], params);
             }
             *value = sum;

@@ -24,6 +24,7 @@
 
 pub mod bake;
 pub mod cpu_backend;
+pub mod cull;
 pub mod glb_out;
 pub mod gpu;
 pub mod maps_out;
@@ -37,6 +38,7 @@ pub use bake::{
     bake, bake_with, Backend, BakeConfig, BakeReport, Evaluator, MaxDistance, ObjectReport,
     OccluderScope,
 };
+pub use cull::CullMode;
 pub use progress::{NoProgress, Progress, Stage};
 
 /// Why a bake failed. Messages are lowercase with the path last.

@@ -106,6 +106,7 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         );
     }
     let pairs: u64 = report.objects.iter().map(|o| o.pairs).sum();
+    let exhaustive: u64 = report.objects.iter().map(|o| o.pairs_exhaustive).sum();
     let occ = report
         .stage_times
         .iter()
@@ -119,7 +120,8 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         .collect();
     eprintln!("stages: {}", times.join(", "));
     eprintln!(
-        "{pairs} texel-triangle pairs, {:.3e} pairs/s in occlusion, {:.2}s total",
+        "{pairs} texel-triangle pairs ({:.2}% of {exhaustive} exhaustive), {:.3e} pairs/s in occlusion, {:.2}s total",
+        100.0 * pairs as f64 / exhaustive.max(1) as f64,
         pairs as f64 / occ.max(1e-9),
         wall.as_secs_f64()
     );

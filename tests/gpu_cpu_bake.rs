@@ -20,7 +20,7 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
         let inputs = bake::object_inputs(&scene, o, config, delta, &all).unwrap();
         let texels = common::texel_positions(config.size, &inputs.receivers);
         let run = |e: &Evaluator| {
-            e.evaluate_texels(&texels, &inputs.occluders, inputs.params)
+            e.evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan)
                 .unwrap()
         };
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
@@ -49,6 +49,7 @@ fn bake_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
                 &inputs.receivers,
                 &inputs.occluders,
                 inputs.params,
+                &inputs.plan,
                 &mut on_stage,
                 &|_, _| {},
             )

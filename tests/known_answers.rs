@@ -36,6 +36,7 @@ fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) ->
                     &inputs.receivers,
                     &inputs.occluders,
                     inputs.params,
+                    &inputs.plan,
                     &mut on_stage,
                     &|_, _| {},
                 )

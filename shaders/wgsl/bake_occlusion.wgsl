@@ -1,7 +1,9 @@
 // bake_occlusion.wgsl: the baker's occlusion pass, as in the seed (thesis §3.1.2 step 2, spec §6.3).
 //
-// Appended after common/occlusion.wgsl. For every occluder triangle one
-// instance of a fullscreen triangle is drawn; its fragment shader reads the
+// Appended after common/occlusion.wgsl. For every (occluder, tile) pair of the
+// cull plan one instance of a quad over that tile is drawn (the seed's
+// exhaustive method is the plan with one tile covering the whole map, i.e. a
+// fullscreen quad per occluder); its fragment shader reads the
 // texel's world position and normal from the G-buffer and outputs
 // aov_occlusion(..) = sat(g_P * AO_P), additively blended (One + One) into an
 // R32Float accumulator cleared to 0 (needs FLOAT32_BLENDABLE; f32 so that
@@ -15,13 +17,24 @@
 // | 0     | 1       | texture_2d<f32> G-buffer normal               | fs_occlusion |
 // | 0     | 2       | storage array<vec4<f32>>: 3 corners per tri   | fs_occlusion |
 // | 0     | 3       | uniform AoParams                              | fs_occlusion |
+// | 0     | 4       | uniform TileGrid                              | vs_tile      |
 // | 1     | 0       | texture_2d<f32> accumulated occlusion sum     | fs_resolve   |
+// Instance vertex buffer of vs_tile: location 0 = vec2<u32> (occluder, tile).
 
 @group(0) @binding(0) var gbuf_position: texture_2d<f32>;
 @group(0) @binding(1) var gbuf_normal: texture_2d<f32>;
 @group(0) @binding(2) var<storage, read> occluders: array<vec4<f32>>;
 @group(0) @binding(3) var<uniform> params: AoParams;
+@group(0) @binding(4) var<uniform> grid: TileGrid;
 @group(1) @binding(0) var accum: texture_2d<f32>;
+
+// keep in sync with TileGrid in src/gpu/occlusion_pass.rs
+struct TileGrid {
+    tile: u32,          // tile edge, texels
+    tiles_per_row: u32, // tiles per row and per column
+    size: u32,          // map edge, texels
+    pad: u32,
+}
 
 struct FullscreenOut {
     @builtin(position) clip: vec4<f32>,
@@ -35,6 +48,19 @@ fn vs_fullscreen(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u3
     var out: FullscreenOut;
     out.clip = vec4<f32>(xy, 0.0, 1.0);
     out.triangle = ii;
+    return out;
+}
+
+// Two triangles over tile `pair.y`, carrying occluder `pair.x` to the fragment stage.
+@vertex
+fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec2<u32>) -> FullscreenOut {
+    let corner = array<vec2<u32>, 6>(vec2(0u, 0u), vec2(1u, 0u), vec2(1u, 1u), vec2(0u, 0u), vec2(1u, 1u), vec2(0u, 1u))[vi];
+    let t = vec2<u32>(pair.y % grid.tiles_per_row, pair.y / grid.tiles_per_row);
+    let texel = min((t + corner) * grid.tile, vec2<u32>(grid.size));
+    let uv = vec2<f32>(texel) / f32(grid.size);
+    var out: FullscreenOut;
+    out.clip = vec4<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y, 0.0, 1.0);
+    out.triangle = pair.x;
     return out;
 }
 

@@ -1,10 +1,11 @@
 //! The seed's occlusion pass (thesis §3.1.2 step 2, spec §6.3): one instanced
-//! fullscreen triangle per occluder, additively blended into R32Float.
+//! quad per (occluder, tile) pair of the cull plan, additively blended into
+//! R32Float. With `CullMode::None` the plan has one tile, the whole map: one
+//! fullscreen quad per occluder, exactly the seed's method.
 //!
 //! Work is submitted in batches of instances so that no single submission
 //! runs for long (desktop drivers reset a GPU that is busy for seconds), which
-//! also gives the progress bar its steps. Occluders are uploaded in chunks no
-//! larger than the device's storage-binding limit.
+//! also gives the progress bar its steps.
 
 use aobake_shaders::{AoParams, BAKE_OCCLUSION};
 use glam::Vec3;
@@ -13,6 +14,7 @@ use wgpu::util::DeviceExt;
 use super::context::{finish_scope, GpuError};
 use super::raster_pass::GBuffer;
 use super::readback::read_r32_texture;
+use crate::cull::CullPlan;
 
 /// Fragment invocations per submission (instances × texels).
 const FRAGMENTS_PER_SUBMIT: u64 = 1 << 27;
@@ -26,6 +28,18 @@ pub struct OcclusionInputs<'a> {
     pub occluders: &'a [[Vec3; 3]],
     /// Epsilons, offset and falloff distance.
     pub params: AoParams,
+    /// Which occluders to draw over which tiles.
+    pub plan: &'a CullPlan,
+}
+
+/// keep in sync with TileGrid in bake_occlusion.wgsl
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct TileGrid {
+    tile: u32,
+    tiles_per_row: u32,
+    size: u32,
+    pad: u32,
 }
 
 /// Pipelines and layouts of the occlusion and resolve passes, built once per device.
@@ -81,13 +95,33 @@ impl OcclusionPass {
                     },
                     count: None,
                 },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
             ],
         });
         let group1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("OcclusionPass::group1"),
             entries: &[tex(0)],
         });
-        let make = |label, layouts: &[Option<&wgpu::BindGroupLayout>], fs: &str, blend| {
+        let pair_layout = [Some(wgpu::VertexBufferLayout {
+            array_stride: 8,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![0 => Uint32x2],
+        })];
+        let make = |label,
+                    layouts: &[Option<&wgpu::BindGroupLayout>],
+                    vs: &str,
+                    buffers: &[Option<wgpu::VertexBufferLayout>],
+                    fs: &str,
+                    blend| {
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
                 bind_group_layouts: layouts,
@@ -98,9 +132,9 @@ impl OcclusionPass {
                 layout: Some(&layout),
                 vertex: wgpu::VertexState {
                     module: &module,
-                    entry_point: Some("vs_fullscreen"),
+                    entry_point: Some(vs),
                     compilation_options: Default::default(),
-                    buffers: &[],
+                    buffers,
                 },
                 primitive: Default::default(),
                 depth_stencil: None,
@@ -127,6 +161,8 @@ impl OcclusionPass {
         let occlusion = make(
             "OcclusionPass::occlusion",
             &[Some(&group0)],
+            "vs_tile",
+            &pair_layout,
             "fs_occlusion",
             Some(wgpu::BlendState {
                 color: add,
@@ -136,6 +172,8 @@ impl OcclusionPass {
         let resolve = make(
             "OcclusionPass::resolve",
             &[Some(&group0), Some(&group1)],
+            "vs_fullscreen",
+            &[],
             "fs_resolve",
             None,
         );
@@ -161,103 +199,65 @@ impl OcclusionPass {
             inputs.gbuffer.position.width(),
             inputs.gbuffer.position.height(),
         );
+        let occluder_bytes = inputs.occluders.len() as u64 * 48;
+        let limit = device.limits().max_storage_buffer_binding_size as u64;
+        if occluder_bytes > limit {
+            return Err(GpuError::Limit {
+                what: format!(
+                    "{} occluder triangles ({occluder_bytes} bytes)",
+                    inputs.occluders.len()
+                ),
+                limit,
+            });
+        }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let accum = make_target(device, "OcclusionPass::accum", w, h);
         let resolved = make_target(device, "OcclusionPass::resolved", w, h);
         let pos_view = inputs.gbuffer.position.create_view(&Default::default());
         let nrm_view = inputs.gbuffer.normal.create_view(&Default::default());
-        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("OcclusionPass::params"),
-            contents: bytemuck::bytes_of(&inputs.params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let limit = device.limits().max_storage_buffer_binding_size as u64;
-        let per_chunk = (limit / 48).clamp(1, u32::MAX as u64) as usize;
-        let accum_view = accum.create_view(&Default::default());
-        let total = inputs.occluders.len() as u64;
-        let per_submit = (FRAGMENTS_PER_SUBMIT / (w as u64 * h as u64)).max(1);
-        let mut done = 0u64;
-        let mut first = true;
-        // An empty occluder list still clears the accumulator.
-        let chunks: Vec<&[[Vec3; 3]]> = if inputs.occluders.is_empty() {
-            vec![&[]]
-        } else {
-            inputs.occluders.chunks(per_chunk).collect()
+        let uniform = |label, bytes: &[u8]| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
         };
-        for chunk in chunks {
-            let mut data: Vec<[f32; 4]> = Vec::with_capacity(chunk.len().max(1) * 3);
-            for t in chunk {
-                for p in t {
-                    data.push([p.x, p.y, p.z, 0.0]);
-                }
-            }
-            if data.is_empty() {
-                data.push([0.0; 4]);
-            }
-            let tri_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("OcclusionPass::occluders"),
-                contents: bytemuck::cast_slice(&data),
-                usage: wgpu::BufferUsages::STORAGE,
-            });
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("OcclusionPass::bind0"),
-                layout: &self.group0,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&pos_view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&nrm_view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: tri_buf.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: params.as_entire_binding(),
-                    },
-                ],
-            });
-            let n = chunk.len() as u32;
-            let mut start = 0u32;
-            loop {
-                let end = (start as u64 + per_submit).min(n as u64) as u32;
-                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("OcclusionPass::encoder"),
-                });
-                encoder.push_debug_group("OcclusionPass");
-                {
-                    let mut pass = begin(&mut encoder, &accum_view, first, "OcclusionPass::pass");
-                    if end > start {
-                        pass.set_pipeline(&self.occlusion);
-                        pass.set_bind_group(0, &bind, &[]);
-                        pass.draw(0..3, start..end);
-                    }
-                }
-                encoder.pop_debug_group();
-                first = false;
-                queue.submit([encoder.finish()]);
-                device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| GpuError::Pass {
-                        pass: "occlusion",
-                        reason: e.to_string(),
-                    })?;
-                done += (end - start) as u64;
-                progress(done, total);
-                start = end;
-                if start >= n {
-                    break;
-                }
+        let params = uniform("OcclusionPass::params", bytemuck::bytes_of(&inputs.params));
+        let plan = inputs.plan;
+        let grid = uniform(
+            "OcclusionPass::grid",
+            bytemuck::bytes_of(&TileGrid {
+                tile: plan.tile,
+                tiles_per_row: plan.tiles_per_row,
+                size: w,
+                pad: 0,
+            }),
+        );
+        let mut data: Vec<[f32; 4]> = Vec::with_capacity(inputs.occluders.len() * 3 + 3);
+        for t in inputs.occluders {
+            for p in t {
+                data.push([p.x, p.y, p.z, 0.0]);
             }
         }
-        // Resolve: −1 marks uncovered texels.
+        data.resize(data.len().max(3), [0.0; 4]);
+        let tri_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("OcclusionPass::occluders"),
+            contents: bytemuck::cast_slice(&data),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let pairs: &[[u32; 2]] = if plan.pairs.is_empty() {
+            &[[0, 0]]
+        } else {
+            &plan.pairs
+        };
+        let pair_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("OcclusionPass::pairs"),
+            contents: bytemuck::cast_slice(pairs),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
         let bind0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("OcclusionPass::resolve_bind0"),
+            label: Some("OcclusionPass::bind0"),
             layout: &self.group0,
             entries: &[
                 wgpu::BindGroupEntry {
@@ -270,20 +270,60 @@ impl OcclusionPass {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: device
-                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                            label: Some("OcclusionPass::resolve_dummy"),
-                            contents: &[0u8; 16],
-                            usage: wgpu::BufferUsages::STORAGE,
-                        })
-                        .as_entire_binding(),
+                    resource: tri_buf.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 3,
                     resource: params.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: grid.as_entire_binding(),
+                },
             ],
         });
+        let accum_view = accum.create_view(&Default::default());
+        // Batches: about FRAGMENTS_PER_SUBMIT fragments each; progress counts occluders done.
+        let per_submit =
+            (FRAGMENTS_PER_SUBMIT / (plan.tile as u64 * plan.tile as u64)).max(1) as usize;
+        let n = plan.pairs.len();
+        let total = inputs.occluders.len() as u64;
+        let mut start = 0usize;
+        loop {
+            let end = (start + per_submit).min(n);
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("OcclusionPass::encoder"),
+            });
+            encoder.push_debug_group("OcclusionPass");
+            {
+                let mut pass = begin(&mut encoder, &accum_view, start == 0, "OcclusionPass::pass");
+                if end > start {
+                    pass.set_pipeline(&self.occlusion);
+                    pass.set_bind_group(0, &bind0, &[]);
+                    pass.set_vertex_buffer(0, pair_buf.slice(..));
+                    pass.draw(0..6, start as u32..end as u32);
+                }
+            }
+            encoder.pop_debug_group();
+            queue.submit([encoder.finish()]);
+            device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| GpuError::Pass {
+                    pass: "occlusion",
+                    reason: e.to_string(),
+                })?;
+            let done = if end == n {
+                total
+            } else {
+                plan.pairs[end][0] as u64
+            };
+            progress(done, total);
+            start = end;
+            if start >= n {
+                break;
+            }
+        }
+        // Resolve: −1 marks uncovered texels.
         let bind1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("OcclusionPass::resolve_bind1"),
             layout: &self.group1,
