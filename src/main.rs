@@ -12,6 +12,13 @@ use clap::Parser;
 use cli::{Cli, Command};
 
 fn main() -> ExitCode {
+    // Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` connects to a
+    // display server to order devices and prints "XDG_RUNTIME_DIR is invalid" on
+    // headless machines; adapters are chosen by `gpu::context` anyway. Set before
+    // any thread starts.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -56,8 +63,10 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Bake(args) => {
             let config = args.to_config();
-            let progress =
-                report::TerminalProgress::new(std::io::stderr().is_terminal() && !cli.quiet);
+            let progress = report::TerminalProgress::new(
+                std::io::stderr().is_terminal() && !cli.quiet,
+                !cli.quiet,
+            );
             let started = std::time::Instant::now();
             let result = aobake::bake(&config, &progress);
             progress.finish();

@@ -10,12 +10,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 /// Draws one bar per stage on a terminal, or logs each stage when not a terminal.
 pub(crate) struct TerminalProgress {
     bar: Option<ProgressBar>,
+    lines: bool,
     last_log: Mutex<(Instant, u64, u64)>,
 }
 
 impl TerminalProgress {
-    /// `tty`: draw bars (else plain lines for CI logs).
-    pub(crate) fn new(tty: bool) -> Self {
+    /// `tty`: draw bars, else plain lines for CI logs if `lines`.
+    pub(crate) fn new(tty: bool, lines: bool) -> Self {
         let bar = tty.then(|| {
             let b = ProgressBar::new(0);
             b.set_style(
@@ -28,6 +29,7 @@ impl TerminalProgress {
         });
         TerminalProgress {
             bar,
+            lines,
             last_log: Mutex::new((Instant::now(), 0, 0)),
         }
     }
@@ -49,18 +51,10 @@ impl Progress for TerminalProgress {
                 b.set_length(total);
                 b.set_position(0);
             }
+            None if !self.lines => {}
             None => {
-                if stage == Stage::Occlusion || stage == Stage::Load {
-                    eprintln!(
-                        "{} {}{}",
-                        stage.name(),
-                        object,
-                        if total > 0 {
-                            format!(" ({total} steps)")
-                        } else {
-                            String::new()
-                        }
-                    );
+                if stage == Stage::Occlusion {
+                    eprintln!("{} {object} ({total} steps)", stage.name());
                 }
                 if let Ok(mut l) = self.last_log.lock() {
                     *l = (Instant::now(), 0, total);
@@ -72,6 +66,7 @@ impl Progress for TerminalProgress {
     fn advance(&self, done: u64) {
         match &self.bar {
             Some(b) => b.set_position(done),
+            None if !self.lines => {}
             None => {
                 // A line every 10 s at most on long stages.
                 if let Ok(mut l) = self.last_log.lock() {

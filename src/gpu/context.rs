@@ -73,8 +73,14 @@ impl GpuContext {
 
     async fn new_async(preference: AdapterPreference) -> Result<Self, GpuError> {
         let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+            wgpu::Instance::new({
+            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+            d
+        });
+        // Vulkan, Metal, DX12 by default: probing GL through EGL is slow and noisy on
+        // headless machines; WGPU_BACKEND=gl still selects it.
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let mut adapters = instance.enumerate_adapters(backends).await;
         if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
             let name = name.to_lowercase();
