@@ -13,7 +13,7 @@ use glam::Vec3;
 use crate::cull::{self, CullMode, CullPlan};
 use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::gpu::{
-    AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass,
+    AdapterPreference, GBuffer, GpuContext, OcclusionInputs, OcclusionPass, RasterPass, TexelSums,
 };
 use crate::maps_out::{self, PngDepth};
 use crate::padding::{self, PaddingOptions};
@@ -152,6 +152,10 @@ pub struct BakeReport {
 pub struct ObjectBake {
     /// Accessibility per texel (1 − sat(sum)); meaningless where uncovered.
     pub accessibility: Vec<f32>,
+    /// Unclamped occlusion sum per texel (−1 where uncovered).
+    pub sum: Vec<f32>,
+    /// Largest single occluder term per texel.
+    pub max: Vec<f32>,
     /// Coverage per texel.
     pub covered: Vec<bool>,
     /// Map size.
@@ -261,7 +265,7 @@ impl Evaluator {
                 crate::cpu_backend::occlusion_sum(&gbuffer, occluders, params, plan, progress)
             }
         };
-        Ok(ObjectBake::from_sums(&sums, size))
+        Ok(ObjectBake::from_sums(sums, size))
     }
 
     /// Evaluates the occlusion over a given CPU texel G-buffer (both backends
@@ -288,16 +292,18 @@ impl Evaluator {
                 crate::cpu_backend::occlusion_sum(texels, occluders, params, plan, &|_, _| {})
             }
         };
-        Ok(ObjectBake::from_sums(&sums, texels.width as u32))
+        Ok(ObjectBake::from_sums(sums, texels.width as u32))
     }
 }
 
 impl ObjectBake {
     /// Accessibility 1 − sat(sum) and coverage (sum ≥ 0) from the occlusion sums.
-    fn from_sums(sums: &[f32], size: u32) -> Self {
+    fn from_sums(sums: TexelSums, size: u32) -> Self {
         ObjectBake {
-            accessibility: sums.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect(),
-            covered: sums.iter().map(|&s| s >= 0.0).collect(),
+            accessibility: sums.sum.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect(),
+            covered: sums.sum.iter().map(|&s| s >= 0.0).collect(),
+            sum: sums.sum,
+            max: sums.max,
             size,
         }
     }

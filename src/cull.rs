@@ -313,8 +313,8 @@ mod tests {
         for t in &tris {
             let b = volume_bounds(t, &params).unwrap();
             let mut hits = 0;
-            for _ in 0..20000 {
-                let x = Vec3::new(rnd() * 6.0, rnd() * 6.0, rnd());
+            for _ in 0..40000 {
+                let x = Vec3::new(rnd() * 3.0, rnd() * 3.0, 0.3 + 0.5 * rnd());
                 let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
                 if aov_occlusion(x, n, t[0], t[1], t[2], params) > 0.0 {
                     hits += 1;

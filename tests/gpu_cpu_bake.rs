@@ -28,6 +28,14 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
         for k in 0..g.covered.len() {
             if c.covered[k] {
                 pairs.push((g.accessibility[k], c.accessibility[k]));
+                // The largest single term (the overlap lower bound) agrees too.
+                assert!(
+                    (g.max[k] - c.max[k]).abs() <= 1e-4,
+                    "max term differs at {k}: {} vs {}",
+                    g.max[k],
+                    c.max[k]
+                );
+                assert!(c.max[k] <= c.sum[k] + 1e-6);
             }
         }
     }

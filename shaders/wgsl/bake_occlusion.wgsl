@@ -7,8 +7,11 @@
 // texel's world position and normal from the G-buffer and outputs
 // aov_occlusion(..) = sat(g_P * AO_P), additively blended (One + One) into an
 // R32Float accumulator cleared to 0 (needs FLOAT32_BLENDABLE; f32 so that
-// thousands of small terms do not drift, spec §5.5). `fs_resolve` then marks
-// uncovered texels with -1 so one R32Float readback carries value and coverage.
+// thousands of small terms do not drift, spec §5.5). A second R32Float target
+// keeps the largest single term (blend op Max): the union of the occluders
+// covers at least that much, so [max, min(1, sum)] bounds the true occlusion
+// (used by the overlap compensation). `fs_resolve` then packs (sum, max) into
+// an Rg32Float target with sum = -1 on uncovered texels, for one readback.
 //
 // Bindings:
 // | group | binding | resource                                      | entry points |
@@ -19,6 +22,7 @@
 // | 0     | 3       | uniform AoParams                              | fs_occlusion |
 // | 0     | 4       | uniform TileGrid                              | vs_tile      |
 // | 1     | 0       | texture_2d<f32> accumulated occlusion sum     | fs_resolve   |
+// | 1     | 1       | texture_2d<f32> largest single term           | fs_resolve   |
 // Instance vertex buffer of vs_tile: location 0 = vec2<u32> (occluder, tile).
 
 @group(0) @binding(0) var gbuf_position: texture_2d<f32>;
@@ -27,6 +31,12 @@
 @group(0) @binding(3) var<uniform> params: AoParams;
 @group(0) @binding(4) var<uniform> grid: TileGrid;
 @group(1) @binding(0) var accum: texture_2d<f32>;
+@group(1) @binding(1) var accum_max: texture_2d<f32>;
+
+struct OcclusionOut {
+    @location(0) sum: vec4<f32>,
+    @location(1) max: vec4<f32>,
+}
 
 // keep in sync with TileGrid in src/gpu/occlusion_pass.rs
 struct TileGrid {
@@ -65,7 +75,7 @@ fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec2<u32>) -> Full
 }
 
 @fragment
-fn fs_occlusion(f: FullscreenOut) -> @location(0) vec4<f32> {
+fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
     let texel = vec2<i32>(f.clip.xy);
     let p = textureLoad(gbuf_position, texel, 0);
     if (p.w == 0.0) {
@@ -74,7 +84,10 @@ fn fs_occlusion(f: FullscreenOut) -> @location(0) vec4<f32> {
     let n = textureLoad(gbuf_normal, texel, 0).xyz;
     let base = 3u * f.triangle;
     let ao = aov_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
-    return vec4<f32>(ao, 0.0, 0.0, 0.0);
+    var out: OcclusionOut;
+    out.sum = vec4<f32>(ao, 0.0, 0.0, 0.0);
+    out.max = out.sum;
+    return out;
 }
 
 @fragment
@@ -82,5 +95,6 @@ fn fs_resolve(f: FullscreenOut) -> @location(0) vec4<f32> {
     let texel = vec2<i32>(f.clip.xy);
     let covered = textureLoad(gbuf_position, texel, 0).w != 0.0;
     let sum = textureLoad(accum, texel, 0).x;
-    return vec4<f32>(select(-1.0, sum, covered), 0.0, 0.0, 0.0);
+    let largest = textureLoad(accum_max, texel, 0).x;
+    return vec4<f32>(select(-1.0, sum, covered), largest, 0.0, 0.0);
 }

@@ -72,8 +72,7 @@ impl GpuContext {
     }
 
     async fn new_async(preference: AdapterPreference) -> Result<Self, GpuError> {
-        let instance =
-            wgpu::Instance::new({
+        let instance = wgpu::Instance::new({
             let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
             d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
             d

@@ -9,6 +9,6 @@ mod raster_pass;
 mod readback;
 
 pub use context::{AdapterPreference, GpuContext, GpuError};
-pub use occlusion_pass::{OcclusionInputs, OcclusionPass};
+pub use occlusion_pass::{OcclusionInputs, OcclusionPass, TexelSums};
 pub use raster_pass::{GBuffer, RasterPass};
-pub use readback::read_r32_texture;
+pub use readback::read_texture;

@@ -13,7 +13,7 @@ use wgpu::util::DeviceExt;
 
 use super::context::{finish_scope, GpuError};
 use super::raster_pass::GBuffer;
-use super::readback::read_r32_texture;
+use super::readback::read_texture;
 use crate::cull::CullPlan;
 
 /// Fragment invocations per submission (instances × texels).
@@ -52,6 +52,16 @@ pub struct OcclusionPass {
 }
 
 const ACCUM_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const RESOLVED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float;
+
+/// Per-texel results of the occlusion pass.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TexelSums {
+    /// Unclamped Σ sat(g_P·AO_P), or −1 where no receiver covers the texel.
+    pub sum: Vec<f32>,
+    /// Largest single term (0 where uncovered): a lower bound of the occluders' union.
+    pub max: Vec<f32>,
+}
 
 impl OcclusionPass {
     /// Builds the pipelines (the device must have `FLOAT32_BLENDABLE`).
@@ -109,7 +119,7 @@ impl OcclusionPass {
         });
         let group1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("OcclusionPass::group1"),
-            entries: &[tex(0)],
+            entries: &[tex(0), tex(1)],
         });
         let pair_layout = [Some(wgpu::VertexBufferLayout {
             array_stride: 8,
@@ -121,7 +131,7 @@ impl OcclusionPass {
                     vs: &str,
                     buffers: &[Option<wgpu::VertexBufferLayout>],
                     fs: &str,
-                    blend| {
+                    targets: &[Option<wgpu::ColorTargetState>]| {
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
                 bind_group_layouts: layouts,
@@ -143,11 +153,7 @@ impl OcclusionPass {
                     module: &module,
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: ACCUM_FORMAT,
-                        blend,
-                        write_mask: wgpu::ColorWrites::RED,
-                    })],
+                    targets,
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -158,16 +164,27 @@ impl OcclusionPass {
             dst_factor: wgpu::BlendFactor::One,
             operation: wgpu::BlendOperation::Add,
         };
+        let largest = wgpu::BlendComponent {
+            operation: wgpu::BlendOperation::Max,
+            ..add
+        };
+        let target = |format, c: Option<wgpu::BlendComponent>| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: c.map(|c| wgpu::BlendState { color: c, alpha: c }),
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        };
         let occlusion = make(
             "OcclusionPass::occlusion",
             &[Some(&group0)],
             "vs_tile",
             &pair_layout,
             "fs_occlusion",
-            Some(wgpu::BlendState {
-                color: add,
-                alpha: add,
-            }),
+            &[
+                target(ACCUM_FORMAT, Some(add)),
+                target(ACCUM_FORMAT, Some(largest)),
+            ],
         );
         let resolve = make(
             "OcclusionPass::resolve",
@@ -175,7 +192,7 @@ impl OcclusionPass {
             "vs_fullscreen",
             &[],
             "fs_resolve",
-            None,
+            &[target(RESOLVED_FORMAT, None)],
         );
         OcclusionPass {
             occlusion,
@@ -186,7 +203,7 @@ impl OcclusionPass {
     }
 
     /// Runs the bake and reads back, per texel, the unclamped occlusion sum
-    /// Σ sat(g_P·AO_P) (≥ 0) or −1 where no receiver covers the texel.
+    /// Σ sat(g_P·AO_P) (≥ 0, or −1 where no receiver covers the texel) and the largest term.
     /// `progress(done, total)` is called after every submitted batch of occluders.
     pub fn run(
         &self,
@@ -194,7 +211,7 @@ impl OcclusionPass {
         queue: &wgpu::Queue,
         inputs: &OcclusionInputs,
         progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<Vec<f32>, GpuError> {
+    ) -> Result<TexelSums, GpuError> {
         let (w, h) = (
             inputs.gbuffer.position.width(),
             inputs.gbuffer.position.height(),
@@ -212,8 +229,9 @@ impl OcclusionPass {
         }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let accum = make_target(device, "OcclusionPass::accum", w, h);
-        let resolved = make_target(device, "OcclusionPass::resolved", w, h);
+        let accum = make_target(device, "OcclusionPass::accum", w, h, ACCUM_FORMAT);
+        let accum_max = make_target(device, "OcclusionPass::accum_max", w, h, ACCUM_FORMAT);
+        let resolved = make_target(device, "OcclusionPass::resolved", w, h, RESOLVED_FORMAT);
         let pos_view = inputs.gbuffer.position.create_view(&Default::default());
         let nrm_view = inputs.gbuffer.normal.create_view(&Default::default());
         let uniform = |label, bytes: &[u8]| {
@@ -283,6 +301,7 @@ impl OcclusionPass {
             ],
         });
         let accum_view = accum.create_view(&Default::default());
+        let max_view = accum_max.create_view(&Default::default());
         // Batches: about FRAGMENTS_PER_SUBMIT fragments each; progress counts occluders done.
         let per_submit =
             (FRAGMENTS_PER_SUBMIT / (plan.tile as u64 * plan.tile as u64)).max(1) as usize;
@@ -296,7 +315,12 @@ impl OcclusionPass {
             });
             encoder.push_debug_group("OcclusionPass");
             {
-                let mut pass = begin(&mut encoder, &accum_view, start == 0, "OcclusionPass::pass");
+                let mut pass = begin(
+                    &mut encoder,
+                    &[&accum_view, &max_view],
+                    start == 0,
+                    "OcclusionPass::pass",
+                );
                 if end > start {
                     pass.set_pipeline(&self.occlusion);
                     pass.set_bind_group(0, &bind0, &[]);
@@ -327,17 +351,28 @@ impl OcclusionPass {
         let bind1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("OcclusionPass::resolve_bind1"),
             layout: &self.group1,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&accum_view),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&accum_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&max_view),
+                },
+            ],
         });
         let resolved_view = resolved.create_view(&Default::default());
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("OcclusionPass::resolve_encoder"),
         });
         {
-            let mut pass = begin(&mut encoder, &resolved_view, true, "OcclusionPass::resolve");
+            let mut pass = begin(
+                &mut encoder,
+                &[&resolved_view],
+                true,
+                "OcclusionPass::resolve",
+            );
             pass.set_pipeline(&self.resolve);
             pass.set_bind_group(0, &bind0, &[]);
             pass.set_bind_group(1, &bind1, &[]);
@@ -346,11 +381,21 @@ impl OcclusionPass {
         queue.submit([encoder.finish()]);
         finish_scope(device, oom, "occlusion (out of memory)")?;
         finish_scope(device, scope, "occlusion")?;
-        read_r32_texture(device, queue, &resolved)
+        let packed = read_texture(device, queue, &resolved, 8)?;
+        Ok(TexelSums {
+            sum: packed.iter().step_by(2).copied().collect(),
+            max: packed.iter().skip(1).step_by(2).copied().collect(),
+        })
     }
 }
 
-fn make_target(device: &wgpu::Device, label: &'static str, w: u32, h: u32) -> wgpu::Texture {
+fn make_target(
+    device: &wgpu::Device,
+    label: &'static str,
+    w: u32,
+    h: u32,
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
@@ -361,7 +406,7 @@ fn make_target(device: &wgpu::Device, label: &'static str, w: u32, h: u32) -> wg
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: ACCUM_FORMAT,
+        format,
         usage: wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC,
@@ -371,25 +416,31 @@ fn make_target(device: &wgpu::Device, label: &'static str, w: u32, h: u32) -> wg
 
 fn begin<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
-    view: &wgpu::TextureView,
+    views: &[&wgpu::TextureView],
     clear: bool,
     label: &'static str,
 ) -> wgpu::RenderPass<'e> {
+    let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+        .iter()
+        .map(|view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: if clear {
+                        wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        })
+        .collect();
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
-        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view,
-            depth_slice: None,
-            resolve_target: None,
-            ops: wgpu::Operations {
-                load: if clear {
-                    wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
-                } else {
-                    wgpu::LoadOp::Load
-                },
-                store: wgpu::StoreOp::Store,
-            },
-        })],
+        color_attachments: &attachments,
         depth_stencil_attachment: None,
         timestamp_writes: None,
         occlusion_query_set: None,

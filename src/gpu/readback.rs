@@ -2,14 +2,16 @@
 
 use super::context::GpuError;
 
-/// Copies a single-channel 4-byte-per-texel texture (R32Float) back to the CPU, row 0 first.
-pub fn read_r32_texture(
+/// Copies a float texture (R32Float: 4 bytes per texel, Rg32Float: 8, ...) back
+/// to the CPU, row 0 first, channels interleaved.
+pub fn read_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     texture: &wgpu::Texture,
+    bytes_per_texel: u32,
 ) -> Result<Vec<f32>, GpuError> {
     let (w, h) = (texture.width(), texture.height());
-    let unpadded = w * 4;
+    let unpadded = w * bytes_per_texel;
     let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let padded = unpadded.div_ceil(align) * align;
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -60,7 +62,7 @@ pub fn read_r32_texture(
     let view = buffer
         .get_mapped_range(..)
         .map_err(|e| fail(e.to_string()))?;
-    let mut out = Vec::with_capacity((w * h) as usize);
+    let mut out = Vec::with_capacity((unpadded / 4 * h) as usize);
     for row in view.chunks_exact(padded as usize) {
         out.extend_from_slice(bytemuck::cast_slice::<u8, f32>(&row[..unpadded as usize]));
     }

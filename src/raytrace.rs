@@ -1,0 +1,370 @@
+//! A ray-traced ambient-occlusion reference for the analytic (AOV) bake.
+//!
+//! Why: users ask "how close is the analytic result to a ray-traced bake?".
+//! AOV sums per-triangle form factors, so it overcounts where occluders hide one
+//! another (spec §8 T14) and its falloff differs from a hard distance cut-off.
+//! This module answers the question on the *same* texel G-buffer
+//! ([`TexelBuffer`]) the analytic method reads, so the two bakes compare texel
+//! for texel.
+//!
+//! What: for each covered texel (position x, geometric normal n) it shoots
+//! [`RayOptions::rays`] cosine-weighted rays over the hemisphere around n and
+//! returns the fraction that hit an occluder triangle: a Monte-Carlo estimate of
+//! AO(x) = (1/π) ∫ V(x,ω) (n·ω) dω with binary visibility V (spec §1). Hits
+//! count within [`RayOptions::max_distance`] of the ray origin, on either
+//! triangle side or only on front sides ([`Backfaces`]). Traversal is any-hit
+//! (a ray stops at its first hit) through a compressed wide BVH (`obvhs`)
+//! built once per call; triangles are tested with Möller–Trumbore in f32.
+//!
+//! Bias: each ray starts at x + (1e-4 · object_size) · n, not at x. A ray that
+//! starts exactly on the receiver's own triangle can re-hit that triangle at
+//! t ≈ 0 through rounding ("shadow acne"), darkening flat surfaces at random.
+//! The offset is relative to the receiver's size, like the AOV epsilons (§2.1),
+//! so it behaves the same for a model in millimetres or in kilometres. It hides
+//! occluders closer than the offset (a contact within 1e-4 of the object's
+//! size), and `max_distance` is measured from the offset origin.
+//!
+//! Seeding and error: the ray directions of texel k come from a Hammersley set
+//! of `rays` points (i/N, radical-inverse₂(i)) shifted modulo 1 by a random 2D
+//! offset (a Cranley–Patterson rotation). The offset is a hash (splitmix64) of
+//! ([`RayOptions::seed`], k) alone, so the result does not depend on the thread
+//! count or on the order in which rows run, and it is bit-identical between
+//! runs. The points go to the unit disk by Shirley–Chiu's concentric map and
+//! are lifted to the hemisphere (Malley's method: cosine-weighted), in a basis
+//! around n built as in Duff et al. 2017. Each texel's estimate is unbiased and
+//! independent of every other texel's (the shifts are independent). Its
+//! standard error is at most about the binomial one of independent rays,
+//! [`standard_error`] = sqrt(p(1−p)/rays) (≤ 0.031 at 256 rays), and in the
+//! tests it comes out 2–5 times smaller thanks to the stratification. Use the
+//! binomial value as a conservative bound.
+
+use crate::texel_raster::TexelBuffer;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Which triangle sides block rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backfaces {
+    /// Hits on either side count (as Blender Cycles counts them). (default)
+    #[default]
+    Count,
+    /// Only hits on a triangle's front side ((p1-p0)x(p2-p0) facing the ray
+    /// origin) count: AOV's one-sided rule, for comparing the two methods on
+    /// equal terms.
+    Ignore,
+}
+
+/// Options of the ray-traced method. Default: 256 rays, infinite distance,
+/// [`Backfaces::Count`], seed 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayOptions {
+    /// Cosine-weighted rays per texel. Default 256 (std error of a texel <=
+    /// 0.5/sqrt(256) = 0.031, typically ~0.02 with independent rays, lower with
+    /// the stratified set used here). 0 is treated as 1.
+    pub rays: u32,
+    /// Hit distance limit, world units, from the (offset) ray origin; None =
+    /// any hit. A limit <= 0 (or NaN) blocks nothing.
+    pub max_distance: Option<f32>,
+    /// Which sides block.
+    pub backfaces: Backfaces,
+    /// Seed of the deterministic per-texel sequences.
+    pub seed: u64,
+}
+
+impl Default for RayOptions {
+    fn default() -> Self {
+        Self {
+            rays: 256,
+            max_distance: None,
+            backfaces: Backfaces::Count,
+            seed: 0,
+        }
+    }
+}
+
+/// Per texel: the fraction of rays that hit an occluder (occlusion, in [0,1]),
+/// or -1.0 where the texel is not covered.
+///
+/// `occluders` is every triangle that may block, the receiver's own included
+/// (its own surface cannot block the hemisphere above it, but its concave parts
+/// can). `object_size` = bounding-box diagonal of the receiver object, world
+/// units: the ray origin is offset along the texel normal by
+/// 1e-4 * `object_size`, so that a ray cannot re-hit the texel's own triangle
+/// through rounding (self-intersection); relative, as the AOV epsilons, so it
+/// scales with the model. Degenerate triangles (zero or near-zero area, or
+/// non-finite corners) never hit. A covered texel whose position or normal is
+/// not finite, or whose normal is zero, has no hemisphere to sample and gives
+/// -1.0 too.
+///
+/// Parallel over rows with rayon; `progress(done_rows, total_rows)` is called
+/// once per finished row, from the worker that finished it (so two calls may
+/// arrive out of order; the last `done_rows` is `total_rows`).
+///
+/// # Panics
+/// If `position`, `normal` or `covered` does not hold `width * height` entries.
+pub fn occlusion_fraction(
+    gbuffer: &TexelBuffer,
+    occluders: &[[glam::Vec3; 3]],
+    options: &RayOptions,
+    object_size: f32,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Vec<f32> {
+    let (w, h) = (gbuffer.width, gbuffer.height);
+    let n = w * h;
+    assert_eq!(gbuffer.position.len(), n, "TexelBuffer.position length");
+    assert_eq!(gbuffer.normal.len(), n, "TexelBuffer.normal length");
+    assert_eq!(gbuffer.covered.len(), n, "TexelBuffer.covered length");
+    let mut out = vec![-1.0f32; n];
+    if n == 0 {
+        return out;
+    }
+    let scene = Scene::new(occluders);
+    let rays = options.rays.max(1);
+    let t_max = match options.max_distance {
+        None => f32::INFINITY,
+        Some(d) if d > 0.0 => d,
+        Some(_) => 0.0, // blocks nothing; also catches NaN
+    };
+    let offset = if object_size.is_finite() && object_size > 0.0 {
+        1e-4 * object_size
+    } else {
+        0.0
+    };
+    let front_only = options.backfaces == Backfaces::Ignore;
+    let total = h as u64;
+    let done = AtomicU64::new(0);
+    out.par_chunks_mut(w).enumerate().for_each(|(row, texels)| {
+        for (col, o) in texels.iter_mut().enumerate() {
+            let k = row * w + col;
+            if !gbuffer.covered[k] {
+                continue;
+            }
+            let (x, nrm) = (gbuffer.position[k], gbuffer.normal[k]);
+            let nrm = nrm.normalize_or_zero();
+            if !x.is_finite() || nrm == Vec3::ZERO {
+                continue;
+            }
+            if scene.is_empty() || t_max == 0.0 {
+                *o = 0.0;
+                continue;
+            }
+            let origin = x + offset * nrm;
+            let (tangent, bitangent) = orthonormal_basis(nrm);
+            let (sx, sy) = texel_shift(options.seed, k as u64);
+            let mut hits = 0u32;
+            for i in 0..rays {
+                let (u, v) = hammersley(i, rays, sx, sy);
+                let (dx, dy) = concentric_disk(u, v);
+                let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+                let dir = (dx * tangent + dy * bitangent + dz * nrm).normalize();
+                if scene.any_hit(origin, dir, t_max, front_only) {
+                    hits += 1;
+                }
+            }
+            *o = hits as f32 / rays as f32;
+        }
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        progress(d, total);
+    });
+    out
+}
+
+/// The standard error of one texel's estimate with `rays` independent rays at
+/// occlusion `p`: sqrt(p(1-p)/rays). `p` is clamped to [0,1]; 0 rays give
+/// infinity. The stratified rays of [`occlusion_fraction`] usually do better,
+/// so this is a conservative bound for them.
+pub fn standard_error(p: f32, rays: u32) -> f32 {
+    let p = p.clamp(0.0, 1.0);
+    (p * (1.0 - p) / rays as f32).sqrt()
+}
+
+/// One occluder, ready for Möller–Trumbore: a corner and the two edges from it.
+#[derive(Clone, Copy, Debug)]
+struct Tri {
+    p0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+}
+
+impl Tri {
+    /// Whether the triangle is degenerate: non-finite corners, or edges so
+    /// nearly parallel (sin of the corner angle below 1e-6) that it has no
+    /// usable plane.
+    fn degenerate(&self) -> bool {
+        let c = self.e1.cross(self.e2).length_squared();
+        let scale = self.e1.length_squared() * self.e2.length_squared();
+        !(self.p0.is_finite() && c.is_finite() && scale.is_finite() && c > 1e-12 * scale)
+    }
+
+    /// Whether the ray o + t·d hits the triangle for 0 < t <= t_max. With
+    /// `front_only`, only a hit on the front side ((p1-p0)×(p2-p0) facing o)
+    /// counts. NaNs compare false, so they miss.
+    #[inline(always)]
+    fn hit(&self, o: Vec3, d: Vec3, t_max: f32, front_only: bool) -> bool {
+        let p = d.cross(self.e2);
+        // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
+        let det = self.e1.dot(p);
+        if front_only {
+            if !(det > 0.0) {
+                return false;
+            }
+        } else if det == 0.0 || det.is_nan() {
+            return false;
+        }
+        let inv = 1.0 / det;
+        let s = o - self.p0;
+        let u = s.dot(p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            return false;
+        }
+        let q = s.cross(self.e1);
+        let v = d.dot(q) * inv;
+        if !(v >= 0.0 && u + v <= 1.0) {
+            return false;
+        }
+        let t = self.e2.dot(q) * inv;
+        t > 0.0 && t <= t_max
+    }
+}
+
+/// The occluders and their BVH, built once per call.
+struct Scene {
+    /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
+    tris: Vec<Tri>,
+    bvh: Option<obvhs::cwbvh::CwBvh>,
+}
+
+impl Scene {
+    /// Drops degenerate triangles and builds the BVH over the rest.
+    fn new(occluders: &[[Vec3; 3]]) -> Self {
+        let kept: Vec<Tri> = occluders
+            .iter()
+            .map(|&[p0, p1, p2]| Tri {
+                p0,
+                e1: p1 - p0,
+                e2: p2 - p0,
+            })
+            .filter(|t| !t.degenerate())
+            .collect();
+        if kept.is_empty() {
+            return Self {
+                tris: kept,
+                bvh: None,
+            };
+        }
+        // obvhs uses its own glam version: go through arrays.
+        let prims: Vec<obvhs::triangle::Triangle> = kept
+            .iter()
+            .map(|t| obvhs::triangle::Triangle {
+                v0: t.p0.to_array().into(),
+                v1: (t.p0 + t.e1).to_array().into(),
+                v2: (t.p0 + t.e2).to_array().into(),
+            })
+            .collect();
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &prims,
+            obvhs::BvhBuildParams::medium_build(),
+            &mut std::time::Duration::default(),
+        );
+        let tris = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| kept[i as usize])
+            .collect();
+        Self {
+            tris,
+            bvh: Some(bvh),
+        }
+    }
+
+    /// Whether no triangle can block.
+    fn is_empty(&self) -> bool {
+        self.bvh.is_none()
+    }
+
+    /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max.
+    fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, front_only: bool) -> bool {
+        let Some(bvh) = &self.bvh else {
+            return false;
+        };
+        // The BVH's own tmax prunes boxes; the exact test is ours.
+        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let tris = &self.tris;
+        !bvh.ray_traverse_miss(ray, |_, slot| {
+            if tris[slot].hit(o, d, t_max, front_only) {
+                0.0 // any value below ray.tmax stops traversal as a hit
+            } else {
+                f32::INFINITY
+            }
+        })
+    }
+}
+
+/// splitmix64 (Steele et al. 2014): a fast, well-mixing 64-bit hash.
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The Cranley–Patterson shift of texel `k`: two 32-bit fixed-point fractions
+/// in [0,1), from (seed, k) alone.
+fn texel_shift(seed: u64, k: u64) -> (u32, u32) {
+    let h = splitmix64(splitmix64(seed) ^ k);
+    ((h >> 32) as u32, h as u32)
+}
+
+/// Point `i` of the `n`-point Hammersley set shifted modulo 1 by (sx, sy)
+/// (32-bit fixed point, so the wrap is exact), as floats in [0,1).
+#[inline]
+fn hammersley(i: u32, n: u32, sx: u32, sy: u32) -> (f32, f32) {
+    let x = (((i as u64) << 32) / n as u64) as u32;
+    let y = i.reverse_bits();
+    (to_unit(x.wrapping_add(sx)), to_unit(y.wrapping_add(sy)))
+}
+
+/// A 32-bit fixed-point fraction as a float in [0,1) (top 24 bits, exact).
+#[inline]
+fn to_unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Shirley–Chiu concentric map of the unit square onto the unit disk: keeps
+/// the square's strata compact, so stratification survives the mapping.
+#[inline]
+fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
+    let a = 2.0 * u - 1.0;
+    let b = 2.0 * v - 1.0;
+    if a == 0.0 && b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if a * a > b * b {
+        (a, std::f32::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (
+            b,
+            std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b),
+        )
+    };
+    let (s, c) = phi.sin_cos();
+    (r * c, r * s)
+}
+
+/// Two unit vectors completing unit `n` to a right-handed orthonormal basis,
+/// without a singularity (Duff et al. 2017, "Building an Orthonormal Basis,
+/// Revisited", JCGT 6(1)).
+fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+#[cfg(test)]
+#[path = "raytrace_tests.rs"]
+mod tests;
