@@ -18,6 +18,7 @@ use crate::gpu::{
 use crate::maps_out::{self, PngDepth};
 use crate::padding::{self, PaddingOptions};
 use crate::progress::{Progress, Stage};
+use crate::raytrace::{self, RayOptions};
 use crate::scene::{self, Aabb, Scene};
 use crate::texel_raster::{self, TexelBuffer, UvTriangle};
 use crate::uv::{self, ObjectUvs, UvSource};
@@ -62,6 +63,16 @@ pub enum Backend {
     Cpu,
 }
 
+/// How occlusion is computed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Method {
+    /// Analytic Ambient Occlusion Volumes (the default).
+    #[default]
+    Aov,
+    /// Cosine-weighted ray tracing with binary visibility (CPU), as a reference.
+    Raytrace(RayOptions),
+}
+
 /// Everything one bake needs. Fields are public; start from `Default`.
 #[derive(Clone, Debug)]
 pub struct BakeConfig {
@@ -87,6 +98,8 @@ pub struct BakeConfig {
     pub write_glb: bool,
     /// Pair culling. Default tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
+    /// Analytic AOV (default) or the ray-traced reference.
+    pub method: Method,
 }
 
 impl Default for BakeConfig {
@@ -103,6 +116,7 @@ impl Default for BakeConfig {
             padding: PaddingOptions::default(),
             write_glb: true,
             cull: CullMode::default(),
+            method: Method::default(),
         }
     }
 }
@@ -342,6 +356,45 @@ pub struct ObjectInputs {
     pub params: AoParams,
     /// Which occluders each tile of the map evaluates.
     pub plan: CullPlan,
+    /// The size that epsilons and ray offsets are relative to, world units.
+    pub object_size: f32,
+}
+
+/// The ray-traced reference for one object, on the CPU texel G-buffer; hits count
+/// within δ (`None`: any distance). The "sum" and "max" are both the hit fraction.
+pub fn raytrace_object(
+    size: u32,
+    inputs: &ObjectInputs,
+    options: &RayOptions,
+    delta: Option<f32>,
+    on_stage: &mut dyn FnMut(Stage, u64),
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> ObjectBake {
+    on_stage(Stage::Raster, 0);
+    let (texels, _) = texel_raster::rasterize(
+        size as usize,
+        size as usize,
+        inputs.receivers.iter().copied(),
+    );
+    on_stage(Stage::Occlusion, size as u64);
+    let options = RayOptions {
+        max_distance: delta,
+        ..options.clone()
+    };
+    let fraction = raytrace::occlusion_fraction(
+        &texels,
+        &inputs.occluders,
+        &options,
+        inputs.object_size,
+        progress,
+    );
+    ObjectBake::from_sums(
+        TexelSums {
+            max: fraction.iter().map(|&f| f.max(0.0)).collect(),
+            sum: fraction,
+        },
+        size,
+    )
 }
 
 /// Every triangle of every instance of the scene, for `OccluderScope::Scene`.
@@ -385,12 +438,18 @@ pub fn object_inputs(
         occluders,
         params,
         plan,
+        object_size: extent,
     })
 }
 
 /// Bakes `config.input` into `config.output_dir`.
 pub fn bake(config: &BakeConfig, progress: &dyn Progress) -> Result<BakeReport, BakeError> {
-    let evaluator = Evaluator::new(config.backend)?;
+    // The ray-traced reference runs on the CPU: no device needed.
+    let backend = match config.method {
+        Method::Aov => config.backend,
+        Method::Raytrace(_) => Backend::Cpu,
+    };
+    let evaluator = Evaluator::new(backend)?;
     bake_with(config, &evaluator, progress)
 }
 
@@ -469,15 +528,20 @@ pub fn bake_with(
             progress.stage(&object.name, stage, total);
         };
         let advance = |done: u64, _total: u64| progress.advance(done);
-        let result = evaluator.evaluate(
-            config.size,
-            receivers,
-            occluders,
-            params,
-            plan,
-            &mut on_stage,
-            &advance,
-        )?;
+        let result = match &config.method {
+            Method::Aov => evaluator.evaluate(
+                config.size,
+                receivers,
+                occluders,
+                params,
+                plan,
+                &mut on_stage,
+                &advance,
+            )?,
+            Method::Raytrace(opts) => {
+                raytrace_object(config.size, &inputs, opts, delta, &mut on_stage, &advance)
+            }
+        };
 
         progress.stage(&object.name, Stage::Padding, 0);
         clock.start(Stage::Padding);
@@ -501,6 +565,13 @@ pub fn bake_with(
         written.0.push(exr.clone());
         maps_out::write_png(&png, &map, n, n, config.png_depth)?;
         written.0.push(png.clone());
+        // The coverage mask: which texels the bake computed (the rest is padding),
+        // for `aobake compare --mask`.
+        let coverage = config
+            .output_dir
+            .join(format!("{}.coverage.png", object.name));
+        crate::compare::write_mask_png(&coverage, &result.covered, n, n)?;
+        written.0.push(coverage);
         if config.write_glb {
             baked_meshes.push(BakedMesh {
                 mesh: object.mesh_index,
@@ -549,7 +620,15 @@ pub fn bake_with(
         objects: reports,
         glb,
         stage_times: times,
-        backend: evaluator.describe(),
+        backend: match &config.method {
+            Method::Aov => evaluator.describe(),
+            Method::Raytrace(o) => format!(
+                "{} raytrace, {} rays, seed {}",
+                evaluator.describe(),
+                o.rays,
+                o.seed
+            ),
+        },
         max_distance: delta,
         warnings,
     })

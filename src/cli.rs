@@ -10,8 +10,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use aobake::maps_out::PngDepth;
 use aobake::padding::PaddingOptions;
+use aobake::raytrace::{Backfaces, RayOptions};
 use aobake::uv::{UnwrapOptions, UvSource};
-use aobake::{Backend, BakeConfig, CullMode, MaxDistance, OccluderScope};
+use aobake::{Backend, BakeConfig, CullMode, MaxDistance, Method, OccluderScope};
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
 #[derive(Debug, Parser)]
@@ -39,6 +40,32 @@ pub(crate) enum Command {
     ///
     /// Example: aobake bake assets/cornell-box.glb -o out/ --size 512
     Bake(BakeArgs),
+    /// Compare two accessibility maps (EXR or PNG) over covered texels.
+    ///
+    /// Prints the RMSE, mean signed error (A - B), p99 and max absolute error,
+    /// and optionally writes a false-colour difference image (blue: A darker,
+    /// red: A brighter). Use the bake's <mesh>.coverage.png as the mask.
+    ///
+    /// Example: aobake compare out/aov/Duck.ao.exr out/rt/Duck.ao.exr --mask out/aov/Duck.coverage.png --diff diff.png
+    Compare(CompareArgs),
+}
+
+/// Arguments of `aobake compare`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct CompareArgs {
+    /// Map A (.exr or .png).
+    pub(crate) a: PathBuf,
+    /// Map B (.exr or .png), same size.
+    pub(crate) b: PathBuf,
+    /// Coverage mask PNG (texels > 0.5 are compared) [default: every texel].
+    #[arg(long)]
+    pub(crate) mask: Option<PathBuf>,
+    /// Write a false-colour difference image (PNG).
+    #[arg(long)]
+    pub(crate) diff: Option<PathBuf>,
+    /// Print the statistics as JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 /// Occluder scope on the command line.
@@ -106,6 +133,36 @@ pub(crate) struct BakeArgs {
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
+    /// Occlusion method: analytic AOV, or a ray-traced reference on the same texels (for comparison with `aobake compare`).
+    #[arg(long, value_enum, default_value_t = MethodArg::Aov)]
+    pub(crate) method: MethodArg,
+    /// Raytrace: rays per texel; the standard error of a texel is at most 0.5/sqrt(N) (0.031 at 256; stratified sampling keeps it near a quarter of that) [range: 1..=65536].
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub(crate) rays: u32,
+    /// Raytrace: seed of the deterministic per-texel sample sequences.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Raytrace: whether hits on a triangle's back side block.
+    #[arg(long, value_enum, default_value_t = BackfacesArg::Count)]
+    pub(crate) backfaces: BackfacesArg,
+}
+
+/// Method on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum MethodArg {
+    /// Analytic Ambient Occlusion Volumes.
+    Aov,
+    /// Ray-traced reference (CPU): binary visibility, cosine-weighted rays.
+    Raytrace,
+}
+
+/// Backface rule on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BackfacesArg {
+    /// Hits on either side of a triangle block (as Blender counts them).
+    Count,
+    /// Only front-side hits block: AOV's one-sided rule, to compare the two methods on equal terms.
+    Ignore,
 }
 
 /// Culling on the command line.
@@ -184,6 +241,18 @@ impl BakeArgs {
                 enabled: !self.no_padding,
             },
             write_glb: !self.no_glb,
+            method: match self.method {
+                MethodArg::Aov => Method::Aov,
+                MethodArg::Raytrace => Method::Raytrace(RayOptions {
+                    rays: self.rays,
+                    max_distance: None,
+                    backfaces: match self.backfaces {
+                        BackfacesArg::Count => Backfaces::Count,
+                        BackfacesArg::Ignore => Backfaces::Ignore,
+                    },
+                    seed: self.seed,
+                }),
+            },
             cull: match self.cull {
                 CullArg::Tiles => CullMode::Tiles,
                 CullArg::None => CullMode::None,

@@ -16,7 +16,7 @@
 //! written atomically through [`write_atomic`].
 
 use std::fmt;
-use std::io::{self, BufReader, Write};
+use std::io::{self, BufReader};
 use std::path::{Path, PathBuf};
 
 use crate::maps_out::{read_exr, write_atomic, MapWriteError};
@@ -181,7 +181,7 @@ impl fmt::Display for MapStats {
     }
 }
 
-/// Reads a map: .exr (single channel, via read_exr) or .png (8- or 16-bit grey, or the R channel of RGB/RGBA, normalised to [0,1]).
+/// Reads a map: .exr (single channel, via read_exr) or .png (8- or 16-bit grey, or the R channel of RGB/RGBA, normalised to `[0, 1]`).
 ///
 /// The format follows the file extension (`.exr` or `.png`, any case).
 /// PNG samples are divided by 255 or 65535; grey-with-alpha PNGs use the
@@ -248,7 +248,13 @@ fn read_png(path: &Path) -> Result<(Vec<f32>, usize, usize), CompareError> {
         D::ImageRgb16(i) => first_u16(i.as_raw(), 3),
         D::ImageRgba16(i) => first_u16(i.as_raw(), 4),
         // The PNG decoder produces none of the others; convert just in case.
-        other => other.to_rgba32f().as_raw().iter().step_by(4).copied().collect(),
+        other => other
+            .to_rgba32f()
+            .as_raw()
+            .iter()
+            .step_by(4)
+            .copied()
+            .collect(),
     };
     Ok((values, width, height))
 }
@@ -366,8 +372,12 @@ fn diff_colour(t: f64) -> [u8; 3] {
     }
     let t = t.clamp(-1.0, 1.0);
     let end = if t < 0.0 { BLUE } else { RED };
-    let w = t.abs();
-    end.map(|e| (255.0 + (f64::from(e) - 255.0) * w).round() as u8)
+    let mut colour = WHITE;
+    for (c, e) in colour.iter_mut().zip(end) {
+        let (c0, e) = (f64::from(*c), f64::from(e));
+        *c = (c0 + (e - c0) * t.abs()).round() as u8;
+    }
+    colour
 }
 
 /// False-colour difference image (RGB8 PNG) of A - B: diverging map, blue = A darker (A < B), red = A brighter, white = equal, saturating at +-scale (choose scale = max(max_abs, 1e-6) or a given value); uncovered texels mid grey. Written atomically.
@@ -408,7 +418,7 @@ pub fn write_diff_png(
     write_png_atomic(path, &rgb, w, h, image::ExtendedColorType::Rgb8)
 }
 
-/// Writes a coverage mask PNG (L8, 255 covered / 0 not), atomically: the baker calls this to write <name>.coverage.png.
+/// Writes a coverage mask PNG (L8, 255 covered / 0 not), atomically: the baker calls this to write `<name>.coverage.png`.
 ///
 /// `mask` must fill a non-empty `width x height` image
 /// ([`CompareError::Buffers`]); row 0 is the top. [`read_mask`] reads it back

@@ -90,7 +90,15 @@ fn mask_excludes_texels() {
 #[test]
 fn p99_is_nearest_rank() {
     // |A - B| = 1, 2, ..., n (shuffled); the nearest rank is ceil(0.99 n).
-    for (n, rank) in [(1, 1), (50, 50), (99, 99), (100, 99), (101, 100), (200, 198), (1000, 990)] {
+    for (n, rank) in [
+        (1, 1),
+        (50, 50),
+        (99, 99),
+        (100, 99),
+        (101, 100),
+        (200, 198),
+        (1000, 990),
+    ] {
         let a = vec![0.0f32; n];
         let b: Vec<f32> = (0..n).map(|i| ((i * 37) % n + 1) as f32).collect();
         let s = compare(&a, &b, None).unwrap();
@@ -127,7 +135,10 @@ fn size_mismatch_names_both_files() {
         "maps differ in size (1024x1024 vs 512x512): a.exr, b.exr"
     );
     let err = check_same_size(Path::new("a.exr"), (4, 2), Path::new("m.png"), (2, 4)).unwrap_err();
-    assert_eq!(err.to_string(), "maps differ in size (4x2 vs 2x4): a.exr, m.png");
+    assert_eq!(
+        err.to_string(),
+        "maps differ in size (4x2 vs 2x4): a.exr, m.png"
+    );
     check_same_size(Path::new("a.exr"), (3, 5), Path::new("b.png"), (3, 5)).unwrap();
 }
 
@@ -135,7 +146,10 @@ fn size_mismatch_names_both_files() {
 fn buffer_length_mismatch_is_an_error() {
     let err = compare(&[0.0; 4], &[0.0; 3], None).unwrap_err();
     assert!(matches!(err, CompareError::Buffers { .. }), "{err:?}");
-    assert_eq!(err.to_string(), "map buffers do not match (a: 4, b: 3 values)");
+    assert_eq!(
+        err.to_string(),
+        "map buffers do not match (a: 4, b: 3 values)"
+    );
     let err = compare(&[0.0; 4], &[0.0; 4], Some(&[true; 5])).unwrap_err();
     assert_eq!(
         err.to_string(),
@@ -162,7 +176,9 @@ fn non_finite_covered_texel_is_an_error() {
             matches!(err, CompareError::NonFinite { texel: 4, .. }),
             "{err:?}"
         );
-        assert!(err.to_string().starts_with("map value is not finite at texel 4"));
+        assert!(err
+            .to_string()
+            .starts_with("map value is not finite at texel 4"));
         let err = compare(&b, &[0.5; 6], None).unwrap_err();
         assert!(matches!(err, CompareError::NonFinite { texel: 4, .. }));
     }
@@ -173,7 +189,9 @@ fn read_map_exr_round_trip_is_exact() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("x.ao.exr");
     let (w, h) = (13, 7);
-    let values: Vec<f32> = (0..w * h).map(|i| (i as f32 * 0.123_456_79).sin()).collect();
+    let values: Vec<f32> = (0..w * h)
+        .map(|i| (i as f32 * 0.123_456_79).sin())
+        .collect();
     write_exr(&path, &values, w, h).unwrap();
     let (back, bw, bh) = read_map(&path).unwrap();
     assert_eq!((bw, bh), (w, h));
@@ -240,10 +258,16 @@ fn read_map_errors_end_with_the_path() {
     let dir = tempfile::tempdir().unwrap();
     let tga = dir.path().join("x.tga");
     let err = read_map(&tga).unwrap_err();
-    assert!(matches!(err, CompareError::UnsupportedFormat { .. }), "{err:?}");
+    assert!(
+        matches!(err, CompareError::UnsupportedFormat { .. }),
+        "{err:?}"
+    );
     assert_eq!(
         err.to_string(),
-        format!("unsupported map format (expected .exr or .png): {}", tga.display())
+        format!(
+            "unsupported map format (expected .exr or .png): {}",
+            tga.display()
+        )
     );
     for name in ["missing.png", "missing.exr"] {
         let path = dir.path().join(name);
@@ -255,7 +279,10 @@ fn read_map_errors_end_with_the_path() {
     std::fs::write(&junk, b"not a png").unwrap();
     let err = read_map(&junk).unwrap_err();
     assert!(matches!(err, CompareError::ReadPng { .. }), "{err:?}");
-    assert_eq!(err.to_string(), format!("cannot read png map: {}", junk.display()));
+    assert_eq!(
+        err.to_string(),
+        format!("cannot read png map: {}", junk.display())
+    );
 }
 
 #[test]
@@ -276,7 +303,10 @@ fn mask_round_trip_and_threshold() {
         .unwrap()
         .save(&rgb)
         .unwrap();
-    assert_eq!(read_mask(&rgb).unwrap(), (vec![false, false, true, true], 4, 1));
+    assert_eq!(
+        read_mask(&rgb).unwrap(),
+        (vec![false, false, true, true], 4, 1)
+    );
 
     let err = write_mask_png(&path, &mask, 2, 2).unwrap_err();
     assert!(matches!(err, CompareError::Buffers { .. }), "{err:?}");
@@ -344,7 +374,10 @@ fn diff_png_errors_leave_nothing_behind() {
     let missing = dir.path().join("no").join("diff.png");
     let err = write_diff_png(&missing, &[0.0; 4], &[0.0; 4], None, 2, 2, 1.0).unwrap_err();
     assert!(matches!(err, CompareError::WritePng { .. }), "{err:?}");
-    assert_eq!(err.to_string(), format!("cannot write png: {}", missing.display()));
+    assert_eq!(
+        err.to_string(),
+        format!("cannot write png: {}", missing.display())
+    );
     assert!(entries(dir.path()).is_empty());
 }
 
@@ -389,5 +422,10 @@ fn display_is_one_aligned_line_per_statistic() {
         p99_abs: 0.0,
         max_abs: 0.0,
     };
-    assert!(zero.to_string().lines().nth(2).unwrap().ends_with("+0.000000"));
+    assert!(zero
+        .to_string()
+        .lines()
+        .nth(2)
+        .unwrap()
+        .ends_with("+0.000000"));
 }

@@ -23,6 +23,7 @@
 //! ```
 
 pub mod bake;
+pub mod compare;
 pub mod cpu_backend;
 pub mod cull;
 pub mod glb_out;
@@ -30,12 +31,13 @@ pub mod gpu;
 pub mod maps_out;
 pub mod padding;
 pub mod progress;
+pub mod raytrace;
 pub mod scene;
 pub mod texel_raster;
 pub mod uv;
 
 pub use bake::{
-    bake, bake_with, Backend, BakeConfig, BakeReport, Evaluator, MaxDistance, ObjectReport,
+    bake, bake_with, Backend, BakeConfig, BakeReport, Evaluator, MaxDistance, Method, ObjectReport,
     OccluderScope,
 };
 pub use cull::CullMode;
@@ -64,6 +66,9 @@ pub enum BakeError {
     /// The baked GLB could not be written.
     #[error(transparent)]
     Glb(#[from] glb_out::GlbError),
+    /// The coverage mask could not be written.
+    #[error(transparent)]
+    Mask(#[from] compare::CompareError),
     /// An output folder or file could not be created.
     #[error("cannot write output ({source}): {path}")]
     Write {

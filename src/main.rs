@@ -76,5 +76,31 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Compare(args) => compare(args),
     }
+}
+
+fn compare(args: &cli::CompareArgs) -> anyhow::Result<()> {
+    use aobake::compare;
+    let (a, aw, ah) = compare::read_map(&args.a)?;
+    let (b, bw, bh) = compare::read_map(&args.b)?;
+    compare::check_same_size(&args.a, (aw, ah), &args.b, (bw, bh))?;
+    let mask = match &args.mask {
+        Some(m) => {
+            let (mask, mw, mh) = compare::read_mask(m)?;
+            compare::check_same_size(&args.a, (aw, ah), m, (mw, mh))?;
+            Some(mask)
+        }
+        None => None,
+    };
+    let stats = compare::compare(&a, &b, mask.as_deref())?;
+    if let Some(d) = &args.diff {
+        compare::write_diff_png(d, &a, &b, mask.as_deref(), aw, ah, stats.diff_scale())?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&stats)?);
+    } else {
+        println!("{stats}");
+    }
+    Ok(())
 }

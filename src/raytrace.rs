@@ -35,8 +35,10 @@
 //! independent of every other texel's (the shifts are independent). Its
 //! standard error is at most about the binomial one of independent rays,
 //! [`standard_error`] = sqrt(p(1−p)/rays) (≤ 0.031 at 256 rays), and in the
-//! tests it comes out 2–5 times smaller thanks to the stratification. Use the
-//! binomial value as a conservative bound.
+//! tests it comes out 4–5 times smaller thanks to the stratification (the
+//! spread between texels is 0.2–0.25 of the binomial value at 256 rays on
+//! squares, walls, creases and a sphere). Use the binomial value as a
+//! conservative bound.
 
 use crate::texel_raster::TexelBuffer;
 use glam::Vec3;
@@ -205,11 +207,12 @@ impl Tri {
         let p = d.cross(self.e2);
         // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
         let det = self.e1.dot(p);
-        if front_only {
-            if !(det > 0.0) {
-                return false;
-            }
-        } else if det == 0.0 || det.is_nan() {
+        let usable = if front_only {
+            det > 0.0
+        } else {
+            det != 0.0 && !det.is_nan()
+        };
+        if !usable {
             return false;
         }
         let inv = 1.0 / det;

@@ -81,7 +81,10 @@ fn check(name: &str, got: &[f32], p: f64, rays: u32, model_err: f64) -> f64 {
         );
     }
     if p > 0.0 && p < 1.0 {
-        assert!(var > 0.0, "{name}: all texels equal: the texel streams are not independent");
+        assert!(
+            var > 0.0,
+            "{name}: all texels equal: the texel streams are not independent"
+        );
         assert!(ratio < 1.2, "{name}: spread {ratio} x binomial SE");
     }
     mean
@@ -272,11 +275,26 @@ fn backfaces_ignore() {
         ..opts(256)
     };
     let got = run(&buf, &away, &ignore);
-    eprintln!("T8 square facing away, Ignore: max {}", got.iter().cloned().fold(0.0, f32::max));
+    eprintln!(
+        "T8 square facing away, Ignore: max {}",
+        got.iter().cloned().fold(0.0, f32::max)
+    );
     assert!(got.iter().all(|&v| v == 0.0));
-    check("T8 square facing away, Count", &run(&buf, &away, &opts(256)), 0.554126, 256, 0.0);
+    check(
+        "T8 square facing away, Count",
+        &run(&buf, &away, &opts(256)),
+        0.554126,
+        256,
+        0.0,
+    );
     let toward = square(1.0, 1.0, Vec3::ZERO);
-    check("T1 square facing x, Ignore", &run(&buf, &toward, &ignore), 0.554126, 256, 0.0);
+    check(
+        "T1 square facing x, Ignore",
+        &run(&buf, &toward, &ignore),
+        0.554126,
+        256,
+        0.0,
+    );
 }
 
 /// max_distance: no hit closer than 1 on the T1 square; 2 reaches all of it;
@@ -291,21 +309,39 @@ fn max_distance() {
         ..opts(256)
     };
     let got = run(&buf, &sq, &with(0.5));
-    eprintln!("max_distance 0.5: max {}", got.iter().cloned().fold(0.0, f32::max));
+    eprintln!(
+        "max_distance 0.5: max {}",
+        got.iter().cloned().fold(0.0, f32::max)
+    );
     assert!(got.iter().all(|&v| v == 0.0));
     for d in [0.0, -1.0, f32::NAN] {
         assert!(run(&buf, &sq, &with(d)).iter().all(|&v| v == 0.0), "{d}");
     }
-    check("max_distance 2.0", &run(&buf, &sq, &with(2.0)), 0.554126, 256, 0.0);
+    check(
+        "max_distance 2.0",
+        &run(&buf, &sq, &with(2.0)),
+        0.554126,
+        256,
+        0.0,
+    );
     // The offset origin is 1e-4 above x; the disk radius moves by ~1e-4 with it.
-    check("max_distance 1.2", &run(&buf, &sq, &with(1.2)), 0.44 / 1.44, 256, 2e-4);
+    check(
+        "max_distance 1.2",
+        &run(&buf, &sq, &with(1.2)),
+        0.44 / 1.44,
+        256,
+        2e-4,
+    );
 }
 
 /// The receiver's own surface never blocks it: texels on a two-triangle floor and
 /// on a tilted plane (centres, a shared edge, a corner) with those planes as occluders.
 #[test]
 fn own_surface_is_not_an_occluder() {
-    for (name, n) in [("floor", Vec3::Z), ("tilted", vec3(0.3, -0.5, 0.8).normalize())] {
+    for (name, n) in [
+        ("floor", Vec3::Z),
+        ("tilted", vec3(0.3, -0.5, 0.8).normalize()),
+    ] {
         let (t, b) = orthonormal_basis(n);
         let c = [(-3.0, -3.0), (3.0, -3.0), (3.0, 3.0), (-3.0, 3.0)].map(|(x, y)| x * t + y * b);
         let occ = quad_facing(c, n * 10.0);
@@ -320,7 +356,10 @@ fn own_surface_is_not_an_occluder() {
             };
         }
         let got = occlusion_fraction(&buf, &occ, &opts(256), 8.5, &|_, _| {});
-        eprintln!("own {name} surface: max {}", got.iter().cloned().fold(0.0, f32::max));
+        eprintln!(
+            "own {name} surface: max {}",
+            got.iter().cloned().fold(0.0, f32::max)
+        );
         assert!(got.iter().all(|&v| v == 0.0), "{name}: {got:?}");
     }
 }
@@ -332,9 +371,21 @@ fn degenerate_and_empty_occluders() {
     let p = vec3(0.0, 0.0, 1.0);
     let degenerate = vec![
         [p, p, p],
-        [vec3(-5.0, 0.0, 1.0), vec3(0.0, 0.0, 1.0), vec3(5.0, 0.0, 1.0)],
-        [vec3(-5.0, 0.0, 0.5), vec3(5.0, 0.0, 0.5), vec3(5.0, 1e-9, 0.5)],
-        [vec3(f32::NAN, 0.0, 1.0), vec3(5.0, 5.0, 1.0), vec3(-5.0, 5.0, 1.0)],
+        [
+            vec3(-5.0, 0.0, 1.0),
+            vec3(0.0, 0.0, 1.0),
+            vec3(5.0, 0.0, 1.0),
+        ],
+        [
+            vec3(-5.0, 0.0, 0.5),
+            vec3(5.0, 0.0, 0.5),
+            vec3(5.0, 1e-9, 0.5),
+        ],
+        [
+            vec3(f32::NAN, 0.0, 1.0),
+            vec3(5.0, 5.0, 1.0),
+            vec3(-5.0, 5.0, 1.0),
+        ],
     ];
     assert!(run(&buf, &degenerate, &opts(256)).iter().all(|&v| v == 0.0));
     assert!(run(&buf, &[], &opts(256)).iter().all(|&v| v == 0.0));
@@ -359,7 +410,12 @@ fn varied_scene() -> (TexelBuffer, Vec<[Vec3; 3]>) {
     let mut occ = square(0.7, 0.6, Vec3::ZERO);
     occ.extend(square(3.0, 0.0, Vec3::Z));
     occ.extend(quad_facing(
-        [vec3(0.7, -0.7, 0.0), vec3(0.7, 0.7, 0.0), vec3(0.7, 0.7, 0.6), vec3(0.7, -0.7, 0.6)],
+        [
+            vec3(0.7, -0.7, 0.0),
+            vec3(0.7, 0.7, 0.0),
+            vec3(0.7, 0.7, 0.6),
+            vec3(0.7, -0.7, 0.6),
+        ],
         Vec3::X * 5.0,
     ));
     (buf, occ)
@@ -382,7 +438,13 @@ fn deterministic_and_uncovered() {
     let two = in_pool(2, &o);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&one), bits(&two));
-    let other = in_pool(2, &RayOptions { seed: 7, ..o.clone() });
+    let other = in_pool(
+        2,
+        &RayOptions {
+            seed: 7,
+            ..o.clone()
+        },
+    );
     let changed = one.iter().zip(&other).filter(|(a, b)| a != b).count();
     let covered: Vec<usize> = (0..one.len()).filter(|&k| buf.covered[k]).collect();
     let mean = |v: &[f32]| covered.iter().map(|&k| v[k] as f64).sum::<f64>() / covered.len() as f64;
@@ -395,15 +457,17 @@ fn deterministic_and_uncovered() {
     );
     assert!(changed > covered.len() / 4);
     assert!((m0 - m7).abs() < bound);
-    for k in 0..one.len() {
+    for (k, &v) in one.iter().enumerate() {
         if buf.covered[k] {
-            assert!((0.0..=1.0).contains(&one[k]), "{k}: {}", one[k]);
+            assert!((0.0..=1.0).contains(&v), "{k}: {v}");
         } else {
-            assert_eq!(one[k], -1.0);
+            assert_eq!(v, -1.0);
         }
     }
     let rows = std::sync::Mutex::new(Vec::new());
-    occlusion_fraction(&buf, &occ, &opts(4), 5.0, &|d, t| rows.lock().unwrap().push((d, t)));
+    occlusion_fraction(&buf, &occ, &opts(4), 5.0, &|d, t| {
+        rows.lock().unwrap().push((d, t))
+    });
     let mut rows = rows.into_inner().unwrap();
     rows.sort();
     let want: Vec<(u64, u64)> = (1..=24).map(|d| (d, 24)).collect();
@@ -437,7 +501,13 @@ fn edge_cases_and_standard_error() {
 /// The sampler's building blocks: the basis is orthonormal, the disk map stays in the disk.
 #[test]
 fn basis_and_disk() {
-    for n in [Vec3::Z, -Vec3::Z, Vec3::X, vec3(0.0, 1e-8, -1.0).normalize(), vec3(1.0, 2.0, 3.0).normalize()] {
+    for n in [
+        Vec3::Z,
+        -Vec3::Z,
+        Vec3::X,
+        vec3(0.0, 1e-8, -1.0).normalize(),
+        vec3(1.0, 2.0, 3.0).normalize(),
+    ] {
         let (t, b) = orthonormal_basis(n);
         for (u, v) in [(t, b), (t, n), (b, n)] {
             assert!(u.dot(v).abs() < 1e-6, "{n}");
@@ -453,7 +523,7 @@ fn basis_and_disk() {
     }
 }
 
-/// Throughput: 64 x 64 texels on a floor around the 4,992-triangle sphere.
+/// Throughput: 64 x 64 texels on a floor around the sphere (5,120 triangles, 4,992 non-degenerate).
 /// Run with `cargo test --release -- --ignored --nocapture raytrace_timing`.
 #[test]
 #[ignore]
