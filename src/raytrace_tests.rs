@@ -522,30 +522,3 @@ fn basis_and_disk() {
         assert!(x * x + y * y <= 1.0 + 1e-6);
     }
 }
-
-/// Throughput: 64 x 64 texels on a floor around the sphere (5,120 triangles, 4,992 non-degenerate).
-/// Run with `cargo test --release -- --ignored --nocapture raytrace_timing`.
-#[test]
-#[ignore]
-fn raytrace_timing() {
-    let occ = sphere_on_floor();
-    let (w, h) = (64, 64);
-    let mut buf = uniform_buffer(w, h, Vec3::ZERO, Vec3::Z);
-    for k in 0..w * h {
-        let (i, j) = ((k % w) as f32, (k / w) as f32);
-        buf.position[k] = vec3(i / w as f32 * 6.0 - 3.0, j / h as f32 * 6.0 - 3.0, 0.0);
-    }
-    let o = opts(256);
-    let t0 = std::time::Instant::now();
-    let got = occlusion_fraction(&buf, &occ, &o, 6.0, &|_, _| {});
-    let s = t0.elapsed().as_secs_f64();
-    let rays = (w * h) as f64 * o.rays as f64;
-    let mean = got.iter().sum::<f32>() / got.len() as f32;
-    eprintln!(
-        "timing: {} tris, {w}x{h} texels x {} rays in {s:.3} s = {:.2} Mrays/s on {} threads (mean {mean:.4})",
-        occ.len(),
-        o.rays,
-        rays / s / 1e6,
-        rayon::current_num_threads()
-    );
-}
