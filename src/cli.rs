@@ -53,9 +53,9 @@ pub(crate) enum Command {
 /// Arguments of `aobake compare`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct CompareArgs {
-    /// Map A (.exr or .png).
+    /// Map A (.exr or .png), or a bake output folder (then every <name>.ao.exr in both folders is compared, masked by A's <name>.coverage.png).
     pub(crate) a: PathBuf,
-    /// Map B (.exr or .png), same size.
+    /// Map B (.exr or .png) of the same size, or a second bake output folder.
     pub(crate) b: PathBuf,
     /// Coverage mask PNG (texels > 0.5 are compared) [default: every texel].
     #[arg(long)]
