@@ -282,6 +282,23 @@ impl Evaluator {
         Ok(ObjectBake::from_sums(sums, size))
     }
 
+    /// [`Evaluator::evaluate`] of prepared inputs, without progress reporting.
+    pub fn evaluate_inputs(
+        &self,
+        size: u32,
+        inputs: &ObjectInputs,
+    ) -> Result<ObjectBake, BakeError> {
+        self.evaluate(
+            size,
+            &inputs.receivers,
+            &inputs.occluders,
+            inputs.params,
+            &inputs.plan,
+            &mut |_, _| {},
+            &|_, _| {},
+        )
+    }
+
     /// Evaluates the occlusion over a given CPU texel G-buffer (both backends
     /// then see identical receivers: the GPU-vs-CPU test of the occlusion pass).
     pub fn evaluate_texels(

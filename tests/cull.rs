@@ -3,56 +3,38 @@
 
 mod common;
 
-use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
-use aobake::{BakeConfig, CullMode, Stage};
+use aobake::bake::{Evaluator, MaxDistance, OccluderScope};
+use aobake::{BakeConfig, CullMode};
+use common::shared;
 use std::path::Path;
 
-fn shared(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets")
-        .join(rel)
-}
-
 fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, min_saving: f64) {
-    let scene = aobake::scene::load(input).unwrap();
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
-    let all = bake::scene_occluders(&scene);
     let (mut culled_pairs, mut full_pairs, mut texels, mut occluded) = (0u64, 0u64, 0usize, 0usize);
-    for o in &scene.objects {
-        let run = |mode| {
-            let c = BakeConfig {
-                cull: mode,
-                ..config.clone()
-            };
-            let inputs = bake::object_inputs(&scene, o, &c, delta, &all).unwrap();
-            let mut on_stage = |_: Stage, _: u64| {};
-            let b = evaluator
-                .evaluate(
-                    c.size,
-                    &inputs.receivers,
-                    &inputs.occluders,
-                    inputs.params,
-                    &inputs.plan,
-                    &mut on_stage,
-                    &|_, _| {},
-                )
-                .unwrap();
-            (b, inputs.plan.texel_pairs())
-        };
-        let ((tiles, tp), (none, np)) = (run(CullMode::Tiles), run(CullMode::None));
-        culled_pairs += tp;
-        full_pairs += np;
+    let tiles_cfg = BakeConfig {
+        cull: CullMode::Tiles,
+        ..config.clone()
+    };
+    let none_cfg = BakeConfig {
+        cull: CullMode::None,
+        ..config.clone()
+    };
+    let with_tiles = common::scene_inputs(input, &tiles_cfg);
+    let with_none = common::scene_inputs(input, &none_cfg);
+    for ((object, ti), (_, ni)) in with_tiles.iter().zip(&with_none) {
+        let tiles = evaluator.evaluate_inputs(config.size, ti).unwrap();
+        let none = evaluator.evaluate_inputs(config.size, ni).unwrap();
+        culled_pairs += ti.plan.texel_pairs();
+        full_pairs += ni.plan.texel_pairs();
         assert_eq!(
             tiles.covered, none.covered,
-            "{name}/{}: coverage differs",
-            o.name
+            "{name}/{object}: coverage differs"
         );
         for k in 0..tiles.covered.len() {
             if tiles.covered[k] {
                 texels += 1;
                 occluded += (none.accessibility[k] < 0.99) as usize;
                 let d = (tiles.accessibility[k] - none.accessibility[k]).abs();
-                assert!(d <= 1e-6, "{name}/{}: texel {k} differs by {d}", o.name);
+                assert!(d <= 1e-6, "{name}/{object}: texel {k} differs by {d}");
             }
         }
     }

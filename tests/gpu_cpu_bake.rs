@@ -7,17 +7,14 @@
 mod common;
 
 use aobake::bake::{self, Evaluator, OccluderScope};
-use aobake::{BakeConfig, Stage};
+use aobake::BakeConfig;
+use common::shared;
 use std::path::Path;
 
 /// Same receivers for both: the CPU G-buffer is uploaded for the GPU pass.
 fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
-    let scene = aobake::scene::load(input).unwrap();
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
-    let all = bake::scene_occluders(&scene);
     let mut pairs = Vec::new();
-    for o in &scene.objects {
-        let inputs = bake::object_inputs(&scene, o, config, delta, &all).unwrap();
+    for (_, inputs) in common::scene_inputs(input, config) {
         let texels = common::texel_positions(config.size, &inputs.receivers);
         let run = |e: &Evaluator| {
             e.evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan)
@@ -44,26 +41,14 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
 
 /// Each backend rasterises its own G-buffer (the full pipeline).
 fn bake_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
-    let scene = aobake::scene::load(input).unwrap();
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
-    let all = bake::scene_occluders(&scene);
     let mut pairs = Vec::new();
-    for o in &scene.objects {
-        let inputs = bake::object_inputs(&scene, o, config, delta, &all).unwrap();
-        let run = |e: &Evaluator| {
-            let mut on_stage = |_: Stage, _: u64| {};
-            e.evaluate(
-                config.size,
-                &inputs.receivers,
-                &inputs.occluders,
-                inputs.params,
-                &inputs.plan,
-                &mut on_stage,
-                &|_, _| {},
-            )
-            .unwrap()
-        };
-        let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
+    for (_, inputs) in common::scene_inputs(input, config) {
+        let g = common::test_gpu()
+            .evaluate_inputs(config.size, &inputs)
+            .unwrap();
+        let c = Evaluator::Cpu
+            .evaluate_inputs(config.size, &inputs)
+            .unwrap();
         for k in 0..g.covered.len() {
             if g.covered[k] && c.covered[k] {
                 pairs.push((g.accessibility[k], c.accessibility[k]));
@@ -90,12 +75,6 @@ fn check(name: &str, pairs: &[(f32, f32)], p99_limit: f32, max_limit: f32) {
     );
     assert!(p99 <= p99_limit, "{name}: p99 difference {p99}");
     assert!(max <= max_limit, "{name}: max difference {max}");
-}
-
-fn shared(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets")
-        .join(rel)
 }
 
 /// The occlusion pass alone, on identical receivers: the function must agree to 1e-4 everywhere.

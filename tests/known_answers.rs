@@ -7,7 +7,7 @@
 mod common;
 
 use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
-use aobake::{BakeConfig, Stage};
+use aobake::BakeConfig;
 use common::{boxed, interior_texels, quad, test_gpu, texel_positions, write_glb, MeshSpec};
 use glam::Vec3;
 
@@ -21,31 +21,12 @@ fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) ->
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("scene.glb");
     write_glb(&path, meshes);
-    let scene = aobake::scene::load(&path).unwrap();
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
-    let all = bake::scene_occluders(&scene);
-    scene
-        .objects
-        .iter()
-        .map(|o| {
-            let inputs = bake::object_inputs(&scene, o, &config, delta, &all).unwrap();
-            let mut on_stage = |_: Stage, _: u64| {};
-            let b = evaluator
-                .evaluate(
-                    config.size,
-                    &inputs.receivers,
-                    &inputs.occluders,
-                    inputs.params,
-                    &inputs.plan,
-                    &mut on_stage,
-                    &|_, _| {},
-                )
-                .unwrap();
-            Baked {
-                name: o.name.clone(),
-                positions: texel_positions(config.size, &inputs.receivers),
-                bake: b,
-            }
+    common::scene_inputs(&path, &config)
+        .into_iter()
+        .map(|(name, inputs)| Baked {
+            name,
+            positions: texel_positions(config.size, &inputs.receivers),
+            bake: evaluator.evaluate_inputs(config.size, &inputs).unwrap(),
         })
         .collect()
 }

@@ -180,6 +180,33 @@ pub fn test_gpu() -> &'static Evaluator {
     })
 }
 
+/// A file under `../shared/assets`.
+pub fn shared(rel: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/assets")
+        .join(rel)
+}
+
+/// Loads `path` and prepares every object's bake inputs as `bake()` would.
+pub fn scene_inputs(
+    path: &Path,
+    config: &aobake::BakeConfig,
+) -> Vec<(String, aobake::bake::ObjectInputs)> {
+    let scene = aobake::scene::load(path).unwrap();
+    let delta = aobake::bake::resolve_max_distance(config.max_distance, &scene.bounds);
+    let all = aobake::bake::scene_occluders(&scene);
+    scene
+        .objects
+        .iter()
+        .map(|o| {
+            (
+                o.name.clone(),
+                aobake::bake::object_inputs(&scene, o, config, delta, &all).unwrap(),
+            )
+        })
+        .collect()
+}
+
 /// CPU texel G-buffer of a bake's receivers (for texel world positions in tests).
 pub fn texel_positions(size: u32, receivers: &[UvTriangle]) -> TexelBuffer {
     texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied()).0
