@@ -34,11 +34,12 @@ pub(crate) struct Cli {
 pub(crate) enum Command {
     /// Bake ambient-occlusion maps for every mesh of a glTF/GLB file.
     ///
-    /// Writes <OUT>/<mesh>.ao.exr (float) and <OUT>/<mesh>.ao.png per mesh, and
+    /// Writes <OUT>/<mesh>.ao.exr (float), <OUT>/<mesh>.ao.png and
+    /// <OUT>/<mesh>.coverage.png (computed texels) per mesh, and
     /// <OUT>/<input-stem>.baked.glb: the input with the bake UVs and the maps as
     /// occlusionTexture. A texel holds accessibility: 1 = open, 0 = occluded.
     ///
-    /// Example: aobake bake assets/cornell-box.glb -o out/ --size 512
+    /// Example: aobake bake assets/cornell-box/cornell-box.glb -o out/ --occluders scene
     Bake(BakeArgs),
     /// Compare two accessibility maps (EXR or PNG) over covered texels.
     ///
