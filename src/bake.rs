@@ -340,13 +340,17 @@ impl ObjectBake {
     }
 }
 
-/// Removes the files of a failed run unless disarmed.
-struct WrittenFiles(Vec<PathBuf>);
+/// Removes the files of a failed run (and the output folder, if the run created
+/// it and it is empty again) unless disarmed by clearing both.
+struct WrittenFiles(Vec<PathBuf>, Option<PathBuf>);
 
 impl Drop for WrittenFiles {
     fn drop(&mut self) {
         for p in &self.0 {
             let _ = std::fs::remove_file(p);
+        }
+        if let Some(dir) = &self.1 {
+            let _ = std::fs::remove_dir(dir);
         }
     }
 }
@@ -517,6 +521,7 @@ pub fn bake_with(
             config.input.display()
         )));
     }
+    let created_dir = (!config.output_dir.exists()).then(|| config.output_dir.clone());
     std::fs::create_dir_all(&config.output_dir).map_err(|source| BakeError::Write {
         path: config.output_dir.clone(),
         source: source.into(),
@@ -526,10 +531,13 @@ pub fn bake_with(
         OccluderScope::SelfOnly => Vec::new(),
     };
 
-    let mut written = WrittenFiles(Vec::new());
+    let mut written = WrittenFiles(Vec::new(), created_dir);
     let mut reports = Vec::new();
     let mut baked_meshes = Vec::new();
     for object in &scene.objects {
+        if crate::cancel::requested() {
+            return Err(BakeError::Cancelled);
+        }
         progress.stage(&object.name, Stage::Unwrap, 0);
         clock.start(Stage::Unwrap);
         let inputs = object_inputs(&scene, object, config, delta, &scene_occluders)?;
@@ -560,6 +568,9 @@ pub fn bake_with(
             }
         };
 
+        if crate::cancel::requested() {
+            return Err(BakeError::Cancelled);
+        }
         progress.stage(&object.name, Stage::Padding, 0);
         clock.start(Stage::Padding);
         let mut map = result.accessibility;
@@ -623,6 +634,9 @@ pub fn bake_with(
             png,
         });
     }
+    if crate::cancel::requested() {
+        return Err(BakeError::Cancelled);
+    }
     let glb = if config.write_glb {
         progress.stage("", Stage::Write, 0);
         clock.start(Stage::Write);
@@ -633,6 +647,7 @@ pub fn bake_with(
     };
     clock.stop();
     written.0.clear();
+    written.1 = None;
     Ok(BakeReport {
         objects: reports,
         glb,

@@ -38,6 +38,9 @@ pub fn occlusion_sum(
         .zip(maxes.par_chunks_mut(w))
         .enumerate()
         .for_each(|(j, (row, row_max))| {
+            if crate::cancel::requested() {
+                return;
+            }
             for (i, (value, largest)) in row.iter_mut().zip(row_max.iter_mut()).enumerate() {
                 let k = j * w + i;
                 if !gbuffer.covered[k] {

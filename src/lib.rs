@@ -23,6 +23,7 @@
 //! ```
 
 pub mod bake;
+pub mod cancel;
 pub mod compare;
 pub mod cpu_backend;
 pub mod cull;
@@ -80,4 +81,7 @@ pub enum BakeError {
     /// An invalid setting.
     #[error("{0}")]
     Config(String),
+    /// The bake was interrupted (Ctrl-C); what it had written was removed.
+    #[error("bake cancelled, no output kept")]
+    Cancelled,
 }

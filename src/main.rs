@@ -32,11 +32,25 @@ fn main() -> ExitCode {
         }
     };
     init_logger(&cli);
+    // First Ctrl-C: stop cleanly, removing this run's outputs. Second: leave now.
+    let _ = ctrlc::set_handler(|| {
+        if aobake::cancel::requested() {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupted: stopping, removing this run's outputs (Ctrl-C again to quit at once)"
+        );
+        aobake::cancel::request();
+    });
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            if aobake::cancel::requested() {
+                ExitCode::from(130)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }

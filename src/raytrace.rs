@@ -137,6 +137,9 @@ pub fn occlusion_fraction(
     let total = h as u64;
     let done = AtomicU64::new(0);
     out.par_chunks_mut(w).enumerate().for_each(|(row, texels)| {
+        if crate::cancel::requested() {
+            return;
+        }
         for (col, o) in texels.iter_mut().enumerate() {
             let k = row * w + col;
             if !gbuffer.covered[k] {

@@ -353,3 +353,47 @@ fn gpu_backend_bakes_a_real_model() {
     assert!(stderr(&o).contains("backend: gpu"), "{}", stderr(&o));
     check_maps(&files_in(out.path()), 1);
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_the_bake_and_leaves_nothing() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("maps");
+    // Long enough to be interrupted mid-way (seconds on the CPU backend).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_aobake"))
+        .args([
+            "bake",
+            shared("duck/Duck.glb").to_str().unwrap(),
+            "-o",
+            dir.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--size",
+            "1024",
+            "--cull",
+            "none",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the bake is under way (the output folder exists), then interrupt.
+    let start = std::time::Instant::now();
+    while !dir.exists() && start.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("cancelled"), "{err}");
+    assert!(
+        files_in(&dir).is_empty() && !dir.exists(),
+        "interrupted bake left {:?}",
+        files_in(&dir)
+    );
+}

@@ -343,7 +343,7 @@ impl OcclusionPass {
             };
             progress(done, total);
             start = end;
-            if start >= n {
+            if start >= n || crate::cancel::requested() {
                 break;
             }
         }
