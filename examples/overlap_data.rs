@@ -17,14 +17,31 @@ fn main() {
     for model in &args[4..] {
         let scene = aobake::scene::load(std::path::Path::new(model)).unwrap();
         for scope in [OccluderScope::Scene, OccluderScope::SelfOnly] {
-            let config = BakeConfig { size, occluders: scope, max_distance: MaxDistance::Infinite, ..Default::default() };
+            let config = BakeConfig {
+                size,
+                occluders: scope,
+                max_distance: MaxDistance::Infinite,
+                ..Default::default()
+            };
             let all = bake::scene_occluders(&scene);
             for o in &scene.objects {
                 let inputs = bake::object_inputs(&scene, o, &config, None, &all).unwrap();
                 let mut on = |_: Stage, _: u64| {};
-                let texels = aobake::texel_raster::rasterize(size as usize, size as usize, inputs.receivers.iter().copied()).0;
-                let aov = Evaluator::Cpu.evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan).unwrap();
-                let opts = RayOptions { rays, max_distance: None, backfaces: Backfaces::Ignore, seed: 1 };
+                let texels = aobake::texel_raster::rasterize(
+                    size as usize,
+                    size as usize,
+                    inputs.receivers.iter().copied(),
+                )
+                .0;
+                let aov = Evaluator::Cpu
+                    .evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan)
+                    .unwrap();
+                let opts = RayOptions {
+                    rays,
+                    max_distance: None,
+                    backfaces: Backfaces::Ignore,
+                    seed: 1,
+                };
                 let rt = bake::raytrace_object(size, &inputs, &opts, None, &mut on, &|_, _| {});
                 for k in 0..aov.covered.len() {
                     if aov.covered[k] && rt.covered[k] {
@@ -32,13 +49,29 @@ fn main() {
                         let (x, n) = (texels.position[k], texels.normal[k]);
                         let mut v = glam::Vec3::ZERO;
                         for t in &inputs.occluders {
-                            let a = aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], inputs.params);
+                            let a = aobake_shaders::reference::aov_occlusion(
+                                x,
+                                n,
+                                t[0],
+                                t[1],
+                                t[2],
+                                inputs.params,
+                            );
                             if a > 0.0 {
                                 v += a * ((t[0] + t[1] + t[2]) / 3.0 - x).normalize_or_zero();
                             }
                         }
-                        let c = if aov.sum[k] > 0.0 { v.length() / aov.sum[k] } else { 1.0 };
-                        writeln!(f, "{model},{},{},{},{},{}", o.name, aov.sum[k], aov.max[k], c, rt.sum[k]).unwrap();
+                        let c = if aov.sum[k] > 0.0 {
+                            v.length() / aov.sum[k]
+                        } else {
+                            1.0
+                        };
+                        writeln!(
+                            f,
+                            "{model},{},{},{},{},{}",
+                            o.name, aov.sum[k], aov.max[k], c, rt.sum[k]
+                        )
+                        .unwrap();
                     }
                 }
             }
