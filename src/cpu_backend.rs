@@ -12,6 +12,64 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::cull::CullPlan;
+
+/// Per-occluder data for a conservative early out, computed once instead of per
+/// texel. It only skips a pair when the reference would certainly return 0.0:
+/// behind the (offset) plane, or farther than δ (with a 1e-4·δ margin, far above
+/// rounding) from the plane or outside an edge's side face, where g_P = 0.
+/// The reference is still what evaluates every pair it lets through, so sums
+/// are unchanged bit for bit.
+struct Prefilter {
+    q0: Vec3,
+    n: Vec3,
+    corners: [Vec3; 3],
+    edge_normals: [Vec3; 3],
+    valid: bool,
+}
+
+impl Prefilter {
+    fn new(t: &[Vec3; 3], params: &AoParams) -> Self {
+        let e = (t[1] - t[0]).cross(t[2] - t[0]);
+        let n = e.normalize_or_zero();
+        let shift = params.offset * n;
+        let corners = [t[0] - shift, t[1] - shift, t[2] - shift];
+        let edge_normals = std::array::from_fn(|i| {
+            n.cross(corners[(i + 1) % 3] - corners[i])
+                .normalize_or_zero()
+        });
+        Prefilter {
+            q0: corners[0],
+            n,
+            corners,
+            edge_normals,
+            valid: n != Vec3::ZERO && e.is_finite(),
+        }
+    }
+
+    /// False when the pair certainly contributes nothing.
+    #[inline]
+    fn may_contribute(&self, x: Vec3, params: &AoParams, delta: f32, margin: f32) -> bool {
+        if !self.valid {
+            return true; // let the reference decide (it returns 0 for degenerate input)
+        }
+        let h = (x - self.q0).dot(self.n);
+        // The reference needs h > eps_front; allow rounding slack below it.
+        if h < params.eps_front - 1e-6 * (x - self.q0).length() - f32::MIN_POSITIVE {
+            return false;
+        }
+        if delta.is_finite() {
+            if h > delta + margin {
+                return false;
+            }
+            for i in 0..3 {
+                if (self.corners[i] - x).dot(self.edge_normals[i]) > delta + margin {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
 use crate::gpu::TexelSums;
 use crate::texel_raster::TexelBuffer;
 
@@ -27,6 +85,16 @@ pub fn occlusion_sum(
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> TexelSums {
     let per_tile = plan.per_tile();
+    let pre: Vec<Prefilter> = occluders
+        .iter()
+        .map(|t| Prefilter::new(t, &params))
+        .collect();
+    let delta = if params.inv_max_distance > 0.0 {
+        1.0 / params.inv_max_distance
+    } else {
+        f32::INFINITY
+    };
+    let margin = 1e-4 * delta;
     let tile = plan.tile as usize;
     let per_row = plan.tiles_per_row as usize;
     let w = gbuffer.width;
@@ -49,6 +117,9 @@ pub fn occlusion_sum(
                 let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);
                 let (mut sum, mut max) = (0.0f32, 0.0f32);
                 for &ti in &per_tile[(j / tile) * per_row + i / tile] {
+                    if !pre[ti as usize].may_contribute(x, &params, delta, margin) {
+                        continue;
+                    }
                     let t = &occluders[ti as usize];
                     let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
                     sum += ao;
@@ -63,5 +134,53 @@ pub fn occlusion_sum(
     TexelSums {
         sum: sums,
         max: maxes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prefilter_only_skips_pairs_that_contribute_nothing() {
+        let mut seed = 0x5EEDu64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let (mut skipped, mut kept_nonzero) = (0, 0);
+        for k in 0..40_000 {
+            let delta = if k % 3 == 0 {
+                None
+            } else {
+                Some(0.2 + rnd().abs())
+            };
+            let params = AoParams::for_scene(3.0, delta);
+            let t = [
+                Vec3::new(rnd(), rnd(), rnd()),
+                Vec3::new(rnd(), rnd(), rnd()),
+                Vec3::new(rnd(), rnd(), rnd()),
+            ];
+            let x = Vec3::new(rnd(), rnd(), rnd()) * 1.5;
+            let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
+            let d = delta.unwrap_or(f32::INFINITY);
+            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
+            if Prefilter::new(&t, &params).may_contribute(x, &params, d, 1e-4 * d) {
+                kept_nonzero += (ao > 0.0) as usize;
+            } else {
+                skipped += 1;
+                assert_eq!(
+                    ao, 0.0,
+                    "skipped a contributing pair: x {x} t {t:?} δ {delta:?}"
+                );
+            }
+        }
+        // Both branches are exercised.
+        assert!(
+            skipped > 5_000 && kept_nonzero > 2_000,
+            "skipped {skipped}, kept {kept_nonzero}"
+        );
     }
 }
