@@ -27,6 +27,7 @@ pub mod cancel;
 pub mod compare;
 pub mod cpu_backend;
 pub mod cull;
+pub mod evaluate;
 pub mod glb_out;
 pub mod gpu;
 pub mod maps_out;

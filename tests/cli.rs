@@ -360,7 +360,7 @@ fn ctrl_c_stops_the_bake_and_leaves_nothing() {
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().join("maps");
     // Long enough to be interrupted mid-way (seconds on the CPU backend).
-    let mut child = Command::new(env!("CARGO_BIN_EXE_aobake"))
+    let child = Command::new(env!("CARGO_BIN_EXE_aobake"))
         .args([
             "bake",
             shared("duck/Duck.glb").to_str().unwrap(),
