@@ -8,7 +8,10 @@ use aobake::BakeConfig;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = std::path::Path::new(&args[1]);
-    let config = BakeConfig { size: args[2].parse().unwrap(), ..Default::default() };
+    let config = BakeConfig {
+        size: args[2].parse().unwrap(),
+        ..Default::default()
+    };
     let scene = aobake::scene::load(path).unwrap();
     let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
     let (mut culled, mut exhaustive) = (0u64, 0u64);
@@ -18,5 +21,10 @@ fn main() {
         let covered: u64 = inputs.plan.covered_per_tile.iter().map(|&c| c as u64).sum();
         exhaustive += covered * inputs.occluders.len() as u64;
     }
-    println!("{} {} culled {culled} exhaustive {exhaustive} share {:.2}%", args[1], args[2], 100.0 * culled as f64 / exhaustive as f64);
+    println!(
+        "{} {} culled {culled} exhaustive {exhaustive} share {:.2}%",
+        args[1],
+        args[2],
+        100.0 * culled as f64 / exhaustive as f64
+    );
 }
