@@ -367,15 +367,11 @@ fn unique_name(used: &mut HashSet<String>, name: Option<&str>, index: usize) -> 
     candidate
 }
 
-/// Checks that every accessor lies inside its buffer view and buffer, so the
-/// `gltf` readers (which index slices directly) cannot panic.
+/// Checks that every buffer view lies inside its buffer and every accessor
+/// (dense part and sparse indices/values) inside its views, so the `gltf`
+/// readers (which index slices directly) cannot panic.
 fn check_accessors(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
-    for acc in doc.accessors() {
-        let Some(view) = acc.view() else { continue };
-        if acc.sparse().is_some() {
-            // Sparse indices/values views are checked by gltf's own validation of
-            // indices; keep them out of bounds checks below.
-        }
+    for view in doc.views() {
         let buf_len = buffers[view.buffer().index()].len();
         let view_end = view.offset() + view.length();
         if view_end > buf_len {
@@ -385,18 +381,64 @@ fn check_accessors(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Resu
                 view.buffer().index()
             ));
         }
+    }
+    // `count` elements of `elem` bytes, `stride` apart, from `offset` in `view`.
+    let fits = |what: String,
+                view: gltf::buffer::View,
+                offset: usize,
+                count: usize,
+                elem: usize,
+                stride: usize| {
+        if count == 0 {
+            return Ok(());
+        }
+        let end = offset + stride * (count - 1) + elem;
+        if end > view.length() {
+            return Err(format!(
+                "{what} needs {end} bytes but buffer view {} has {}",
+                view.index(),
+                view.length()
+            ));
+        }
+        Ok(())
+    };
+    for acc in doc.accessors() {
         let elem = acc.size();
-        let stride = view.stride().unwrap_or(elem);
-        if acc.count() > 0 {
-            let end = acc.offset() + stride * (acc.count() - 1) + elem;
-            if end > view.length() {
-                return Err(format!(
-                    "accessor {} needs {end} bytes but buffer view {} has {}",
-                    acc.index(),
-                    view.index(),
-                    view.length()
-                ));
-            }
+        if let Some(view) = acc.view() {
+            let stride = view.stride().unwrap_or(elem);
+            fits(
+                format!("accessor {}", acc.index()),
+                view,
+                acc.offset(),
+                acc.count(),
+                elem,
+                stride,
+            )?;
+        }
+        if let Some(sparse) = acc.sparse() {
+            let (idx, val) = (sparse.indices(), sparse.values());
+            let idx_size = match idx.index_type() {
+                gltf::accessor::sparse::IndexType::U8 => 1,
+                gltf::accessor::sparse::IndexType::U16 => 2,
+                gltf::accessor::sparse::IndexType::U32 => 4,
+            };
+            let n = sparse.count();
+            fits(
+                format!("sparse indices of accessor {}", acc.index()),
+                idx.view(),
+                idx.offset(),
+                n,
+                idx_size,
+                idx_size,
+            )?;
+            fits(
+                format!("sparse values of accessor {}", acc.index()),
+                val.view(),
+                val.offset(),
+                n,
+                elem,
+                elem,
+            )?;
         }
     }
     Ok(())
@@ -544,6 +586,19 @@ mod tests {
         assert_eq!(kept, vec![[0, 1, 2]]);
         assert_eq!(w.non_finite_triangles, 1);
         assert_eq!(w.degenerate_triangles, 2);
+    }
+
+    #[test]
+    fn short_sparse_values_are_an_error_not_a_panic() {
+        // One sparse VEC3 value needs 12 bytes; its view has 4.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sparse.gltf");
+        std::fs::write(&path, r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"buffers":[{"byteLength":44,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAA="}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":4},{"buffer":0,"byteOffset":40,"byteLength":4}],"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0],"sparse":{"count":1,"indices":{"bufferView":1,"componentType":5123},"values":{"bufferView":2}}}]}"#).unwrap();
+        let err = load(&path).unwrap_err().to_string();
+        assert!(
+            err.contains("sparse values of accessor 0 needs 12 bytes"),
+            "{err}"
+        );
     }
 
     #[test]
