@@ -39,6 +39,35 @@ impl Default for MaxDistance {
     }
 }
 
+impl std::str::FromStr for MaxDistance {
+    type Err = String;
+
+    /// Parses world units (`0.5`), a percentage of the scene diagonal (`10%`) or `inf`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinite") {
+            return Ok(MaxDistance::Infinite);
+        }
+        if let Some(p) = t.strip_suffix('%') {
+            let v: f32 = p
+                .trim()
+                .parse()
+                .map_err(|_| format!("not a percentage: {s:?}"))?;
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("percentage must be > 0, got {s:?}"));
+            }
+            return Ok(MaxDistance::SceneFraction(v / 100.0));
+        }
+        let v: f32 = t.parse().map_err(|_| {
+            format!("expected world units (0.5), a percentage (10%) or inf, got {s:?}")
+        })?;
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("distance must be > 0, got {s:?}"));
+        }
+        Ok(MaxDistance::World(v))
+    }
+}
+
 /// Which triangles occlude an object's texels.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum OccluderScope {
@@ -140,6 +169,8 @@ pub struct ObjectReport {
     pub exr: PathBuf,
     /// The PNG map written.
     pub png: PathBuf,
+    /// Wall time per stage for this object (load and the GLB are counted in the bake's totals only).
+    pub stage_times: Vec<(Stage, Duration)>,
 }
 
 /// What a bake did.
@@ -157,6 +188,8 @@ pub struct BakeReport {
     pub max_distance: Option<f32>,
     /// Repairs made while loading, one line each.
     pub warnings: Vec<String>,
+    /// Every file this bake wrote, in the order written.
+    pub files: Vec<PathBuf>,
 }
 
 /// Removes the files of a failed run (and the output folder, if the run created
@@ -320,6 +353,8 @@ pub fn bake_with(
         if crate::cancel::requested() {
             return Err(BakeError::Cancelled);
         }
+        clock.stop();
+        let before: Vec<Duration> = clock.times.iter().map(|t| t.1).collect();
         progress.stage(&object.name, Stage::Unwrap, 0);
         clock.start(Stage::Unwrap);
         let inputs = object_inputs(&scene, object, config, delta, &scene_occluders)?;
@@ -404,7 +439,15 @@ pub fn bake_with(
                     .collect(),
             });
         }
+        clock.stop();
+        let stage_times = clock
+            .times
+            .iter()
+            .zip(&before)
+            .map(|(&(s, t), &b)| (s, t - b))
+            .collect();
         reports.push(ObjectReport {
+            stage_times,
             name: object.name.clone(),
             triangles: object.triangle_count(),
             occluders: occluders.len(),
@@ -428,9 +471,13 @@ pub fn bake_with(
         None
     };
     clock.stop();
-    written.0.clear();
+    if let Some(g) = &glb {
+        written.0.push(g.clone());
+    }
+    let files = std::mem::take(&mut written.0);
     written.1 = None;
     Ok(BakeReport {
+        files,
         objects: reports,
         glb,
         stage_times: times,

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+use aobake::batch::Shard;
 use aobake::maps_out::PngDepth;
 use aobake::padding::PaddingOptions;
 use aobake::raytrace::{Backfaces, RayOptions};
@@ -32,14 +33,26 @@ pub(crate) struct Cli {
 /// Commands.
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
-    /// Bake ambient-occlusion maps for every mesh of a glTF/GLB file.
+    /// Bake ambient-occlusion maps for every mesh of glTF/GLB files.
     ///
     /// Writes <OUT>/<mesh>.ao.exr (float), <OUT>/<mesh>.ao.png and
     /// <OUT>/<mesh>.coverage.png (computed texels) per mesh, and
     /// <OUT>/<input-stem>.baked.glb: the input with the bake UVs and the maps as
     /// occlusionTexture. A texel holds accessibility: 1 = open, 0 = occluded.
     ///
-    /// Example: aobake bake assets/cornell-box/cornell-box.glb -o out/ --occluders scene
+    /// Several inputs, or a folder (searched recursively for .gltf/.glb), make a
+    /// batch: each file's outputs go to <OUT>/<relative folder>/<stem>/. An
+    /// aobake.toml at or above a file gives per-folder defaults and per-file
+    /// overrides of --size, --max-distance, --occluders and --texcoord (options
+    /// given on the command line win). A stamp (<stem>.aobake.json) beside the
+    /// outputs records a hash of the input bytes, settings and tool version;
+    /// unchanged files are skipped unless --force. One failing file never
+    /// stops the others; the exit code is 1 if any failed.
+    ///
+    /// Examples:
+    ///   aobake bake assets/cornell-box/cornell-box.glb -o out/ --occluders scene
+    ///   aobake bake assets/ -o baked/ --jobs 2 --report baked/report.json
+    ///   aobake bake assets/ -o baked/ --shard 2/4   (CI matrix job 2 of 4)
     Bake(BakeArgs),
     /// Compare two accessibility maps (EXR or PNG) over covered texels.
     ///
@@ -93,8 +106,9 @@ pub(crate) enum BackendArg {
 /// Arguments of `aobake bake`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct BakeArgs {
-    /// Input .gltf or .glb file.
-    pub(crate) input: PathBuf,
+    /// Input .gltf/.glb files or folders (searched recursively).
+    #[arg(required = true, num_args = 1..)]
+    pub(crate) input: Vec<PathBuf>,
     /// Output folder (created if missing).
     #[arg(short, long, default_value = "out")]
     pub(crate) output: PathBuf,
@@ -146,6 +160,22 @@ pub(crate) struct BakeArgs {
     /// Raytrace: whether hits on a triangle's back side block.
     #[arg(long, value_enum, default_value_t = BackfacesArg::Count)]
     pub(crate) backfaces: BackfacesArg,
+    /// Batch: files baked at the same time; each still uses every core for its occlusion stage [range: 1..=64].
+    #[arg(short, long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub(crate) jobs: u32,
+    /// Bake even files whose stamp says their outputs are up to date.
+    #[arg(long)]
+    pub(crate) force: bool,
+    /// Batch: bake only part i of n (1-based, e.g. 2/8); a file's part depends on its name alone.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub(crate) shard: Option<Shard>,
+    /// Write a JSON report: per file and object, triangles, texels, charts, settings, time per stage, warnings.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) report: Option<PathBuf>,
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse()
 }
 
 /// Method on the command line.
@@ -185,34 +215,15 @@ fn parse_png_bits(s: &str) -> Result<u8, String> {
 
 /// Parses `0.5`, `10%` or `inf`.
 pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, String> {
-    let t = s.trim();
-    if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinite") {
-        return Ok(MaxDistance::Infinite);
-    }
-    if let Some(p) = t.strip_suffix('%') {
-        let v: f32 = p
-            .trim()
-            .parse()
-            .map_err(|_| format!("not a percentage: {s:?}"))?;
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(format!("percentage must be > 0, got {s:?}"));
-        }
-        return Ok(MaxDistance::SceneFraction(v / 100.0));
-    }
-    let v: f32 = t
-        .parse()
-        .map_err(|_| format!("expected world units (0.5), a percentage (10%) or inf, got {s:?}"))?;
-    if !(v > 0.0 && v.is_finite()) {
-        return Err(format!("distance must be > 0, got {s:?}"));
-    }
-    Ok(MaxDistance::World(v))
+    s.parse()
 }
 
 impl BakeArgs {
-    /// Resolves the arguments into the library's configuration.
+    /// Resolves the arguments into the library's configuration (input and
+    /// output folder are set per file by the batch).
     pub(crate) fn to_config(&self) -> BakeConfig {
         BakeConfig {
-            input: self.input.clone(),
+            input: PathBuf::new(),
             output_dir: self.output.clone(),
             size: self.size,
             uv: match self.texcoord {

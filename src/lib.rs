@@ -23,6 +23,7 @@
 //! ```
 
 pub mod bake;
+pub mod batch;
 pub mod cancel;
 pub mod compare;
 pub mod cpu_backend;
@@ -33,8 +34,10 @@ pub mod gpu;
 pub mod maps_out;
 pub mod padding;
 pub mod progress;
+pub mod project;
 pub mod raytrace;
 pub mod scene;
+pub mod stamp;
 pub mod texel_raster;
 pub mod uv;
 

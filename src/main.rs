@@ -1,13 +1,13 @@
 //! The `aobake` binary: parse, run, exit code (0 ok, 1 bake failed, 2 usage).
 
+mod bake_cmd;
 mod cli;
 mod report;
 
-use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 
 use cli::{Cli, Command};
 
@@ -19,7 +19,10 @@ fn main() -> ExitCode {
     if std::env::var_os("NODEVICE_SELECT").is_none() {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
-    let cli = match Cli::try_parse() {
+    let parsed = Cli::command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m).map(|c| (c, m)));
+    let (cli, matches) = match parsed {
         Ok(c) => c,
         Err(e) => {
             let usage = e.use_stderr();
@@ -42,8 +45,10 @@ fn main() -> ExitCode {
         );
         aobake::cancel::request();
     });
-    match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
+    match run(&cli, &matches) {
+        Ok(bake_cmd::Ending::Ok) => ExitCode::SUCCESS,
+        Ok(bake_cmd::Ending::Failed) => ExitCode::from(1),
+        Ok(bake_cmd::Ending::Cancelled) => ExitCode::from(130),
         Err(e) => {
             eprintln!("error: {e:#}");
             if aobake::cancel::requested() {
@@ -73,24 +78,10 @@ fn init_logger(cli: &Cli) {
         .init();
 }
 
-fn run(cli: &Cli) -> anyhow::Result<()> {
+fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<bake_cmd::Ending> {
     match &cli.command {
-        Command::Bake(args) => {
-            let config = args.to_config();
-            let progress = report::TerminalProgress::new(
-                std::io::stderr().is_terminal() && !cli.quiet,
-                !cli.quiet,
-            );
-            let started = std::time::Instant::now();
-            let result = aobake::bake(&config, &progress);
-            progress.finish();
-            let report = result.context("bake failed")?;
-            if !cli.quiet {
-                report::print_summary(&report, started.elapsed());
-            }
-            Ok(())
-        }
-        Command::Compare(args) => compare(args),
+        Command::Bake(args) => bake_cmd::run(args, matches.subcommand_matches("bake"), cli.quiet),
+        Command::Compare(args) => compare(args).map(|()| bake_cmd::Ending::Ok),
     }
 }
 

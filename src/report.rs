@@ -1,43 +1,39 @@
-//! Terminal output of the binary: progress bars on a TTY, log lines otherwise,
-//! and the end-of-bake summary with per-stage timings.
+//! Terminal output of the binary: progress bars on a TTY (one for the batch,
+//! one per job), log lines otherwise (CI logs), the end-of-bake summary with
+//! per-stage timings, and the batch table.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use aobake::batch::{BatchItem, BatchProgress, FileOutcome, FileStatus};
 use aobake::{BakeReport, Progress, Stage};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
-/// Draws one bar per stage on a terminal, or logs each stage when not a terminal.
+/// One job's stage progress: a bar on a terminal, or plain lines.
 pub(crate) struct TerminalProgress {
     bar: Option<ProgressBar>,
     lines: bool,
+    /// The file this job bakes (prefix of log lines), empty for a single bake.
+    file: Mutex<String>,
     last_log: Mutex<(Instant, u64, u64)>,
 }
 
 impl TerminalProgress {
-    /// `tty`: draw bars, else plain lines for CI logs if `lines`.
-    pub(crate) fn new(tty: bool, lines: bool) -> Self {
-        let bar = tty.then(|| {
-            let b = ProgressBar::new(0);
+    fn new(bar: Option<ProgressBar>, lines: bool) -> Self {
+        if let Some(b) = &bar {
             b.set_style(
-                ProgressStyle::with_template("{spinner} {prefix:>24} {msg:<9} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
+                ProgressStyle::with_template("{spinner} {prefix:>28} {msg:<9} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
                     .expect("valid template")
                     .progress_chars("=> "),
             );
             b.enable_steady_tick(Duration::from_millis(120));
-            b
-        });
+        }
         TerminalProgress {
             bar,
             lines,
+            file: Mutex::new(String::new()),
             last_log: Mutex::new((Instant::now(), 0, 0)),
-        }
-    }
-
-    /// Clears the bar.
-    pub(crate) fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
         }
     }
 }
@@ -54,7 +50,9 @@ impl Progress for TerminalProgress {
             None if !self.lines => {}
             None => {
                 if stage == Stage::Occlusion {
-                    eprintln!("{} {object} ({total} steps)", stage.name());
+                    let file = self.file.lock().map(|f| f.clone()).unwrap_or_default();
+                    let sep = if file.is_empty() { "" } else { ": " };
+                    eprintln!("{file}{sep}{} {object} ({total} steps)", stage.name());
                 }
                 if let Ok(mut l) = self.last_log.lock() {
                     *l = (Instant::now(), 0, total);
@@ -78,6 +76,153 @@ impl Progress for TerminalProgress {
             }
         }
     }
+}
+
+/// Batch progress: an overall "files" bar and one stage bar per job on a
+/// terminal; on anything else a line per file started and finished.
+pub(crate) struct BatchBars {
+    multi: Option<MultiProgress>,
+    overall: Option<ProgressBar>,
+    workers: Vec<TerminalProgress>,
+    lines: bool,
+    total: usize,
+    done: AtomicUsize,
+}
+
+impl BatchBars {
+    /// `tty`: draw bars; else plain lines if `lines`. `total` files over `jobs` jobs.
+    pub(crate) fn new(tty: bool, lines: bool, jobs: usize, total: usize) -> Self {
+        let multi = tty.then(MultiProgress::new);
+        let overall = multi.as_ref().filter(|_| total > 1).map(|m| {
+            let b = m.add(ProgressBar::new(total as u64));
+            b.set_style(
+                ProgressStyle::with_template("  {prefix:>28} {msg:<9} [{bar:30}] {pos}/{len} files {elapsed_precise} eta {eta}")
+                    .expect("valid template")
+                    .progress_chars("#> "),
+            );
+            b.set_prefix("batch");
+            b
+        });
+        let workers = (0..jobs.max(1))
+            .map(|_| {
+                let bar = multi.as_ref().map(|m| m.add(ProgressBar::new(0)));
+                TerminalProgress::new(bar, lines)
+            })
+            .collect();
+        BatchBars {
+            multi,
+            overall,
+            workers,
+            lines,
+            total,
+            done: AtomicUsize::new(0),
+        }
+    }
+
+    /// Clears the bars.
+    pub(crate) fn finish(&self) {
+        for w in &self.workers {
+            if let Some(b) = &w.bar {
+                b.finish_and_clear();
+            }
+        }
+        if let Some(b) = &self.overall {
+            b.finish_and_clear();
+        }
+        if let Some(m) = &self.multi {
+            let _ = m.clear();
+        }
+    }
+}
+
+impl BatchProgress for BatchBars {
+    fn file_started(&self, job: usize, item: &BatchItem) {
+        if let Some(w) = self.workers.get(job) {
+            if let Ok(mut f) = w.file.lock() {
+                f.clone_from(&item.name);
+            }
+        }
+        if self.multi.is_none() && self.lines && self.total > 1 {
+            eprintln!("baking {}", item.name);
+        }
+    }
+
+    fn file_finished(&self, _job: usize, o: &FileOutcome) {
+        let n = self.done.fetch_add(1, Ordering::SeqCst) + 1;
+        if let Some(b) = &self.overall {
+            b.set_position(n as u64);
+        }
+        let line = match &o.status {
+            FileStatus::Failed(e) => format!("[{n}/{}] {}: failed: {e}", self.total, o.item.name),
+            s => format!(
+                "[{n}/{}] {}: {} in {:.1}s",
+                self.total,
+                o.item.name,
+                s.name(),
+                o.time.as_secs_f64()
+            ),
+        };
+        if self.total > 1 {
+            match &self.multi {
+                Some(m) => {
+                    let _ = m.println(line);
+                }
+                None if self.lines => eprintln!("{line}"),
+                None => {}
+            }
+        }
+    }
+
+    fn worker(&self, job: usize) -> &dyn Progress {
+        &self.workers[job.min(self.workers.len() - 1)]
+    }
+}
+
+/// Prints the batch summary: one row per file.
+pub(crate) fn print_table(outcomes: &[FileOutcome], wall: Duration) {
+    let w = outcomes
+        .iter()
+        .map(|o| o.item.name.len())
+        .max()
+        .unwrap_or(4)
+        .clamp(4, 60);
+    eprintln!(
+        "{:<w$}  {:>7}  {:>9}  {:>5}  {:>8}  status",
+        "file", "objects", "triangles", "size", "time"
+    );
+    for o in outcomes {
+        let (objects, tris) = match &o.status {
+            FileStatus::Baked(r) => (
+                r.objects.len().to_string(),
+                r.objects
+                    .iter()
+                    .map(|x| x.triangles)
+                    .sum::<usize>()
+                    .to_string(),
+            ),
+            _ => ("-".into(), "-".into()),
+        };
+        let size = o.config.as_ref().map_or("-".into(), |c| c.size.to_string());
+        let status = match &o.status {
+            FileStatus::Failed(e) => format!("failed: {e}"),
+            s => s.name().to_string(),
+        };
+        eprintln!(
+            "{:<w$}  {objects:>7}  {tris:>9}  {size:>5}  {:>7.1}s  {status}",
+            o.item.name,
+            o.time.as_secs_f64()
+        );
+    }
+    let count = |n: &str| outcomes.iter().filter(|o| o.status.name() == n).count();
+    eprintln!(
+        "{} files: {} baked, {} up to date, {} failed, {} cancelled, {:.1}s",
+        outcomes.len(),
+        count("baked"),
+        count("up to date"),
+        count("failed"),
+        count("cancelled"),
+        wall.as_secs_f64()
+    );
 }
 
 /// Prints what was written and how long each stage took.

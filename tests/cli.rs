@@ -47,6 +47,10 @@ fn help_lists_every_option_with_default_and_range() {
         "--png-bits",
         "--no-padding",
         "--no-glb",
+        "--jobs",
+        "--force",
+        "--shard",
+        "--report",
     ] {
         assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
     }
@@ -61,6 +65,7 @@ fn help_lists_every_option_with_default_and_range() {
         "[default: auto]",
         "[default: 8]",
         "possible values: 8, 16",
+        "1..=64",
     ] {
         assert!(help.contains(shown), "--help lacks {shown:?}:\n{help}");
     }
