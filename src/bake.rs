@@ -127,6 +127,9 @@ pub struct BakeConfig {
     pub cull: CullMode,
     /// Analytic AOV (default) or the ray-traced reference.
     pub method: Method,
+    /// Also store per-vertex accessibility (the map sampled at each vertex's
+    /// bake UV) as the attribute `_AO` in the baked glTF. Default false.
+    pub vertex_ao: bool,
 }
 
 impl Default for BakeConfig {
@@ -144,6 +147,7 @@ impl Default for BakeConfig {
             write_glb: true,
             cull: CullMode::default(),
             method: Method::default(),
+            vertex_ao: false,
         }
     }
 }
@@ -329,7 +333,15 @@ pub fn bake_with(
         .and_then(|s| s.to_str())
         .unwrap_or("scene")
         .to_owned();
-    let glb_path = config.output_dir.join(format!("{stem}.baked.glb"));
+    // A .gltf gives a .gltf (+ .bin), a .glb a .glb.
+    let gltf_in = config
+        .input
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+    let glb_path = config.output_dir.join(format!(
+        "{stem}.baked.{}",
+        if gltf_in { "gltf" } else { "glb" }
+    ));
     if same_file(&glb_path, &config.input) {
         return Err(BakeError::Config(format!(
             "the output would overwrite the input: {}",
@@ -435,6 +447,12 @@ pub fn bake_with(
                                 indices: p.triangles.iter().flatten().copied().collect(),
                             },
                         },
+                        vertex_ao: config.vertex_ao.then(|| {
+                            p.uvs
+                                .iter()
+                                .map(|&uv| sample_bilinear(&map, n, uv))
+                                .collect()
+                        }),
                     })
                     .collect(),
             });
@@ -465,15 +483,13 @@ pub fn bake_with(
     let glb = if config.write_glb {
         progress.stage("", Stage::Write, 0);
         clock.start(Stage::Write);
-        glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
+        let summary = glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
+        written.0.extend(summary.files);
         Some(glb_path)
     } else {
         None
     };
     clock.stop();
-    if let Some(g) = &glb {
-        written.0.push(g.clone());
-    }
     let files = std::mem::take(&mut written.0);
     written.1 = None;
     Ok(BakeReport {
@@ -493,6 +509,19 @@ pub fn bake_with(
         max_distance: delta,
         warnings,
     })
+}
+
+/// Bilinear sample of a `n × n` map at glTF uv (texel centres at (i + 0.5) / n), clamped at the edges.
+pub fn sample_bilinear(map: &[f32], n: usize, uv: [f32; 2]) -> f32 {
+    let f = |t: f32| (t * n as f32 - 0.5).clamp(0.0, (n - 1) as f32);
+    let (x, y) = (f(uv[0]), f(uv[1]));
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(n - 1), (y0 + 1).min(n - 1));
+    let (tx, ty) = (x - x0 as f32, y - y0 as f32);
+    let at = |i: usize, j: usize| map[j * n + i];
+    let top = at(x0, y0) * (1.0 - tx) + at(x1, y0) * tx;
+    let bottom = at(x0, y1) * (1.0 - tx) + at(x1, y1) * tx;
+    top * (1.0 - ty) + bottom * ty
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {

@@ -37,8 +37,9 @@ pub(crate) enum Command {
     ///
     /// Writes <OUT>/<mesh>.ao.exr (float), <OUT>/<mesh>.ao.png and
     /// <OUT>/<mesh>.coverage.png (computed texels) per mesh, and
-    /// <OUT>/<input-stem>.baked.glb: the input with the bake UVs and the maps as
-    /// occlusionTexture. A texel holds accessibility: 1 = open, 0 = occluded.
+    /// <OUT>/<input-stem>.baked.glb (a .gltf input gives .baked.gltf + .baked.bin):
+    /// the input with the bake UVs and the maps as occlusionTexture, everything
+    /// else kept. A texel holds accessibility: 1 = open, 0 = occluded.
     ///
     /// Several inputs, or a folder (searched recursively for .gltf/.glb), make a
     /// batch: each file's outputs go to <OUT>/<relative folder>/<stem>/. An
@@ -142,9 +143,12 @@ pub(crate) struct BakeArgs {
     /// Skip push-pull padding (uncovered texels then stay at 1.0).
     #[arg(long)]
     pub(crate) no_padding: bool,
-    /// Do not write <input-stem>.baked.glb.
+    /// Do not write <input-stem>.baked.glb (.gltf for a .gltf input).
     #[arg(long)]
     pub(crate) no_glb: bool,
+    /// Also store per-vertex accessibility (the map sampled at each vertex) as the attribute _AO in the baked glTF, for engines that want vertex AO.
+    #[arg(long)]
+    pub(crate) vertex_ao: bool,
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
@@ -253,6 +257,7 @@ impl BakeArgs {
                 enabled: !self.no_padding,
             },
             write_glb: !self.no_glb,
+            vertex_ao: self.vertex_ao,
             method: match self.method {
                 MethodArg::Aov => Method::Aov,
                 MethodArg::Raytrace => Method::Raytrace(RayOptions {

@@ -48,6 +48,9 @@ pub struct BakedPrimitive {
     pub primitive: usize,
     /// Where its bake UVs come from.
     pub uv: PrimitiveUv,
+    /// Per-vertex accessibility (one per vertex of the written primitive), stored as
+    /// the custom attribute `_AO` (FLOAT SCALAR) when present.
+    pub vertex_ao: Option<Vec<f32>>,
 }
 
 /// The bake result of one glTF mesh.
@@ -72,6 +75,8 @@ pub struct GlbSummary {
     pub texcoord_sets: Vec<(usize, u32)>,
     /// Materials cloned because they were also used outside the baked primitives.
     pub split_materials: usize,
+    /// The files written: the GLB, or the `.gltf` and its `.bin`.
+    pub files: Vec<PathBuf>,
 }
 
 /// Why the baked GLB could not be written. The messages end with the file concerned.
@@ -149,8 +154,19 @@ pub fn write_baked_glb(
     let mut doc = Doc::read(input)?;
     doc.embed_images()?;
     let summary = doc.apply_bake(meshes)?;
-    let bytes = doc.write(output)?;
-    Ok(GlbSummary { bytes, ..summary })
+    let is_gltf = output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+    let (bytes, files) = if is_gltf {
+        doc.write_gltf(output)?
+    } else {
+        (doc.write(output)?, vec![output.to_path_buf()])
+    };
+    Ok(GlbSummary {
+        bytes,
+        files,
+        ..summary
+    })
 }
 
 /// The document being edited: its JSON root and all its buffers merged into one BIN.
@@ -376,6 +392,7 @@ impl<'a> Doc<'a> {
             bytes: 0,
             texcoord_sets: Vec::new(),
             split_materials: 0,
+            files: Vec::new(),
         };
         let users = self.material_users()?;
         let (mut sampler, mut seen) = (None, HashSet::new());
@@ -433,6 +450,9 @@ impl<'a> Doc<'a> {
             for bp in &bm.primitives {
                 if let PrimitiveUv::Unwrapped { xref, uvs, indices } = &bp.uv {
                     self.unwrap_primitive(m, bp.primitive, xref, uvs, indices, k)?;
+                }
+                if let Some(ao) = &bp.vertex_ao {
+                    self.add_vertex_ao(m, bp.primitive, ao)?;
                 }
             }
             // The map: bufferView, image, (one shared) sampler, texture.
@@ -771,6 +791,85 @@ impl<'a> Doc<'a> {
         Ok(self.push("bufferViews", v))
     }
 
+    /// Adds the `_AO` attribute (application-specific, hence the underscore).
+    fn add_vertex_ao(&mut self, m: usize, p: usize, ao: &[f32]) -> Result<(), GlbError> {
+        let at = format!("meshes[{m}].primitives[{p}]");
+        let prim = self.prim(m, p)?;
+        let pos = prim.get("attributes").and_then(|a| a.get("POSITION"));
+        let pos = pos.and_then(Value::as_u64).map(|a| a as usize);
+        let pos = pos.ok_or_else(|| self.bake(format!("{at} has no POSITION")))?;
+        let count = self.uint(self.obj("accessors", pos)?, "count", &at)?;
+        if count != Some(ao.len()) {
+            return Err(self.bake(format!(
+                "{at}: {} vertex AO values for {count:?} vertices",
+                ao.len()
+            )));
+        }
+        let bytes: Vec<u8> = ao.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.add_view(&bytes, Some(ARRAY_BUFFER), None)?;
+        let (lo, hi) = ao
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+        let acc = self.push(
+            "accessors",
+            json!({"bufferView": view, "componentType": 5126, "count": ao.len(), "type": "SCALAR",
+                   "min": [lo], "max": [hi], "name": "aobake vertex accessibility"}),
+        );
+        let prim = self.prim_mut(m, p)?;
+        if let Some(a) = prim.get_mut("attributes").and_then(Value::as_object_mut) {
+            a.insert("_AO".into(), json!(acc));
+        }
+        Ok(())
+    }
+
+    /// Writes `output` (.gltf JSON) and `<output stem>.bin` beside it; images
+    /// stay embedded as buffer views. The .bin is written first, so a .gltf on
+    /// disk always has its buffer.
+    fn write_gltf(&mut self, output: &Path) -> Result<(u64, Vec<PathBuf>), GlbError> {
+        let werr = |path: &Path, error| GlbError::Write {
+            path: path.to_path_buf(),
+            error,
+        };
+        align(&mut self.bin, 4);
+        let mut files = Vec::new();
+        let bin_path = output.with_extension("bin");
+        if self.bin.is_empty() {
+            self.root.shift_remove("buffers");
+        } else {
+            let name = bin_path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            self.root.insert(
+                "buffers".into(),
+                json!([{"byteLength": self.bin.len(), "uri": uri_encode(&name)}]),
+            );
+            crate::maps_out::write_atomic(&bin_path, |w| w.write_all(&self.bin))
+                .map_err(|e| werr(&bin_path, e))?;
+            files.push(bin_path.clone());
+        }
+        self.set_generator();
+        let mut json = serde_json::to_vec_pretty(&self.root)
+            .map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
+        json.push(b'\n');
+        if let Err(e) = crate::maps_out::write_atomic(output, |w| w.write_all(&json)) {
+            if let Some(b) = files.first() {
+                let _ = std::fs::remove_file(b);
+            }
+            return Err(werr(output, e));
+        }
+        files.push(output.to_path_buf());
+        Ok(((json.len() + self.bin.len()) as u64, files))
+    }
+
+    fn set_generator(&mut self) {
+        if let Some(asset) = self.root.get_mut("asset").and_then(Value::as_object_mut) {
+            asset
+                .entry("generator")
+                .or_insert(json!(concat!("aobake ", env!("CARGO_PKG_VERSION"))));
+        }
+    }
+
     fn write(&mut self, output: &Path) -> Result<u64, GlbError> {
         align(&mut self.bin, 4);
         if self.bin.is_empty() {
@@ -779,11 +878,7 @@ impl<'a> Doc<'a> {
             self.root
                 .insert("buffers".into(), json!([{"byteLength": self.bin.len()}]));
         }
-        if let Some(asset) = self.root.get_mut("asset").and_then(Value::as_object_mut) {
-            asset
-                .entry("generator")
-                .or_insert(json!(concat!("aobake ", env!("CARGO_PKG_VERSION"))));
-        }
+        self.set_generator();
         let mut json = serde_json::to_vec(&self.root)
             .map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
         json.resize(json.len().next_multiple_of(4), b' ');
@@ -966,6 +1061,19 @@ fn parse_glb(b: &[u8]) -> Result<(&[u8], Option<Vec<u8>>), String> {
         at = start + clen;
     }
     Ok((json.ok_or("the GLB has no JSON chunk")?, bin))
+}
+
+/// Percent-encodes a file name for a relative glTF `uri` (RFC 3986 unreserved kept).
+fn uri_encode(name: &str) -> String {
+    let mut out = String::new();
+    for b in name.bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
 }
 
 fn is_data_uri(uri: &str) -> bool {

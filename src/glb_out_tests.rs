@@ -109,7 +109,11 @@ fn one(mesh: usize, map_png: Vec<u8>, name: &str, primitive: usize, uv: Primitiv
         mesh,
         map_png,
         map_name: name.into(),
-        primitives: vec![BakedPrimitive { primitive, uv }],
+        primitives: vec![BakedPrimitive {
+            primitive,
+            uv,
+            vertex_ao: None,
+        }],
     }
 }
 
@@ -143,6 +147,7 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
         map_name: "Duck.ao".into(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
+            vertex_ao: None,
             uv: PrimitiveUv::Unwrapped {
                 xref: xref.clone(),
                 uvs: uvs.clone(),
@@ -238,6 +243,7 @@ fn box_textured_existing_set_keeps_geometry() {
         map_name: "BoxTextured.ao".into(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
+            vertex_ao: None,
             uv: PrimitiveUv::Existing { set: 0 },
         }],
     };
@@ -272,7 +278,11 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "Cube.ao".into(),
-        primitives: vec![BakedPrimitive { primitive: 0, uv }],
+        primitives: vec![BakedPrimitive {
+            primitive: 0,
+            uv,
+            vertex_ao: None,
+        }],
     };
     let (_dir, out, summary) = bake(
         &input,
@@ -318,6 +328,7 @@ fn external_image_is_embedded() {
         map_name: "boxTexcoords.ao".into(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
+            vertex_ao: None,
             uv: PrimitiveUv::Existing { set: 0 },
         }],
     };
@@ -416,6 +427,7 @@ fn material_shared_with_other_mesh_is_split_once() {
     let prims = (0..2)
         .map(|p| BakedPrimitive {
             primitive: p,
+            vertex_ao: None,
             uv: unwrapped6(),
         })
         .collect();
@@ -776,6 +788,7 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
         primitives: (0..prims)
             .map(|p| BakedPrimitive {
                 primitive: p,
+                vertex_ao: None,
                 uv: quad(4),
             })
             .collect(),
