@@ -63,6 +63,65 @@ pub(crate) enum Command {
     ///
     /// Example: aobake compare out/aov/Duck.ao.exr out/rt/Duck.ao.exr --mask out/aov/Duck.coverage.png --diff diff.png
     Compare(CompareArgs),
+    /// Render a baked glTF offscreen with its occlusion maps applied, to a PNG.
+    ///
+    /// Works without a display (on lavapipe too). --turntable N renders N views
+    /// around the model as one contact sheet.
+    ///
+    /// Example: aobake preview out/Duck.baked.glb -o duck.png --view lit --turntable 4
+    Preview(PreviewArgs),
+}
+
+/// What `aobake preview` shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ViewArg {
+    /// Accessibility as grey (white = open).
+    Ao,
+    /// Base colour x (ambient x accessibility + one directional light).
+    Lit,
+    /// Bake UV coordinates as colour, with a checker.
+    Uv,
+    /// A grid of random colours in bake UV space: chart seams and texel density.
+    Charts,
+}
+
+/// Arguments of `aobake preview`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct PreviewArgs {
+    /// A baked .glb/.gltf (any glTF with an occlusionTexture works).
+    pub(crate) input: PathBuf,
+    /// Output PNG.
+    #[arg(short, long, default_value = "preview.png")]
+    pub(crate) output: PathBuf,
+    /// What to show.
+    #[arg(long, value_enum, default_value_t = ViewArg::Ao)]
+    pub(crate) view: ViewArg,
+    /// Views around the model, laid out as a contact sheet [range: 1..=64].
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub(crate) turntable: u32,
+    /// Size of one view in pixels, WIDTHxHEIGHT [each 16..=8192].
+    #[arg(long, default_value = "800x600", value_parser = parse_wxh)]
+    pub(crate) size: (u32, u32),
+}
+
+fn parse_wxh(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT (e.g. 800x600), got {s:?}"))?;
+    let (w, h): (u32, u32) = match (w.trim().parse(), h.trim().parse()) {
+        (Ok(w), Ok(h)) => (w, h),
+        _ => {
+            return Err(format!(
+                "expected WIDTHxHEIGHT with whole numbers, got {s:?}"
+            ))
+        }
+    };
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!(
+            "width and height must be within 16..=8192, got {s:?}"
+        ));
+    }
+    Ok((w, h))
 }
 
 /// Arguments of `aobake compare`.

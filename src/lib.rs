@@ -33,6 +33,7 @@ pub mod glb_out;
 pub mod gpu;
 pub mod maps_out;
 pub mod padding;
+pub mod preview;
 pub mod progress;
 pub mod project;
 pub mod raytrace;
@@ -85,6 +86,9 @@ pub enum BakeError {
     /// An invalid setting.
     #[error("{0}")]
     Config(String),
+    /// The preview failed.
+    #[error(transparent)]
+    Preview(#[from] preview::PreviewError),
     /// The bake was interrupted (Ctrl-C); what it had written was removed.
     #[error("bake cancelled, no output kept")]
     Cancelled,

@@ -82,7 +82,34 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<bake_cmd::Ending
     match &cli.command {
         Command::Bake(args) => bake_cmd::run(args, matches.subcommand_matches("bake"), cli.quiet),
         Command::Compare(args) => compare(args).map(|()| bake_cmd::Ending::Ok),
+        Command::Preview(args) => preview(args, cli.quiet).map(|()| bake_cmd::Ending::Ok),
     }
+}
+
+fn preview(args: &cli::PreviewArgs, quiet: bool) -> anyhow::Result<()> {
+    use aobake::preview::{PreviewOptions, PreviewView};
+    let options = PreviewOptions {
+        size: args.size,
+        view: match args.view {
+            cli::ViewArg::Ao => PreviewView::Ao,
+            cli::ViewArg::Lit => PreviewView::Lit,
+            cli::ViewArg::Uv => PreviewView::Uv,
+            cli::ViewArg::Charts => PreviewView::Charts,
+        },
+        turntable: args.turntable,
+    };
+    let ctx = aobake::gpu::GpuContext::new(aobake::gpu::AdapterPreference::HardwareFirst)
+        .context("preview needs a gpu adapter (lavapipe works)")?;
+    let (w, h) = aobake::preview::preview_to_png(&ctx, &args.input, &args.output, &options)
+        .context("preview failed")?;
+    if !quiet {
+        eprintln!(
+            "wrote {} ({w}x{h}) on {}",
+            args.output.display(),
+            ctx.describe()
+        );
+    }
+    Ok(())
 }
 
 fn compare(args: &cli::CompareArgs) -> anyhow::Result<()> {

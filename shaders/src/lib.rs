@@ -30,10 +30,14 @@ pub const TEST_OCCLUSION: &str = concat!(
     include_str!("../wgsl/test_occlusion.wgsl")
 );
 
+/// Offscreen preview of a baked glTF (`aobake preview`): AO, lit, UV and chart views.
+pub const PREVIEW: &str = include_str!("../wgsl/preview.wgsl");
+
 /// Every composed shader module, by name, for validation tests and tooling.
 pub const MODULES: &[(&str, &str)] = &[
     ("occlusion_common", OCCLUSION_COMMON),
     ("bake_raster", BAKE_RASTER),
     ("bake_occlusion", BAKE_OCCLUSION),
     ("test_occlusion", TEST_OCCLUSION),
+    ("preview", PREVIEW),
 ];
