@@ -130,6 +130,10 @@ pub struct BakeConfig {
     /// Also store per-vertex accessibility (the map sampled at each vertex's
     /// bake UV) as the attribute `_AO` in the baked glTF. Default false.
     pub vertex_ao: bool,
+    /// Write occlusion into the R channel of each baked material's
+    /// metallicRoughness texture (ORM) instead of a separate image, where its
+    /// UVs allow; else a separate image with a warning. Default false.
+    pub pack_orm: bool,
 }
 
 impl Default for BakeConfig {
@@ -148,6 +152,7 @@ impl Default for BakeConfig {
             cull: CullMode::default(),
             method: Method::default(),
             vertex_ao: false,
+            pack_orm: false,
         }
     }
 }
@@ -315,7 +320,7 @@ pub fn bake_with(
     progress.stage("", Stage::Load, 0);
     clock.start(Stage::Load);
     let scene: Scene = scene::load(&config.input)?;
-    let warnings = scene.warnings.lines();
+    let mut warnings = scene.warnings.lines();
     for w in &warnings {
         log::warn!("{w}: {}", config.input.display());
     }
@@ -430,32 +435,7 @@ pub fn bake_with(
         crate::compare::write_mask_png(&coverage, &result.covered, n, n)?;
         written.0.push(coverage);
         if config.write_glb {
-            baked_meshes.push(BakedMesh {
-                mesh: object.mesh_index,
-                map_png: maps_out::encode_png(&map, n, n, config.png_depth)?,
-                map_name: format!("{}.ao", object.name),
-                primitives: uvs
-                    .primitives
-                    .iter()
-                    .map(|p| BakedPrimitive {
-                        primitive: p.primitive,
-                        uv: match (&p.xref, uvs.existing_set) {
-                            (None, Some(set)) => PrimitiveUv::Existing { set },
-                            _ => PrimitiveUv::Unwrapped {
-                                xref: p.xref.clone().unwrap_or_default(),
-                                uvs: p.uvs.clone(),
-                                indices: p.triangles.iter().flatten().copied().collect(),
-                            },
-                        },
-                        vertex_ao: config.vertex_ao.then(|| {
-                            p.uvs
-                                .iter()
-                                .map(|&uv| sample_bilinear(&map, n, uv))
-                                .collect()
-                        }),
-                    })
-                    .collect(),
-            });
+            baked_meshes.push(baked_mesh(object, uvs, &map, config)?);
         }
         clock.stop();
         let stage_times = clock
@@ -485,6 +465,10 @@ pub fn bake_with(
         clock.start(Stage::Write);
         let summary = glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
         written.0.extend(summary.files);
+        for w in &summary.warnings {
+            log::warn!("{w}: {}", config.input.display());
+        }
+        warnings.extend(summary.warnings);
         Some(glb_path)
     } else {
         None
@@ -508,6 +492,53 @@ pub fn bake_with(
         },
         max_distance: delta,
         warnings,
+    })
+}
+
+/// What the baked glTF needs of one object's bake.
+fn baked_mesh(
+    object: &scene::Object,
+    uvs: &ObjectUvs,
+    map: &[f32],
+    config: &BakeConfig,
+) -> Result<BakedMesh, BakeError> {
+    let n = config.size as usize;
+    let primitives = uvs
+        .primitives
+        .iter()
+        .map(|p| {
+            let uv = match (&p.xref, uvs.existing_set) {
+                (None, Some(set)) => PrimitiveUv::Existing { set },
+                _ => PrimitiveUv::Unwrapped {
+                    xref: p.xref.clone().unwrap_or_default(),
+                    uvs: p.uvs.clone(),
+                    indices: p.triangles.iter().flatten().copied().collect(),
+                },
+            };
+            let pack = config.pack_orm.then(|| {
+                let original = object.primitives.iter().find(|q| q.index == p.primitive);
+                let sets = original.map_or(&[][..], |q| &q.texcoords[..]);
+                glb_out::pack_data(&uv, &p.uvs, &p.triangles, sets)
+            });
+            BakedPrimitive {
+                primitive: p.primitive,
+                vertex_ao: config
+                    .vertex_ao
+                    .then(|| p.uvs.iter().map(|&t| sample_bilinear(map, n, t)).collect()),
+                uv,
+                pack,
+            }
+        })
+        .collect();
+    Ok(BakedMesh {
+        mesh: object.mesh_index,
+        map_png: maps_out::encode_png(map, n, n, config.png_depth)?,
+        map_name: format!("{}.ao", object.name),
+        primitives,
+        orm: config.pack_orm.then(|| glb_out::FloatMap {
+            texels: map.to_vec(),
+            size: n,
+        }),
     })
 }
 

@@ -208,6 +208,9 @@ pub(crate) struct BakeArgs {
     /// Also store per-vertex accessibility (the map sampled at each vertex) as the attribute _AO in the baked glTF, for engines that want vertex AO.
     #[arg(long)]
     pub(crate) vertex_ao: bool,
+    /// Where the baked glTF stores occlusion: a separate occlusionTexture, or orm: the R channel of each material's metallicRoughness texture (a new ORM image when it has none).
+    #[arg(long, value_enum, default_value_t = PackArg::Separate)]
+    pub(crate) pack: PackArg,
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
@@ -257,6 +260,15 @@ pub(crate) enum BackfacesArg {
     Count,
     /// Only front-side hits block: AOV's one-sided rule, to compare the two methods on equal terms.
     Ignore,
+}
+
+/// Occlusion storage on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum PackArg {
+    /// Its own image, referenced as occlusionTexture.
+    Separate,
+    /// Occlusion in R of the metallicRoughness texture (glTF's ORM convention).
+    Orm,
 }
 
 /// Culling on the command line.
@@ -317,6 +329,7 @@ impl BakeArgs {
             },
             write_glb: !self.no_glb,
             vertex_ao: self.vertex_ao,
+            pack_orm: self.pack == PackArg::Orm,
             method: match self.method {
                 MethodArg::Aov => Method::Aov,
                 MethodArg::Raytrace => Method::Raytrace(RayOptions {

@@ -19,6 +19,9 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
+
+mod orm;
+pub use orm::{pack_data, FloatMap, PackData};
 use serde_json::{json, Map, Value};
 
 /// Where a baked primitive's bake UVs come from.
@@ -51,6 +54,8 @@ pub struct BakedPrimitive {
     /// Per-vertex accessibility (one per vertex of the written primitive), stored as
     /// the custom attribute `_AO` (FLOAT SCALAR) when present.
     pub vertex_ao: Option<Vec<f32>>,
+    /// The UV data `--pack orm` transfers through (None unless packing).
+    pub pack: Option<PackData>,
 }
 
 /// The bake result of one glTF mesh.
@@ -64,6 +69,9 @@ pub struct BakedMesh {
     pub map_name: String,
     /// The baked primitives only; other primitives (lines, points) are left as they are.
     pub primitives: Vec<BakedPrimitive>,
+    /// `--pack orm`: the float map to transfer into each material's
+    /// metallicRoughness texture (None: a separate occlusion texture).
+    pub orm: Option<FloatMap>,
 }
 
 /// What [`write_baked_glb`] wrote.
@@ -77,6 +85,10 @@ pub struct GlbSummary {
     pub split_materials: usize,
     /// The files written: the GLB, or the `.gltf` and its `.bin`.
     pub files: Vec<PathBuf>,
+    /// Materials whose occlusion went into their metallicRoughness texture (`--pack orm`).
+    pub packed_materials: usize,
+    /// Why some materials could not be packed, one line each.
+    pub warnings: Vec<String>,
 }
 
 /// Why the baked GLB could not be written. The messages end with the file concerned.
@@ -393,9 +405,11 @@ impl<'a> Doc<'a> {
             texcoord_sets: Vec::new(),
             split_materials: 0,
             files: Vec::new(),
+            packed_materials: 0,
+            warnings: Vec::new(),
         };
         let users = self.material_users()?;
-        let (mut sampler, mut seen) = (None, HashSet::new());
+        let (mut sampler, mut seen): (Option<usize>, _) = (None, HashSet::new());
         for bm in meshes {
             let m = bm.mesh;
             if m >= self.count("meshes")? {
@@ -455,25 +469,31 @@ impl<'a> Doc<'a> {
                     self.add_vertex_ao(m, bp.primitive, ao)?;
                 }
             }
-            // The map: bufferView, image, (one shared) sampler, texture.
-            let view = self.add_view(&bm.map_png, None, None)?;
-            let image = self.push(
-                "images",
-                json!({"bufferView": view, "mimeType": "image/png", "name": bm.map_name}),
-            );
-            let s = *sampler.get_or_insert_with(|| {
-                self.push(
-                    "samplers",
-                    json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}),
-                )
-            });
-            let texture = self.push(
-                "textures",
-                json!({"sampler": s, "source": image, "name": bm.map_name}),
-            );
+            // The map: bufferView, image, (one shared) sampler, texture; made on
+            // first use (a mesh whose materials are all packed as ORM needs none).
+            let mut texture: Option<usize> = None;
+            let mut ao_texture =
+                |doc: &mut Self, sampler: &mut Option<usize>| -> Result<usize, GlbError> {
+                    if let Some(t) = texture {
+                        return Ok(t);
+                    }
+                    let view = doc.add_view(&bm.map_png, None, None)?;
+                    let image = doc.push(
+                        "images",
+                        json!({"bufferView": view, "mimeType": "image/png", "name": bm.map_name}),
+                    );
+                    let s = doc.ao_sampler(sampler);
+                    let t = doc.push(
+                        "textures",
+                        json!({"sampler": s, "source": image, "name": bm.map_name}),
+                    );
+                    texture = Some(t);
+                    Ok(t)
+                };
             // Materials: edited in place when only these primitives (with the same set) use one, else cloned.
             let mut assigned: HashMap<(Option<usize>, u32), usize> = HashMap::new();
-            for bp in &bm.primitives {
+            let mut groups: Vec<((Option<usize>, u32), Vec<usize>)> = Vec::new();
+            for (k, bp) in bm.primitives.iter().enumerate() {
                 let (p, set) = (bp.primitive, sets[&bp.primitive]);
                 let orig = self.uint(
                     self.prim(m, p)?,
@@ -505,13 +525,33 @@ impl<'a> Doc<'a> {
                         }
                     }
                 };
-                if assigned.insert((orig, set), target).is_none() {
-                    let occlusion = json!({"index": texture, "texCoord": set});
-                    self.obj_mut("materials", target)?
-                        .insert("occlusionTexture".into(), occlusion);
+                match groups.iter_mut().find(|g| g.0 == (orig, set)) {
+                    Some(g) => g.1.push(k),
+                    None => groups.push(((orig, set), vec![k])),
                 }
+                assigned.insert((orig, set), target);
                 self.prim_mut(m, p)?
                     .insert("material".into(), json!(target));
+            }
+            for (key, prims) in &groups {
+                let (target, set) = (assigned[key], key.1);
+                if let Some(map) = &bm.orm {
+                    let mut sampler_for = |doc: &mut Self| doc.ao_sampler(&mut sampler);
+                    match self.pack_orm(bm, prims, target, set, map, &mut sampler_for)? {
+                        Ok(()) => {
+                            summary.packed_materials += 1;
+                            continue;
+                        }
+                        Err(why) => summary.warnings.push(format!(
+                            "material {target} of mesh {:?} kept a separate occlusion texture: {why}",
+                            bm.map_name
+                        )),
+                    }
+                }
+                let t = ao_texture(self, &mut sampler)?;
+                let occlusion = json!({"index": t, "texCoord": set});
+                self.obj_mut("materials", target)?
+                    .insert("occlusionTexture".into(), occlusion);
             }
         }
         Ok(summary)
@@ -789,6 +829,16 @@ impl<'a> Doc<'a> {
         }
         self.bin.extend_from_slice(data);
         Ok(self.push("bufferViews", v))
+    }
+
+    /// The one clamp-to-edge, trilinear sampler of the baked maps.
+    fn ao_sampler(&mut self, sampler: &mut Option<usize>) -> usize {
+        *sampler.get_or_insert_with(|| {
+            self.push(
+                "samplers",
+                json!({"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}),
+            )
+        })
     }
 
     /// Adds the `_AO` attribute (application-specific, hence the underscore).

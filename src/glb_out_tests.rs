@@ -109,10 +109,12 @@ fn one(mesh: usize, map_png: Vec<u8>, name: &str, primitive: usize, uv: Primitiv
         mesh,
         map_png,
         map_name: name.into(),
+        orm: None,
         primitives: vec![BakedPrimitive {
             primitive,
             uv,
             vertex_ao: None,
+            pack: None,
         }],
     }
 }
@@ -145,9 +147,11 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "Duck.ao".into(),
+        orm: None,
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
+            pack: None,
             uv: PrimitiveUv::Unwrapped {
                 xref: xref.clone(),
                 uvs: uvs.clone(),
@@ -241,9 +245,11 @@ fn box_textured_existing_set_keeps_geometry() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "BoxTextured.ao".into(),
+        orm: None,
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
+            pack: None,
             uv: PrimitiveUv::Existing { set: 0 },
         }],
     };
@@ -278,10 +284,12 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "Cube.ao".into(),
+        orm: None,
         primitives: vec![BakedPrimitive {
             primitive: 0,
             uv,
             vertex_ao: None,
+            pack: None,
         }],
     };
     let (_dir, out, summary) = bake(
@@ -326,9 +334,11 @@ fn external_image_is_embedded() {
         mesh: 0,
         map_png: map_png(4, 4, 4),
         map_name: "boxTexcoords.ao".into(),
+        orm: None,
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
+            pack: None,
             uv: PrimitiveUv::Existing { set: 0 },
         }],
     };
@@ -428,6 +438,7 @@ fn material_shared_with_other_mesh_is_split_once() {
         .map(|p| BakedPrimitive {
             primitive: p,
             vertex_ao: None,
+            pack: None,
             uv: unwrapped6(),
         })
         .collect();
@@ -435,6 +446,7 @@ fn material_shared_with_other_mesh_is_split_once() {
         mesh: 0,
         map_png: png.clone(),
         map_name: "m0.ao".into(),
+        orm: None,
         primitives: prims,
     };
     let (_dir, out, summary) = bake(&input, &[baked]);
@@ -785,10 +797,12 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
         mesh,
         map_png: map_png(4, 4, mesh as u32),
         map_name: format!("m{mesh}.ao"),
+        orm: None,
         primitives: (0..prims)
             .map(|p| BakedPrimitive {
                 primitive: p,
                 vertex_ao: None,
+                pack: None,
                 uv: quad(4),
             })
             .collect(),

@@ -227,9 +227,6 @@ pub(crate) fn print_table(outcomes: &[FileOutcome], wall: Duration) {
 
 /// Prints what was written and how long each stage took.
 pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
-    for w in &report.warnings {
-        eprintln!("warning: {w}");
-    }
     let delta = match report.max_distance {
         Some(d) => format!("{d:.4} world units"),
         None => "inf".into(),
