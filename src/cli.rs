@@ -70,6 +70,30 @@ pub(crate) enum Command {
     ///
     /// Example: aobake preview out/Duck.baked.glb -o duck.png --view lit --turntable 4
     Preview(PreviewArgs),
+    /// Open a baked glTF in an interactive window.
+    ///
+    /// Mouse: left drag orbits, right or middle drag pans, the wheel zooms.
+    /// Keys: 1 AO, 2 lit, 3 lit without AO, 4 UV charts, 5 UV coordinates,
+    /// R resets the camera, Esc or Q quits. Needs a display (X11 or Wayland).
+    ///
+    /// Example: aobake view out/Duck.baked.glb
+    View(ViewArgs),
+}
+
+/// Arguments of `aobake view`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ViewArgs {
+    /// A baked .glb/.gltf.
+    pub(crate) input: PathBuf,
+    /// What to show first.
+    #[arg(long, value_enum, default_value_t = ViewArg::Ao)]
+    pub(crate) view: ViewArg,
+    /// Initial window size in pixels, WIDTHxHEIGHT [each 16..=8192].
+    #[arg(long, default_value = "1280x800", value_parser = parse_wxh)]
+    pub(crate) size: (u32, u32),
+    /// Close after this many frames (smoke tests) [default: stay open].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub(crate) frames: Option<u32>,
 }
 
 /// What `aobake preview` shows.

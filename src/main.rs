@@ -83,19 +83,38 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<bake_cmd::Ending
         Command::Bake(args) => bake_cmd::run(args, matches.subcommand_matches("bake"), cli.quiet),
         Command::Compare(args) => compare(args).map(|()| bake_cmd::Ending::Ok),
         Command::Preview(args) => preview(args, cli.quiet).map(|()| bake_cmd::Ending::Ok),
+        Command::View(args) => view(args, cli.quiet).map(|()| bake_cmd::Ending::Ok),
     }
 }
 
+fn preview_view(v: cli::ViewArg) -> aobake::preview::PreviewView {
+    use aobake::preview::PreviewView;
+    match v {
+        cli::ViewArg::Ao => PreviewView::Ao,
+        cli::ViewArg::Lit => PreviewView::Lit,
+        cli::ViewArg::Uv => PreviewView::Uv,
+        cli::ViewArg::Charts => PreviewView::Charts,
+    }
+}
+
+fn view(args: &cli::ViewArgs, quiet: bool) -> anyhow::Result<()> {
+    let options = aobake::preview::window::ViewOptions {
+        size: args.size,
+        view: preview_view(args.view),
+        frames: args.frames,
+    };
+    let frames = aobake::preview::window::run(&args.input, options).context("viewer failed")?;
+    if !quiet {
+        eprintln!("viewer closed after {frames} frames");
+    }
+    Ok(())
+}
+
 fn preview(args: &cli::PreviewArgs, quiet: bool) -> anyhow::Result<()> {
-    use aobake::preview::{PreviewOptions, PreviewView};
+    use aobake::preview::PreviewOptions;
     let options = PreviewOptions {
         size: args.size,
-        view: match args.view {
-            cli::ViewArg::Ao => PreviewView::Ao,
-            cli::ViewArg::Lit => PreviewView::Lit,
-            cli::ViewArg::Uv => PreviewView::Uv,
-            cli::ViewArg::Charts => PreviewView::Charts,
-        },
+        view: preview_view(args.view),
         turntable: args.turntable,
     };
     let ctx = aobake::gpu::GpuContext::new(aobake::gpu::AdapterPreference::HardwareFirst)

@@ -10,7 +10,7 @@ struct View {
     view_proj: mat4x4<f32>,
     // xyz: unit direction TOWARDS the light; w unused.
     light_dir: vec4<f32>,
-    // 0 = ao, 1 = lit, 2 = uv, 3 = charts.
+    // 0 = ao, 1 = lit, 2 = uv, 3 = charts, 4 = lit without the map.
     mode: u32,
     _pad0: u32,
     _pad1: u32,
@@ -66,12 +66,13 @@ fn fs_preview(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
     }
     let sampled = textureSample(ao_map, ao_sampler, in.uv).r;
-    let ao = mix(1.0, mix(1.0, sampled, material.strength), material.has_ao);
+    let has_ao = select(material.has_ao, 0.0, view.mode == 4u);
+    let ao = mix(1.0, mix(1.0, sampled, material.strength), has_ao);
     switch view.mode {
         case 0u: {
             return vec4<f32>(vec3<f32>(ao), 1.0);
         }
-        case 1u: {
+        case 1u, 4u: {
             let diffuse = max(dot(n, view.light_dir.xyz), 0.0);
             let albedo = material.base_color.rgb;
             return vec4<f32>(albedo * (0.45 * ao + 0.75 * diffuse * mix(0.6, 1.0, ao)), 1.0);

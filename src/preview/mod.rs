@@ -8,12 +8,13 @@
 //! [`render`] is the GPU pass.
 
 pub mod render;
+pub mod window;
 
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-pub use render::PreviewPass;
+pub use render::{GpuScene, PreviewPass};
 
 /// What the preview shows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -27,6 +28,8 @@ pub enum PreviewView {
     Uv,
     /// Random colours per cell of a grid in bake UV space: chart seams and texel density.
     Charts,
+    /// The lit view with the occlusion map ignored (to compare).
+    LitNoAo,
 }
 
 impl PreviewView {
@@ -37,6 +40,7 @@ impl PreviewView {
             PreviewView::Lit => 1,
             PreviewView::Uv => 2,
             PreviewView::Charts => 3,
+            PreviewView::LitNoAo => 4,
         }
     }
 }
@@ -336,12 +340,13 @@ pub fn preview_to_png(
 ) -> Result<(u32, u32), PreviewError> {
     let scene = load(input)?;
     let pass = PreviewPass::new(&ctx.device);
+    let gpu = pass.upload(&ctx.device, &ctx.queue, &scene);
     let (w, h) = options.size;
     let n = options.turntable.max(1);
     let mut views = Vec::with_capacity(n as usize);
     for k in 0..n {
         let vp = camera(scene.bounds, k, n, w as f32 / h as f32);
-        views.push(pass.render(&ctx.device, &ctx.queue, &scene, vp, options.view, (w, h))?);
+        views.push(pass.render(&ctx.device, &ctx.queue, &gpu, vp, options.view, (w, h))?);
     }
     let (img, sw, sh) = contact_sheet(&views, w, h);
     let mut png = Vec::new();

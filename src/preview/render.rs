@@ -8,8 +8,10 @@ use wgpu::util::DeviceExt;
 use super::{PreviewScene, PreviewVertex, PreviewView};
 use crate::gpu::{read_texture, GpuError};
 
-const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Colour format of offscreen previews (sRGB: values are written linear).
+pub const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Depth format of the preview.
+pub const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -40,9 +42,22 @@ pub struct PreviewPass {
     sampler: wgpu::Sampler,
 }
 
+/// A scene's buffers, maps and bind groups on the device, uploaded once.
+#[derive(Debug)]
+pub struct GpuScene {
+    view_buf: wgpu::Buffer,
+    view_bind: wgpu::BindGroup,
+    draws: Vec<(wgpu::Buffer, wgpu::Buffer, wgpu::BindGroup, u32)>,
+}
+
 impl PreviewPass {
-    /// Builds the pipeline.
+    /// Builds the pipeline for the offscreen format [`COLOR`].
     pub fn new(device: &wgpu::Device) -> Self {
+        Self::with_format(device, COLOR)
+    }
+
+    /// Builds the pipeline for colour targets of `format` (a window's surface).
+    pub fn with_format(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("PreviewPass::module"),
             source: wgpu::ShaderSource::Wgsl(PREVIEW.into()),
@@ -118,7 +133,7 @@ impl PreviewPass {
                 entry_point: Some("fs_preview"),
                 compilation_options: Default::default(),
                 targets: &[Some(wgpu::ColorTargetState {
-                    format: COLOR,
+                    format,
                     blend: None,
                     write_mask: wgpu::ColorWrites::ALL,
                 })],
@@ -142,53 +157,18 @@ impl PreviewPass {
         }
     }
 
-    /// Renders one view of `scene` and returns its RGBA8 pixels (sRGB), row 0 at the top.
-    pub fn render(
+    /// Uploads `scene` (vertices, indices, maps, materials).
+    pub fn upload(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         scene: &PreviewScene,
-        view_proj: Mat4,
-        view: PreviewView,
-        (w, h): (u32, u32),
-    ) -> Result<Vec<u8>, GpuError> {
-        let target = |label, format, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let color = target(
-            "PreviewPass::color",
-            COLOR,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
-        let depth = target(
-            "PreviewPass::depth",
-            DEPTH,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
-        let light = Vec3::new(0.45, 1.0, 0.35).normalize();
-        let view_u = ViewUniform {
-            view_proj: view_proj.to_cols_array_2d(),
-            light_dir: light.extend(0.0).to_array(),
-            mode: view.mode(),
-            _pad: [0; 3],
-        };
-        let view_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+    ) -> GpuScene {
+        let view_buf = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("PreviewPass::view"),
-            contents: bytemuck::bytes_of(&view_u),
-            usage: wgpu::BufferUsages::UNIFORM,
+            size: std::mem::size_of::<ViewUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
         });
         let view_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("PreviewPass::view_bind"),
@@ -198,9 +178,8 @@ impl PreviewPass {
                 resource: view_buf.as_entire_binding(),
             }],
         });
-        // Per primitive: vertex and index buffers and a material bind group.
         let mut draws = Vec::new();
-        for (k, m) in scene.meshes.iter().enumerate() {
+        for m in &scene.meshes {
             if m.indices.is_empty() {
                 continue;
             }
@@ -267,53 +246,132 @@ impl PreviewPass {
                     },
                 ],
             });
-            draws.push((k, vb, ib, bind, m.indices.len() as u32));
+            draws.push((vb, ib, bind, m.indices.len() as u32));
         }
+        GpuScene {
+            view_buf,
+            view_bind,
+            draws,
+        }
+    }
+
+    /// Records one frame of `scene` into `color` (cleared) with `depth` (cleared).
+    #[allow(clippy::too_many_arguments)]
+    pub fn encode(
+        &self,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        view_proj: Mat4,
+        view: PreviewView,
+        color: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+    ) {
+        let light = Vec3::new(0.45, 1.0, 0.35).normalize();
+        let view_u = ViewUniform {
+            view_proj: view_proj.to_cols_array_2d(),
+            light_dir: light.extend(0.0).to_array(),
+            mode: view.mode(),
+            _pad: [0; 3],
+        };
+        queue.write_buffer(&scene.view_buf, 0, bytemuck::bytes_of(&view_u));
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("PreviewPass::pass"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: color,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: 0.03,
+                        g: 0.03,
+                        b: 0.035,
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &scene.view_bind, &[]);
+        for (vb, ib, bind, count) in &scene.draws {
+            pass.set_bind_group(1, bind, &[]);
+            pass.set_vertex_buffer(0, vb.slice(..));
+            pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..*count, 0, 0..1);
+        }
+    }
+
+    /// Renders one view of an uploaded scene offscreen and returns its RGBA8
+    /// pixels (sRGB), row 0 at the top. The pass must use [`COLOR`].
+    pub fn render(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &GpuScene,
+        view_proj: Mat4,
+        view: PreviewView,
+        (w, h): (u32, u32),
+    ) -> Result<Vec<u8>, GpuError> {
+        let color = target(
+            device,
+            "PreviewPass::color",
+            (w, h),
+            COLOR,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = target(
+            device,
+            "PreviewPass::depth",
+            (w, h),
+            DEPTH,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("PreviewPass::encoder"),
         });
-        {
-            let color_view = color.create_view(&Default::default());
-            let depth_view = depth.create_view(&Default::default());
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("PreviewPass::pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &color_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: 0.03,
-                            g: 0.03,
-                            b: 0.035,
-                            a: 1.0,
-                        }),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &view_bind, &[]);
-            for (_, vb, ib, bind, count) in &draws {
-                pass.set_bind_group(1, bind, &[]);
-                pass.set_vertex_buffer(0, vb.slice(..));
-                pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..*count, 0, 0..1);
-            }
-        }
+        let (cv, dv) = (
+            color.create_view(&Default::default()),
+            depth.create_view(&Default::default()),
+        );
+        self.encode(queue, &mut encoder, scene, view_proj, view, &cv, &dv);
         queue.submit([encoder.finish()]);
         let raw = read_texture(device, queue, &color, 4)?;
         Ok(bytemuck::cast_slice::<f32, u8>(&raw).to_vec())
     }
+}
+
+/// A 2D render target.
+pub fn target(
+    device: &wgpu::Device,
+    label: &'static str,
+    (w, h): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
 }
