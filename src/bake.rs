@@ -172,6 +172,8 @@ pub struct ObjectReport {
     pub pairs: u64,
     /// (covered texel, triangle) pairs of the exhaustive method.
     pub pairs_exhaustive: u64,
+    /// Evaluated pairs whose term was non-zero (CPU backend only).
+    pub useful_pairs: Option<u64>,
     /// UV charts (0 when an existing set was used).
     pub charts: u32,
     /// The EXR map written.
@@ -451,6 +453,7 @@ pub fn bake_with(
             occluders: occluders.len(),
             texels_covered,
             pairs: plan.texel_pairs(),
+            useful_pairs: result.useful_pairs,
             pairs_exhaustive: texels_covered as u64 * occluders.len() as u64,
             charts: uvs.charts,
             exr,

@@ -198,6 +198,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "charts": ob.charts,
                                 "pairs": ob.pairs,
                                 "pairs_exhaustive": ob.pairs_exhaustive,
+                                "useful_pairs": ob.useful_pairs,
                                 "exr": ob.exr,
                                 "png": ob.png,
                                 "stage_times_s": stage_times(&ob.stage_times),

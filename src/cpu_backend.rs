@@ -100,6 +100,7 @@ pub fn occlusion_sum(
     let w = gbuffer.width;
     let total = gbuffer.height as u64;
     let done = std::sync::atomic::AtomicU64::new(0);
+    let useful = std::sync::atomic::AtomicU64::new(0);
     let mut sums = vec![-1.0f32; w * gbuffer.height];
     let mut maxes = vec![0.0f32; w * gbuffer.height];
     sums.par_chunks_mut(w)
@@ -109,6 +110,7 @@ pub fn occlusion_sum(
             if crate::cancel::requested() {
                 return;
             }
+            let mut row_useful = 0u64;
             for (i, (value, largest)) in row.iter_mut().zip(row_max.iter_mut()).enumerate() {
                 let k = j * w + i;
                 if !gbuffer.covered[k] {
@@ -124,16 +126,19 @@ pub fn occlusion_sum(
                     let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
                     sum += ao;
                     max = max.max(ao);
+                    row_useful += (ao > 0.0) as u64;
                 }
                 *value = sum;
                 *largest = max;
             }
+            useful.fetch_add(row_useful, std::sync::atomic::Ordering::Relaxed);
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(d, total);
         });
     TexelSums {
         sum: sums,
         max: maxes,
+        useful_pairs: Some(useful.into_inner()),
     }
 }
 

@@ -66,16 +66,39 @@ pub fn tile_size(size: u32) -> u32 {
     (size / 64).max(16).min(size)
 }
 
-/// World bounds of the receiver surface inside each tile (None: no receiver),
+/// The receiver normals of a tile: every texel normal n satisfies |n − axis| ≤ spread.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalCone {
+    /// Unit axis (the normalised sum of the normals).
+    pub axis: Vec3,
+    /// Largest distance |n − axis| of a receiver normal, 0..=2.
+    pub spread: f32,
+}
+
+/// What a tile's receivers occupy: world bounds and normal cone, overall and
+/// per part (receivers grouped by the dominant axis of their normal, so that
+/// a tile holding a floor and a wall is tested as two tight pieces).
+#[derive(Clone, Debug, Default)]
+pub struct TileBounds {
+    /// World bounds per tile (None: no receiver).
+    pub bounds: Vec<Option<Aabb>>,
+    /// Normal cone per tile (None: no receiver).
+    pub cones: Vec<Option<NormalCone>>,
+    /// Per tile, up to six (bounds, cone) parts that together hold all its receivers.
+    pub parts: Vec<Vec<(Aabb, NormalCone)>>,
+    /// Covered texels per tile.
+    pub covered: Vec<u32>,
+}
+
+/// World bounds and normal cones of the receiver surface inside each tile,
 /// with coverage counts. The UV clip rectangle is grown by one texel so that
 /// texels a GPU rasteriser assigns slightly differently stay inside.
-pub fn tile_bounds(
-    size: u32,
-    tile: u32,
-    receivers: &[UvTriangle],
-) -> (Vec<Option<Aabb>>, Vec<u32>) {
+pub fn tile_bounds(size: u32, tile: u32, receivers: &[UvTriangle]) -> TileBounds {
     let per_row = size.div_ceil(tile);
     let mut bounds: Vec<Option<Aabb>> = vec![None; (per_row * per_row) as usize];
+    let mut normals: Vec<Vec<Vec3>> = vec![Vec::new(); bounds.len()];
+    // Per tile and normal bin (±x, ±y, ±z, or 6 = degenerate): bounds and normals.
+    let mut bins: Vec<[Option<(Aabb, Vec<Vec3>)>; 7]> = vec![Default::default(); bounds.len()];
     let texel = 1.0 / size as f64;
     for t in receivers {
         let uv = t.uv.map(|q| q.as_dvec2());
@@ -89,6 +112,10 @@ pub fn tile_bounds(
         let Some(to_world) = Affine::new(t) else {
             continue;
         };
+        // The receiver normal the bake uses: the face normal (spec §6.2).
+        let normal = (t.world[1] - t.world[0])
+            .cross(t.world[2] - t.world[0])
+            .normalize_or_zero();
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
                 let rect_lo = DVec2::new(tx as f64, ty as f64) * tile_uv - texel;
@@ -97,9 +124,20 @@ pub fn tile_bounds(
                 if poly.is_empty() {
                     continue;
                 }
-                let b = bounds[(ty * per_row + tx) as usize].get_or_insert(Aabb::EMPTY);
+                let k = (ty * per_row + tx) as usize;
+                let b = bounds[k].get_or_insert(Aabb::EMPTY);
+                let bin = normal_bin(normal);
+                let part = bins[k][bin].get_or_insert_with(|| (Aabb::EMPTY, Vec::new()));
                 for q in poly {
-                    b.extend(to_world.apply(q));
+                    let w = to_world.apply(q);
+                    b.extend(w);
+                    part.0.extend(w);
+                }
+                if normals[k].last() != Some(&normal) {
+                    normals[k].push(normal);
+                }
+                if part.1.last() != Some(&normal) {
+                    part.1.push(normal);
                 }
             }
         }
@@ -113,7 +151,88 @@ pub fn tile_bounds(
             covered[((j / tile) * per_row + i / tile) as usize] += 1;
         }
     }
-    (bounds, covered)
+    let cones = normals.iter().map(|ns| cone_of(ns)).collect();
+    let parts = bins
+        .into_iter()
+        .map(|tile_bins| {
+            tile_bins
+                .into_iter()
+                .flatten()
+                .filter_map(|(b, ns)| Some((b, cone_of(&ns)?)))
+                .collect()
+        })
+        .collect();
+    TileBounds {
+        bounds,
+        cones,
+        parts,
+        covered,
+    }
+}
+
+/// The smallest-axis-sum cone of unit normals (None for none; spread 2 when degenerate).
+fn cone_of(ns: &[Vec3]) -> Option<NormalCone> {
+    if ns.is_empty() {
+        return None;
+    }
+    let axis = ns.iter().copied().sum::<Vec3>().normalize_or_zero();
+    let spread = if axis == Vec3::ZERO || ns.contains(&Vec3::ZERO) {
+        2.0
+    } else {
+        ns.iter().map(|n| (*n - axis).length()).fold(0.0, f32::max)
+    };
+    Some(NormalCone { axis, spread })
+}
+
+/// 0..6: the dominant axis and sign of a unit normal; 6 for the zero vector.
+fn normal_bin(n: Vec3) -> usize {
+    if n == Vec3::ZERO {
+        return 6;
+    }
+    let a = n.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    axis * 2 + (n[axis] < 0.0) as usize
+}
+
+/// Whether every point of the box `b` lies where g_P = 0 for the (offset)
+/// occluder `q` with unit normal `n`: at least δ above its plane, or at least δ
+/// outside one of its edges (d_i = (q_i − x)·m_i ≥ δ, spec §3.1). Tighter than
+/// comparing boxes for triangles that are not axis-aligned.
+pub fn outside_falloff(q: &[Vec3; 3], n: Vec3, b: &Aabb, delta: f32) -> bool {
+    let margin = 1e-4 * delta + 1e-5 * b.max.abs().max(b.min.abs()).max_element();
+    let min_dot = |a: Vec3| (a * b.min).min(a * b.max).element_sum();
+    let max_dot = |a: Vec3| (a * b.min).max(a * b.max).element_sum();
+    if min_dot(n) - q[0].dot(n) >= delta + margin {
+        return true;
+    }
+    (0..3).any(|i| {
+        let m = n.cross(q[(i + 1) % 3] - q[i]).normalize_or_zero();
+        m != Vec3::ZERO && q[i].dot(m) - max_dot(m) >= delta + margin
+    })
+}
+
+/// Whether the (offset) occluder `q` lies wholly below the tangent plane of
+/// every receiver texel of a tile (bounds `b`, normals `cone`), so that
+/// `aov_form_factor` rejects it (max_i s_i < eps_clip) for each of them.
+/// Bound: for x in `b` and |n − a| ≤ d, (q − x)·n ≤ q·a − min_x x·a + d·max_x |q − x|.
+pub fn below_horizon(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32) -> bool {
+    let a = cone.axis;
+    let min_xa = (a * b.min).min(a * b.max).element_sum();
+    let cs = corners(b);
+    q.iter().all(|&p| {
+        let far = cs.iter().map(|c| (p - *c).length()).fold(0.0, f32::max);
+        let bound = p.dot(a) - min_xa + cone.spread * far;
+        // Margin for the f32 rounding of s_i on the GPU and of the bounds here.
+        let margin =
+            1e-5 * (far + p.abs().max_element() + b.max.abs().max(b.min.abs()).max_element());
+        bound + margin < eps_clip * 0.5
+    })
 }
 
 /// Bounds of the region where an occluder can contribute: its occlusion volume
@@ -161,12 +280,15 @@ pub fn plan(
         CullMode::Tiles => tile_size(size),
         CullMode::None => size,
     };
-    let (bounds, covered_per_tile) = tile_bounds(size, tile, receivers);
+    let tb = tile_bounds(size, tile, receivers);
+    let covered_per_tile = tb.covered;
     let per_row = size.div_ceil(tile);
-    let live: Vec<(u32, Aabb)> = bounds
+    let live: Vec<(u32, Aabb, &[(Aabb, NormalCone)])> = tb
+        .bounds
         .iter()
+        .zip(&tb.parts)
         .enumerate()
-        .filter_map(|(k, b)| b.map(|b| (k as u32, b)))
+        .filter_map(|(k, (b, p))| Some((k as u32, (*b)?, &p[..])))
         .collect();
     let pairs: Vec<[u32; 2]> = occluders
         .par_iter()
@@ -178,8 +300,10 @@ pub fn plan(
             };
             let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
             let p0 = t[0];
+            let q = t.map(|p| p - params.offset * n);
+            let delta = (params.inv_max_distance > 0.0).then(|| 1.0 / params.inv_max_distance);
             live.iter()
-                .filter(move |(_, b)| {
+                .filter(move |(_, b, parts)| {
                     if mode == CullMode::None {
                         return true;
                     }
@@ -189,13 +313,24 @@ pub fn plan(
                         }
                     }
                     // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-                    let h_max = corners(b)
-                        .map(|c| (c - p0).dot(n))
-                        .into_iter()
-                        .fold(f32::MIN, f32::max);
-                    n != Vec3::ZERO && h_max + params.offset > params.eps_front * 0.5
+                    let in_front = |b: &Aabb| {
+                        let h_max = corners(b)
+                            .map(|c| (c - p0).dot(n))
+                            .into_iter()
+                            .fold(f32::MIN, f32::max);
+                        h_max + params.offset > params.eps_front * 0.5
+                    };
+                    // Some part of the tile's receivers must be above the
+                    // occluder's horizon test and inside its falloff region.
+                    n != Vec3::ZERO
+                        && in_front(b)
+                        && parts.iter().any(|(pb, cone)| {
+                            in_front(pb)
+                                && !below_horizon(&q, pb, cone, params.eps_clip)
+                                && !delta.is_some_and(|d| outside_falloff(&q, n, pb, d))
+                        })
                 })
-                .map(move |(k, _)| [ti as u32, *k])
+                .map(move |(k, _, _)| [ti as u32, *k])
         })
         .collect();
     CullPlan {
@@ -323,6 +458,89 @@ mod tests {
             }
             assert!(hits > 100);
         }
+    }
+
+    #[test]
+    fn below_horizon_never_culls_a_contributing_pair() {
+        // Random tiles of receivers (a small patch with jittered normals) and
+        // random occluders: whenever the test culls, every receiver gets 0.
+        let params = AoParams::for_scene(2.0, None);
+        let mut seed = 987654321u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let (mut culled, mut cases) = (0, 0);
+        for _ in 0..4000 {
+            let centre = Vec3::new(rnd(), rnd(), rnd());
+            let axis = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Y);
+            let jitter = 0.3 * rnd().abs();
+            let xs: Vec<(Vec3, Vec3)> = (0..16)
+                .map(|_| {
+                    let x = centre + 0.05 * Vec3::new(rnd(), rnd(), rnd());
+                    let n = (axis + jitter * Vec3::new(rnd(), rnd(), rnd())).normalize();
+                    (x, n)
+                })
+                .collect();
+            let mut b = Aabb::EMPTY;
+            xs.iter().for_each(|(x, _)| b.extend(*x));
+            let a = xs.iter().map(|(_, n)| *n).sum::<Vec3>().normalize();
+            let spread = xs
+                .iter()
+                .map(|(_, n)| (*n - a).length())
+                .fold(0.0, f32::max);
+            let cone = NormalCone { axis: a, spread };
+            let t: [Vec3; 3] = std::array::from_fn(|_| centre + Vec3::new(rnd(), rnd(), rnd()));
+            let nt = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+            let q = t.map(|p| p - params.offset * nt);
+            cases += 1;
+            if below_horizon(&q, &b, &cone, params.eps_clip) {
+                culled += 1;
+                for (x, n) in &xs {
+                    let v = aov_occlusion(*x, *n, t[0], t[1], t[2], params);
+                    assert_eq!(v, 0.0, "culled pair contributes {v}");
+                }
+            }
+        }
+        assert!(culled > 50, "the test culls something: {culled} of {cases}");
+    }
+
+    #[test]
+    fn outside_falloff_never_culls_a_contributing_pair() {
+        let mut seed = 4242u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let (mut culled, mut hits) = (0, 0);
+        for k in 0..3000 {
+            let delta = 0.1 + 0.5 * rnd().abs();
+            let params = AoParams::for_scene(2.0, Some(delta));
+            let t: [Vec3; 3] = std::array::from_fn(|_| Vec3::new(rnd(), rnd(), rnd()));
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+            let q = t.map(|p| p - params.offset * n);
+            let c = Vec3::new(rnd(), rnd(), rnd()) * 1.5;
+            let half = 0.02 + 0.2 * rnd().abs() * (k % 2) as f32;
+            let b = Aabb {
+                min: c - half,
+                max: c + half,
+            };
+            if outside_falloff(&q, n, &b, delta) {
+                culled += 1;
+                for _ in 0..64 {
+                    let x = c + half * Vec3::new(rnd(), rnd(), rnd());
+                    let nx = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
+                    let v = aov_occlusion(x, nx, t[0], t[1], t[2], params);
+                    hits += (v > 0.0) as usize;
+                    assert_eq!(v, 0.0, "culled box holds a contributing receiver");
+                }
+            }
+        }
+        assert!(culled > 300, "culled {culled}, {hits}");
     }
 
     #[test]

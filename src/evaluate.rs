@@ -28,6 +28,8 @@ pub struct ObjectBake {
     pub max: Vec<f32>,
     /// Coverage per texel.
     pub covered: Vec<bool>,
+    /// (texel, occluder) pairs whose term was non-zero, where the backend counts them (CPU).
+    pub useful_pairs: Option<u64>,
     /// Map size.
     pub size: u32,
 }
@@ -191,6 +193,7 @@ impl ObjectBake {
             covered: sums.sum.iter().map(|&s| s >= 0.0).collect(),
             sum: sums.sum,
             max: sums.max,
+            useful_pairs: sums.useful_pairs,
             size,
         }
     }
@@ -228,6 +231,7 @@ pub fn raytrace_object(
         TexelSums {
             max: fraction.iter().map(|&f| f.max(0.0)).collect(),
             sum: fraction,
+            useful_pairs: None,
         },
         size,
     )

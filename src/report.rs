@@ -256,8 +256,15 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         .map(|(s, d)| format!("{} {:.2}s", s.name(), d.as_secs_f64()))
         .collect();
     eprintln!("stages: {}", times.join(", "));
+    let useful: Option<u64> = report.objects.iter().map(|o| o.useful_pairs).sum();
+    let useful = useful.map_or(String::new(), |u| {
+        format!(
+            ", {u} useful ({:.1}%)",
+            100.0 * u as f64 / pairs.max(1) as f64
+        )
+    });
     eprintln!(
-        "{pairs} texel-triangle pairs ({:.2}% of {exhaustive} exhaustive), {:.3e} pairs/s in occlusion, {:.2}s total",
+        "{pairs} texel-triangle pairs ({:.2}% of {exhaustive} exhaustive{useful}), {:.3e} pairs/s in occlusion, {:.2}s total",
         100.0 * pairs as f64 / exhaustive.max(1) as f64,
         pairs as f64 / occ.max(1e-9),
         wall.as_secs_f64()

@@ -61,6 +61,8 @@ pub struct TexelSums {
     pub sum: Vec<f32>,
     /// Largest single term (0 where uncovered): a lower bound of the occluders' union.
     pub max: Vec<f32>,
+    /// Pairs whose term was non-zero (the CPU backend counts them; None on the GPU).
+    pub useful_pairs: Option<u64>,
 }
 
 impl OcclusionPass {
@@ -385,6 +387,7 @@ impl OcclusionPass {
         Ok(TexelSums {
             sum: packed.iter().step_by(2).copied().collect(),
             max: packed.iter().skip(1).step_by(2).copied().collect(),
+            useful_pairs: None,
         })
     }
 }
