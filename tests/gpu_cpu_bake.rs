@@ -140,3 +140,46 @@ fn cornell_box_scene_occlusion_agrees() {
         1e-4,
     );
 }
+
+/// Occluders split over several storage bindings (forced with a tiny chunk
+/// limit) give the same sums, bit for bit, as one binding: the pairs keep
+/// their order, so the blend adds the same terms in the same order.
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn chunked_occluders_give_identical_sums() {
+    let Evaluator::Gpu { ctx, .. } = common::test_gpu() else {
+        unreachable!("test_gpu is a GPU evaluator")
+    };
+    let whole = aobake::gpu::OcclusionPass::new(&ctx.device);
+    let chunked = aobake::gpu::OcclusionPass::new(&ctx.device).with_chunk_limit(37);
+    let config = BakeConfig {
+        size: 64,
+        occluders: OccluderScope::Scene,
+        ..Default::default()
+    };
+    let mut objects = 0;
+    for (_, inputs) in common::scene_inputs(&shared("sample-room/sample-room.glb"), &config) {
+        assert!(inputs.occluders.len() > 37 * 3, "several chunks");
+        let texels = common::texel_positions(config.size, &inputs.receivers);
+        let gbuffer = aobake::gpu::GBuffer::from_texels(&ctx.device, &ctx.queue, &texels);
+        let run = |pass: &aobake::gpu::OcclusionPass| {
+            let i = aobake::gpu::OcclusionInputs {
+                gbuffer: &gbuffer,
+                occluders: &inputs.occluders,
+                params: inputs.params,
+                plan: &inputs.plan,
+            };
+            pass.run(&ctx.device, &ctx.queue, &i, &mut |_, _| {})
+                .unwrap()
+        };
+        let (a, b) = (run(&whole), run(&chunked));
+        assert_eq!(a.sum, b.sum);
+        assert_eq!(a.max, b.max);
+        assert!(a.sum.iter().any(|&s| s > 0.0));
+        objects += 1;
+        if objects == 3 {
+            break;
+        }
+    }
+    assert_eq!(objects, 3);
+}

@@ -48,6 +48,8 @@ pub struct OcclusionPass {
     occlusion: wgpu::RenderPipeline,
     resolve: wgpu::RenderPipeline,
     group0: wgpu::BindGroupLayout,
+    /// At most this many occluder triangles per storage binding (None: the device limit).
+    chunk_triangles: Option<usize>,
     group1: wgpu::BindGroupLayout,
 }
 
@@ -201,7 +203,15 @@ impl OcclusionPass {
             resolve,
             group0,
             group1,
+            chunk_triangles: None,
         }
+    }
+
+    /// Limits each storage binding to `triangles` occluders (the device's own
+    /// limit still applies): tests use it to exercise chunking on small scenes.
+    pub fn with_chunk_limit(mut self, triangles: usize) -> Self {
+        self.chunk_triangles = Some(triangles.max(1));
+        self
     }
 
     /// Runs the bake and reads back, per texel, the unclamped occlusion sum
@@ -218,17 +228,13 @@ impl OcclusionPass {
             inputs.gbuffer.position.width(),
             inputs.gbuffer.position.height(),
         );
-        let occluder_bytes = inputs.occluders.len() as u64 * 48;
+        // Occluders go to the GPU in chunks that fit one storage binding (and
+        // `chunk_triangles`, for tests); pairs are sorted by occluder, so each
+        // chunk's pairs are one contiguous range, uploaded batch by batch.
         let limit = device.limits().max_storage_buffer_binding_size as u64;
-        if occluder_bytes > limit {
-            return Err(GpuError::Limit {
-                what: format!(
-                    "{} occluder triangles ({occluder_bytes} bytes)",
-                    inputs.occluders.len()
-                ),
-                limit,
-            });
-        }
+        let chunk = ((limit / 48) as usize)
+            .min(self.chunk_triangles.unwrap_or(usize::MAX))
+            .max(1);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let accum = make_target(device, "OcclusionPass::accum", w, h, ACCUM_FORMAT);
@@ -254,101 +260,126 @@ impl OcclusionPass {
                 pad: 0,
             }),
         );
-        let mut data: Vec<[f32; 4]> = Vec::with_capacity(inputs.occluders.len() * 3 + 3);
-        for t in inputs.occluders {
-            for p in t {
-                data.push([p.x, p.y, p.z, 0.0]);
+        let bind0_for = |tris: &[[Vec3; 3]]| {
+            let mut data: Vec<[f32; 4]> = Vec::with_capacity(tris.len() * 3 + 3);
+            for t in tris {
+                for p in t {
+                    data.push([p.x, p.y, p.z, 0.0]);
+                }
             }
-        }
-        data.resize(data.len().max(3), [0.0; 4]);
-        let tri_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("OcclusionPass::occluders"),
-            contents: bytemuck::cast_slice(&data),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let pairs: &[[u32; 2]] = if plan.pairs.is_empty() {
-            &[[0, 0]]
-        } else {
-            &plan.pairs
+            data.resize(data.len().max(3), [0.0; 4]);
+            let tri_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("OcclusionPass::occluders"),
+                contents: bytemuck::cast_slice(&data),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("OcclusionPass::bind0"),
+                layout: &self.group0,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&pos_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&nrm_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: tri_buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: grid.as_entire_binding(),
+                    },
+                ],
+            })
         };
-        let pair_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("OcclusionPass::pairs"),
-            contents: bytemuck::cast_slice(pairs),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let bind0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("OcclusionPass::bind0"),
-            layout: &self.group0,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&pos_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&nrm_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: tri_buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: grid.as_entire_binding(),
-                },
-            ],
-        });
         let accum_view = accum.create_view(&Default::default());
         let max_view = accum_max.create_view(&Default::default());
         // Batches: about FRAGMENTS_PER_SUBMIT fragments each; progress counts occluders done.
         let per_submit =
             (FRAGMENTS_PER_SUBMIT / (plan.tile as u64 * plan.tile as u64)).max(1) as usize;
-        let n = plan.pairs.len();
         let total = inputs.occluders.len() as u64;
-        let mut start = 0usize;
-        loop {
-            let end = (start + per_submit).min(n);
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("OcclusionPass::encoder"),
-            });
-            encoder.push_debug_group("OcclusionPass");
-            {
-                let mut pass = begin(
-                    &mut encoder,
-                    &[&accum_view, &max_view],
-                    start == 0,
-                    "OcclusionPass::pass",
-                );
-                if end > start {
-                    pass.set_pipeline(&self.occlusion);
-                    pass.set_bind_group(0, &bind0, &[]);
-                    pass.set_vertex_buffer(0, pair_buf.slice(..));
-                    pass.draw(0..6, start as u32..end as u32);
+        let mut first = true;
+        let mut bind0 = None;
+        let chunks = inputs.occluders.len().div_ceil(chunk).max(1);
+        'chunks: for c in 0..chunks {
+            let (c0, c1) = (c * chunk, ((c + 1) * chunk).min(inputs.occluders.len()));
+            let lo = plan.pairs.partition_point(|p| (p[0] as usize) < c0);
+            let hi = plan.pairs.partition_point(|p| (p[0] as usize) < c1);
+            if lo == hi && !(first && c + 1 == chunks) {
+                continue;
+            }
+            let bind = bind0_for(&inputs.occluders[c0..c1]);
+            let mut start = lo;
+            loop {
+                let end = (start + per_submit).min(hi);
+                // This batch's pairs, with occluder indices relative to the chunk.
+                let rebased: Vec<[u32; 2]> = plan.pairs[start..end]
+                    .iter()
+                    .map(|p| [p[0] - c0 as u32, p[1]])
+                    .collect();
+                let rebased = if rebased.is_empty() {
+                    vec![[0, 0]]
+                } else {
+                    rebased
+                };
+                let pair_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("OcclusionPass::pairs"),
+                    contents: bytemuck::cast_slice(&rebased),
+                    usage: wgpu::BufferUsages::VERTEX,
+                });
+                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("OcclusionPass::encoder"),
+                });
+                encoder.push_debug_group("OcclusionPass");
+                {
+                    let mut pass = begin(
+                        &mut encoder,
+                        &[&accum_view, &max_view],
+                        first,
+                        "OcclusionPass::pass",
+                    );
+                    if end > start {
+                        pass.set_pipeline(&self.occlusion);
+                        pass.set_bind_group(0, &bind, &[]);
+                        pass.set_vertex_buffer(0, pair_buf.slice(..));
+                        pass.draw(0..6, 0..(end - start) as u32);
+                    }
+                }
+                first = false;
+                encoder.pop_debug_group();
+                queue.submit([encoder.finish()]);
+                device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| GpuError::Pass {
+                        pass: "occlusion",
+                        reason: e.to_string(),
+                    })?;
+                let done = if end == plan.pairs.len() {
+                    total
+                } else {
+                    plan.pairs[end][0] as u64
+                };
+                progress(done, total);
+                start = end;
+                if crate::cancel::requested() {
+                    bind0 = Some(bind);
+                    break 'chunks;
+                }
+                if start >= hi {
+                    break;
                 }
             }
-            encoder.pop_debug_group();
-            queue.submit([encoder.finish()]);
-            device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| GpuError::Pass {
-                    pass: "occlusion",
-                    reason: e.to_string(),
-                })?;
-            let done = if end == n {
-                total
-            } else {
-                plan.pairs[end][0] as u64
-            };
-            progress(done, total);
-            start = end;
-            if start >= n || crate::cancel::requested() {
-                break;
-            }
+            bind0 = Some(bind);
         }
+        let bind0 = bind0.unwrap_or_else(|| bind0_for(&[]));
         // Resolve: −1 marks uncovered texels.
         let bind1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("OcclusionPass::resolve_bind1"),
