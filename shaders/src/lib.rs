@@ -30,10 +30,37 @@ pub const TEST_OCCLUSION: &str = concat!(
     include_str!("../wgsl/test_occlusion.wgsl")
 );
 
+/// Structs shared by the runtime compositor's modules (`Frame`, `Instance`).
+pub const RUNTIME_TYPES: &str = include_str!("../wgsl/runtime_types.wgsl");
+
+/// Runtime G-buffer pass: position, normals, baked self-occlusion, stencil ids.
+pub const RUNTIME_GBUFFER: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/runtime_types.wgsl"),
+    include_str!("../wgsl/runtime_gbuffer.wgsl")
+);
+
+/// Runtime inter-object AOV pass: per-triangle volumes (precomputed or vertex-pulled).
+pub const RUNTIME_VOLUME: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/runtime_types.wgsl"),
+    include_str!("../wgsl/runtime_volume.wgsl")
+);
+
+/// Runtime composite: bilateral upsampling, accessibility and the lit preview.
+pub const RUNTIME_COMPOSITE: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/runtime_types.wgsl"),
+    include_str!("../wgsl/runtime_composite.wgsl")
+);
+
 /// Every composed shader module, by name, for validation tests and tooling.
 pub const MODULES: &[(&str, &str)] = &[
     ("occlusion_common", OCCLUSION_COMMON),
     ("bake_raster", BAKE_RASTER),
     ("bake_occlusion", BAKE_OCCLUSION),
     ("test_occlusion", TEST_OCCLUSION),
+    ("runtime_gbuffer", RUNTIME_GBUFFER),
+    ("runtime_volume", RUNTIME_VOLUME),
+    ("runtime_composite", RUNTIME_COMPOSITE),
 ];

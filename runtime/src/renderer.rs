@@ -1,0 +1,527 @@
+//! The [`Runtime`]: meshes, maps and instances in, one composited frame out.
+//!
+//! Per frame (thesis §3.1.1): G-buffer with stencil ids → inter-object volumes
+//! (per stencil group of 255, spec §7.3) → composite. See the crate docs.
+
+use std::collections::HashMap;
+
+use aobake_shaders::AoParams;
+use glam::{Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+use crate::composite_pass::{CompositePass, AO_FORMAT};
+use crate::gbuffer_pass::{GBufferDraw, GBufferLevel, GBufferPass};
+use crate::gpu_types::{size4, FrameUniform, InstanceUniform, INSTANCE_STRIDE};
+use crate::layouts::Layouts;
+use crate::maps::{self, GpuMap, MapData};
+use crate::object_id::{self, StencilSlot};
+use crate::options::{Camera, Mode, RuntimeOptions, Targets, VolumeSource};
+use crate::stats::{FrameStats, StatsQueries, MAX_STAT_PASSES};
+use crate::volume_pass::{VolumeDraw, VolumeGeometry, VolumePass};
+use crate::volumes::{self, EXTENSION_CAP};
+use crate::RuntimeError;
+
+#[path = "frame.rs"]
+mod frame;
+
+/// One mesh as the engine has it. Front faces are counter-clockwise
+/// (the baker's and glTF's convention: n_P = (p1 − p0) × (p2 − p0) points out).
+#[derive(Clone, Copy, Debug)]
+pub struct MeshData<'a> {
+    /// Object-space positions.
+    pub positions: &'a [[f32; 3]],
+    /// Object-space shading normals per vertex, for the preview's directional
+    /// light only (AO uses the geometric face normal, as the baker). May be empty.
+    pub normals: &'a [[f32; 3]],
+    /// Bake UVs per vertex (the baker's TEXCOORD set, v = 0 top). May be empty
+    /// for meshes that never get a map.
+    pub uvs: &'a [[f32; 2]],
+    /// Triangle list.
+    pub indices: &'a [u32],
+}
+
+/// A mesh added with [`Runtime::add_mesh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MeshHandle(usize);
+
+/// A map added with [`Runtime::add_map`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MapHandle(usize);
+
+/// An instance added with [`Runtime::add_instance`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct InstanceHandle(usize);
+
+/// One placed object. Its stencil id is assigned by the runtime each frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Instance {
+    /// Which mesh.
+    pub mesh: MeshHandle,
+    /// Object → world. Precomputed volumes need a uniform scale; other
+    /// instances are drawn with vertex pulling.
+    pub transform: Mat4,
+    /// Its baked self-occlusion map. `None`: a dynamic object, stencil id 0,
+    /// all of its occlusion (self included) computed live.
+    pub map: Option<MapHandle>,
+}
+
+struct GpuMesh {
+    triangles: u32,
+    positions: Vec<[f32; 3]>,
+    indices: Vec<u32>,
+    position_buffer: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    volume_indices: wgpu::Buffer,
+    /// Precomputed object-space prisms per uniform scale (f32 bits).
+    volumes: HashMap<u32, wgpu::Buffer>,
+}
+
+/// The compositor. Build once per device; add meshes, maps and instances;
+/// call [`Runtime::render`] every frame.
+pub struct Runtime {
+    options: RuntimeOptions,
+    params: AoParams,
+    layouts: Layouts,
+    accum_format: wgpu::TextureFormat,
+    gbuffer: GBufferPass,
+    volume: VolumePass,
+    composite: CompositePass,
+    sampler: wgpu::Sampler,
+    white_map: GpuMap,
+    meshes: Vec<GpuMesh>,
+    maps: Vec<GpuMap>,
+    instances: Vec<Instance>,
+    instance_buffer: wgpu::Buffer,
+    instance_bind_group: wgpu::BindGroup,
+    frame_full: wgpu::Buffer,
+    frame_low: wgpu::Buffer,
+    levels: Option<(GBufferLevel, Option<GBufferLevel>)>,
+    stats: Option<StatsQueries>,
+}
+
+impl std::fmt::Debug for Runtime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runtime")
+            .field("options", &self.options)
+            .field("meshes", &self.meshes.len())
+            .field("maps", &self.maps.len())
+            .field("instances", &self.instances.len())
+            .finish()
+    }
+}
+
+/// The device features the runtime uses when present (request them when
+/// creating the device): `FLOAT32_BLENDABLE` (f32 accumulator, else R16Float),
+/// `DEPTH_CLIP_CONTROL` (unclipped volume depth), `PIPELINE_STATISTICS_QUERY`
+/// and `TIMESTAMP_QUERY` (statistics), `SHADER_EARLY_DEPTH_TEST` (forces the
+/// stencil id test before the volume fragment shader; without it the driver
+/// decides, and the culling saves blending but maybe not shading).
+pub fn optional_features() -> wgpu::Features {
+    wgpu::Features::FLOAT32_BLENDABLE
+        | wgpu::Features::SHADER_EARLY_DEPTH_TEST
+        | wgpu::Features::DEPTH_CLIP_CONTROL
+        | wgpu::Features::PIPELINE_STATISTICS_QUERY
+        | wgpu::Features::TIMESTAMP_QUERY
+}
+
+fn storage_buffer(device: &wgpu::Device, label: &'static str, bytes: &[u8]) -> wgpu::Buffer {
+    // Storage bindings must not be empty.
+    let zeros = [0u8; 16];
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: if bytes.is_empty() { &zeros } else { bytes },
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+fn instance_buffer(
+    device: &wgpu::Device,
+    layouts: &Layouts,
+    count: usize,
+) -> (wgpu::Buffer, wgpu::BindGroup) {
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("Runtime::instances"),
+        size: INSTANCE_STRIDE * count.max(1) as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("Runtime::instance_bind_group"),
+        layout: &layouts.instance,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: &buffer,
+                offset: 0,
+                size: wgpu::BufferSize::new(size_of::<InstanceUniform>() as u64),
+            }),
+        }],
+    });
+    (buffer, bind_group)
+}
+
+/// The uniform scale of `m`, or `None` when its axes differ by more than 1e-4.
+pub fn uniform_scale(m: &Mat4) -> Option<f32> {
+    let s = [m.x_axis, m.y_axis, m.z_axis].map(|a| a.truncate().length());
+    let (lo, hi) = (s[0].min(s[1]).min(s[2]), s[0].max(s[1]).max(s[2]));
+    (lo > 0.0 && hi / lo - 1.0 < 1e-4).then(|| (s[0] * s[1] * s[2]).cbrt())
+}
+
+impl Runtime {
+    /// Builds the pipelines. The device may have any of [`optional_features`].
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        options: &RuntimeOptions,
+    ) -> Result<Self, RuntimeError> {
+        if !(options.max_distance.is_finite() && options.max_distance > 0.0) {
+            return Err(RuntimeError::Config(format!(
+                "max_distance must be a positive finite length, got {}",
+                options.max_distance
+            )));
+        }
+        let layouts = Layouts::new(device);
+        let accum_format = if device
+            .features()
+            .contains(wgpu::Features::FLOAT32_BLENDABLE)
+        {
+            wgpu::TextureFormat::R32Float
+        } else {
+            wgpu::TextureFormat::R16Float
+        };
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("Runtime::map_sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let uniform = |label| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size_of::<FrameUniform>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let (instance_buffer, instance_bind_group) = instance_buffer(device, &layouts, 1);
+        let white_map = maps::upload(
+            device,
+            queue,
+            &layouts.map,
+            &sampler,
+            &MapData {
+                texels: &[1.0],
+                width: 1,
+                height: 1,
+                max_distance: None,
+            },
+        )?;
+        Ok(Runtime {
+            params: AoParams::for_scene(options.epsilon_size, Some(options.max_distance)),
+            gbuffer: GBufferPass::new(device, &layouts, accum_format),
+            volume: VolumePass::new(device, &layouts, accum_format),
+            composite: CompositePass::new(device, &layouts, options.color_format),
+            stats: options.collect_stats.then(|| StatsQueries::new(device)),
+            options: options.clone(),
+            layouts,
+            accum_format,
+            sampler,
+            white_map,
+            meshes: Vec::new(),
+            maps: Vec::new(),
+            instances: Vec::new(),
+            instance_buffer,
+            instance_bind_group,
+            frame_full: uniform("Runtime::frame_full"),
+            frame_low: uniform("Runtime::frame_low"),
+            levels: None,
+        })
+    }
+
+    /// The options this runtime was built with.
+    pub fn options(&self) -> &RuntimeOptions {
+        &self.options
+    }
+
+    /// Changes the options that need no new pipelines: mode, resolution,
+    /// volume source, overdraw view, lighting, δ and epsilon size. (Changing
+    /// δ or the epsilon size rebuilds precomputed volumes lazily.)
+    pub fn set_options(&mut self, options: &RuntimeOptions) -> Result<(), RuntimeError> {
+        if options.color_format != self.options.color_format
+            || options.collect_stats != self.options.collect_stats
+        {
+            return Err(RuntimeError::Config(
+                "color_format and collect_stats are fixed at Runtime::new".into(),
+            ));
+        }
+        if options.max_distance != self.options.max_distance
+            || options.epsilon_size != self.options.epsilon_size
+        {
+            for m in &mut self.meshes {
+                m.volumes.clear();
+            }
+        }
+        self.params = AoParams::for_scene(options.epsilon_size, Some(options.max_distance));
+        self.options = options.clone();
+        Ok(())
+    }
+
+    /// Whether volume depth is unclipped (`DEPTH_CLIP_CONTROL`), so finite far
+    /// planes are safe.
+    pub fn unclipped_depth(&self) -> bool {
+        self.volume.unclipped_depth
+    }
+
+    /// Uploads a mesh. With [`VolumeSource::Precomputed`] its object-space
+    /// volumes are built here (thesis §3.8) for unit scale, and lazily for
+    /// other uniform scales.
+    pub fn add_mesh(
+        &mut self,
+        device: &wgpu::Device,
+        mesh: &MeshData,
+    ) -> Result<MeshHandle, RuntimeError> {
+        let nv = mesh.positions.len();
+        if !mesh.indices.len().is_multiple_of(3) {
+            return Err(RuntimeError::Mesh(format!(
+                "index count {} is not a multiple of 3",
+                mesh.indices.len()
+            )));
+        }
+        if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= nv) {
+            return Err(RuntimeError::Mesh(format!(
+                "index {bad} out of range for {nv} vertices"
+            )));
+        }
+        for (what, len) in [("normals", mesh.normals.len()), ("uvs", mesh.uvs.len())] {
+            if len != 0 && len != nv {
+                return Err(RuntimeError::Mesh(format!(
+                    "{len} {what} for {nv} vertices"
+                )));
+            }
+        }
+        let pos4: Vec<[f32; 4]> = mesh
+            .positions
+            .iter()
+            .map(|p| [p[0], p[1], p[2], 1.0])
+            .collect();
+        let nrm4: Vec<[f32; 4]> = if mesh.normals.is_empty() {
+            vec![[0.0; 4]; nv]
+        } else {
+            mesh.normals
+                .iter()
+                .map(|n| [n[0], n[1], n[2], 1.0])
+                .collect()
+        };
+        let uvs: Vec<[f32; 2]> = if mesh.uvs.is_empty() {
+            vec![[0.0; 2]; nv]
+        } else {
+            mesh.uvs.to_vec()
+        };
+        let position_buffer = storage_buffer(
+            device,
+            "Runtime::mesh_positions",
+            bytemuck::cast_slice(&pos4),
+        );
+        let index_buffer = storage_buffer(
+            device,
+            "Runtime::mesh_indices",
+            bytemuck::cast_slice(mesh.indices),
+        );
+        let uv_buffer = storage_buffer(device, "Runtime::mesh_uvs", bytemuck::cast_slice(&uvs));
+        let normal_buffer =
+            storage_buffer(device, "Runtime::mesh_normals", bytemuck::cast_slice(&nrm4));
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("Runtime::mesh_bind_group"),
+            layout: &self.layouts.mesh,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: position_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: index_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: uv_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: normal_buffer.as_entire_binding(),
+                },
+            ],
+        });
+        let triangles = (mesh.indices.len() / 3) as u32;
+        let volume_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("Runtime::volume_indices"),
+            contents: bytemuck::cast_slice(&volumes::volume_indices(triangles.max(1) as usize)),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        self.meshes.push(GpuMesh {
+            triangles,
+            positions: mesh.positions.to_vec(),
+            indices: mesh.indices.to_vec(),
+            position_buffer,
+            bind_group,
+            volume_indices,
+            volumes: HashMap::new(),
+        });
+        let handle = MeshHandle(self.meshes.len() - 1);
+        if self.options.volume_source == VolumeSource::Precomputed {
+            self.ensure_volumes(device, handle.0, 1.0);
+        }
+        Ok(handle)
+    }
+
+    /// Replaces a mesh's positions (a deforming mesh). Vertex pulling follows
+    /// at once; precomputed volumes are rebuilt on the CPU at the next frame.
+    pub fn update_positions(
+        &mut self,
+        queue: &wgpu::Queue,
+        mesh: MeshHandle,
+        positions: &[[f32; 3]],
+    ) -> Result<(), RuntimeError> {
+        let m = &mut self.meshes[mesh.0];
+        if positions.len() != m.positions.len() {
+            return Err(RuntimeError::Mesh(format!(
+                "{} positions for a mesh of {} vertices",
+                positions.len(),
+                m.positions.len()
+            )));
+        }
+        let pos4: Vec<[f32; 4]> = positions.iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();
+        queue.write_buffer(&m.position_buffer, 0, bytemuck::cast_slice(&pos4));
+        m.positions = positions.to_vec();
+        m.volumes.clear();
+        Ok(())
+    }
+
+    fn ensure_volumes(&mut self, device: &wgpu::Device, mesh: usize, scale: f32) {
+        let key = scale.to_bits();
+        let (delta, offset) = (
+            self.options.max_distance / scale,
+            self.params.offset / scale,
+        );
+        let m = &mut self.meshes[mesh];
+        if m.volumes.contains_key(&key) {
+            return;
+        }
+        let mut vertices = volumes::mesh_volumes(&m.positions, &m.indices, delta, offset);
+        if vertices.is_empty() {
+            vertices.push(volumes::VolumeVertex {
+                position: [0.0; 3],
+                triangle: 0,
+            });
+        }
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("Runtime::precomputed_volumes"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        m.volumes.insert(key, buffer);
+    }
+
+    /// Uploads a baked accessibility map. Warns when the map's recorded δ
+    /// differs from `max_distance` (self- and inter-object occlusion would
+    /// then not match, spec pitfall 14).
+    pub fn add_map(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        map: &MapData,
+    ) -> Result<MapHandle, RuntimeError> {
+        if let Some(d) = map.max_distance {
+            let want = self.options.max_distance;
+            if (d - want).abs() > 1e-4 * want.max(d) {
+                log::warn!(
+                    "map baked with max distance {d} but the runtime uses {want}: self- and inter-object occlusion will not match"
+                );
+            }
+        }
+        self.maps.push(maps::upload(
+            device,
+            queue,
+            &self.layouts.map,
+            &self.sampler,
+            map,
+        )?);
+        Ok(MapHandle(self.maps.len() - 1))
+    }
+
+    /// Places an instance.
+    pub fn add_instance(&mut self, instance: Instance) -> InstanceHandle {
+        self.instances.push(instance);
+        InstanceHandle(self.instances.len() - 1)
+    }
+
+    /// Moves an instance.
+    pub fn set_transform(&mut self, instance: InstanceHandle, transform: Mat4) {
+        self.instances[instance.0].transform = transform;
+    }
+
+    /// The stencil slots of the instances this frame, and the group count.
+    pub fn stencil_slots(&self) -> (Vec<StencilSlot>, usize) {
+        let composite = self.options.mode == Mode::Composite;
+        object_id::assign(self.instances.iter().map(|i| composite && i.map.is_some()))
+    }
+
+    /// The full-resolution G-buffer position texture of the last frame
+    /// (Rgba32Float: world xyz, w = view depth, 0 on background), for tests.
+    pub fn gbuffer_position(&self) -> Option<&wgpu::Texture> {
+        self.levels.as_ref().map(|l| &l.0.position_texture)
+    }
+
+    /// The full-resolution G-buffer normal texture (Rgba16Float) of the last frame.
+    pub fn gbuffer_normal(&self) -> Option<&wgpu::Texture> {
+        self.levels.as_ref().map(|l| &l.0.normal_texture)
+    }
+
+    /// Reads the statistics of the last submitted frame (needs `collect_stats`).
+    pub fn read_stats(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<FrameStats, RuntimeError> {
+        match &self.stats {
+            Some(s) => s.read(device, queue),
+            None => Err(RuntimeError::Config("collect_stats is off".into())),
+        }
+    }
+
+    fn frame_uniform(
+        &self,
+        camera: &Camera,
+        viewport: [f32; 4],
+        full: [f32; 4],
+        low: [f32; 4],
+    ) -> FrameUniform {
+        let l = &self.options.lighting;
+        let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
+        FrameUniform {
+            view_proj: (camera.proj * camera.view).to_cols_array(),
+            camera_pos: camera.position().extend(1.0).to_array(),
+            camera_forward: camera.forward().extend(0.0).to_array(),
+            viewport,
+            full_size: full,
+            low_size: low,
+            light_dir: l
+                .light_direction
+                .normalize_or(Vec3::Y)
+                .extend(0.0)
+                .to_array(),
+            light_color: v4(l.light_color),
+            ambient: v4(l.ambient),
+            albedo: v4(l.albedo),
+            background: v4(l.background),
+            params: self.params,
+            max_distance: self.options.max_distance,
+            extension_cap: EXTENSION_CAP,
+            low_scale: self.options.resolution.divisor(),
+            flags: self.options.debug_overdraw as u32,
+        }
+    }
+}
