@@ -99,6 +99,11 @@ pub struct RuntimeOptions {
     pub lighting: Lighting,
     /// Format of the lit composite target. Default `Rgba8Unorm` (linear values).
     pub color_format: wgpu::TextureFormat,
+    /// Mip levels built for each baked map (level 0 included). The baker's
+    /// charts are 4 texels apart, so levels beyond 3 mix neighbouring charts
+    /// (wrong occlusion along creases); fewer levels alias more when a map is
+    /// strongly minified. Default 3.
+    pub map_mip_levels: u32,
     /// Record fragment-shader invocations of the volume passes (needs
     /// `PIPELINE_STATISTICS_QUERY`) and GPU time (needs `TIMESTAMP_QUERY`),
     /// read back with [`crate::Runtime::read_stats`]. Default false.
@@ -116,6 +121,7 @@ impl Default for RuntimeOptions {
             debug_overdraw: false,
             lighting: Lighting::default(),
             color_format: wgpu::TextureFormat::Rgba8Unorm,
+            map_mip_levels: 3,
             collect_stats: false,
         }
     }

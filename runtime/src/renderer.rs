@@ -218,6 +218,7 @@ impl Runtime {
                 height: 1,
                 max_distance: None,
             },
+            1,
         )?;
         Ok(Runtime {
             params: AoParams::for_scene(options.epsilon_size, Some(options.max_distance)),
@@ -448,6 +449,7 @@ impl Runtime {
             &self.layouts.map,
             &self.sampler,
             map,
+            self.options.map_mip_levels,
         )?);
         Ok(MapHandle(self.maps.len() - 1))
     }

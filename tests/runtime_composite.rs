@@ -1,0 +1,588 @@
+//! The runtime compositor against baked maps (issue #4): baked self-occlusion
+//! + stencil-culled inter-object AOV must match full live AOV (every volume,
+//! no maps, no culling) within mean |Δ| 0.01 and p99 0.05 at 1024² maps on
+//! boxes on a floor, a staircase and the Cornell box; half resolution within
+//! mean 0.02 of full; and a golden image of the lit composite.
+//!
+//! Maps are baked here with the baker's CPU backend (`object_inputs` →
+//! `Evaluator::Cpu` → push-pull), exactly what `aobake bake` writes into the
+//! EXR, then handed to the runtime as raw texels with the bake UVs.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use aobake::bake::{self, Evaluator, MaxDistance};
+use aobake::BakeConfig;
+use aobake_runtime as rt;
+use common::{quad, write_glb, MeshSpec};
+use glam::{Mat4, Vec3};
+
+const MAP_SIZE: u32 = 1024;
+const W: u32 = 256;
+const H: u32 = 192;
+
+struct Gpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+}
+
+fn gpu() -> Gpu {
+    pollster::block_on(async {
+        let instance = wgpu::Instance::new({
+            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+            d
+        });
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let mut adapters = instance.enumerate_adapters(backends).await;
+        adapters.sort_by_key(|a| a.get_info().device_type != wgpu::DeviceType::Cpu);
+        let adapter = adapters.into_iter().next().unwrap_or_else(|| {
+            panic!("no gpu adapter: install mesa-vulkan-drivers, or set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests as ignored")
+        });
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("runtime_composite::device"),
+                required_features: adapter.features() & rt::optional_features(),
+                required_limits: adapter.limits(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .expect("device");
+        Gpu { device, queue }
+    })
+}
+
+/// One baked object: merged mesh in world space (first instance), map, and
+/// the extra instances relative to the first.
+struct Baked {
+    positions: Vec<[f32; 3]>,
+    uvs: Vec<[f32; 2]>,
+    indices: Vec<u32>,
+    map: Vec<f32>,
+    instances: Vec<Mat4>,
+    object_size: f32,
+}
+
+fn bake_scene(path: &Path, delta: f32) -> Vec<Baked> {
+    let config = BakeConfig {
+        input: path.to_path_buf(),
+        size: MAP_SIZE,
+        max_distance: MaxDistance::World(delta),
+        backend: aobake::Backend::Cpu,
+        ..Default::default()
+    };
+    let scene = aobake::scene::load(path).unwrap();
+    let t = std::time::Instant::now();
+    let out: Vec<Baked> = scene
+        .objects
+        .iter()
+        .map(|o| {
+            let inputs = bake::object_inputs(&scene, o, &config, Some(delta), &[]).unwrap();
+            let result = Evaluator::Cpu.evaluate_inputs(MAP_SIZE, &inputs).unwrap();
+            let mut map = result.accessibility;
+            let n = MAP_SIZE as usize;
+            aobake::padding::push_pull(&mut map, &result.covered, n, n);
+            let (mut positions, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+            for p in &inputs.uvs.primitives {
+                let base = positions.len() as u32;
+                positions.extend(p.positions.iter().map(|v| v.to_array()));
+                uvs.extend(p.uvs.iter().copied());
+                indices.extend(p.triangles.iter().flatten().map(|i| i + base));
+            }
+            let first_inv = o.instances[0].inverse();
+            Baked {
+                positions,
+                uvs,
+                indices,
+                map,
+                instances: o.instances.iter().map(|m| *m * first_inv).collect(),
+                object_size: inputs.object_size,
+            }
+        })
+        .collect();
+    eprintln!(
+        "{}: baked {} objects at {MAP_SIZE}² in {:.1} s",
+        path.display(),
+        out.len(),
+        t.elapsed().as_secs_f64()
+    );
+    out
+}
+
+struct Image {
+    ao: Vec<f32>,
+    color: Vec<u8>,
+    covered: Vec<bool>,
+}
+
+fn render(gpu: &Gpu, baked: &[Baked], opts: &rt::RuntimeOptions, camera: &rt::Camera) -> Image {
+    let mut r = rt::Runtime::new(&gpu.device, &gpu.queue, opts).unwrap();
+    for b in baked {
+        let mesh = r
+            .add_mesh(
+                &gpu.device,
+                &rt::MeshData {
+                    positions: &b.positions,
+                    normals: &[],
+                    uvs: &b.uvs,
+                    indices: &b.indices,
+                },
+            )
+            .unwrap();
+        let map = r
+            .add_map(
+                &gpu.device,
+                &gpu.queue,
+                &rt::MapData {
+                    texels: &b.map,
+                    width: MAP_SIZE,
+                    height: MAP_SIZE,
+                    max_distance: Some(opts.max_distance),
+                },
+            )
+            .unwrap();
+        for &m in &b.instances {
+            r.add_instance(rt::Instance {
+                mesh,
+                transform: m,
+                map: Some(map),
+            });
+        }
+    }
+    let make = |label, format| {
+        gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: W,
+                height: H,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        })
+    };
+    let ao = make("test::ao", rt::AO_FORMAT);
+    let color = make("test::color", opts.color_format);
+    let (aov, cv) = (
+        ao.create_view(&Default::default()),
+        color.create_view(&Default::default()),
+    );
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    r.render(
+        &gpu.device,
+        &gpu.queue,
+        &mut encoder,
+        camera,
+        &rt::Targets {
+            ao: &aov,
+            color: &cv,
+            width: W,
+            height: H,
+        },
+    )
+    .unwrap();
+    gpu.queue.submit([encoder.finish()]);
+    let pos =
+        rt::readback::read_texture_f32(&gpu.device, &gpu.queue, r.gbuffer_position().unwrap(), 16)
+            .unwrap();
+    Image {
+        ao: rt::readback::read_texture_f32(&gpu.device, &gpu.queue, &ao, 4).unwrap(),
+        color: rt::readback::read_texture_bytes(&gpu.device, &gpu.queue, &color, 4).unwrap(),
+        covered: pos.chunks_exact(4).map(|p| p[3] > 0.0).collect(),
+    }
+}
+
+/// Mean, p99 of |a − b| on covered pixels, and the covered count.
+fn diff(a: &Image, b: &Image) -> (f64, f64, usize) {
+    let mut d: Vec<f64> = (0..a.ao.len())
+        .filter(|&k| a.covered[k] && b.covered[k])
+        .map(|k| (a.ao[k] - b.ao[k]).abs() as f64)
+        .collect();
+    d.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    (mean, d[(d.len() * 99 / 100).min(d.len() - 1)], d.len())
+}
+
+fn occluded_fraction(a: &Image) -> f64 {
+    let c = a.covered.iter().filter(|&&c| c).count();
+    (0..a.ao.len())
+        .filter(|&k| a.covered[k] && a.ao[k] < 0.9)
+        .count() as f64
+        / c as f64
+}
+
+fn tmp_dir() -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("runtime_composite");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn boxes_scene() -> PathBuf {
+    let path = tmp_dir().join("boxes.glb");
+    let mut meshes = Vec::new();
+    let (mut p, mut i) = (Vec::new(), Vec::new());
+    let r = 3.0;
+    quad(
+        &mut p,
+        &mut i,
+        Vec3::new(-r, 0.0, -r),
+        Vec3::new(-r, 0.0, r),
+        Vec3::new(r, 0.0, r),
+        Vec3::new(r, 0.0, -r),
+    );
+    meshes.push(MeshSpec {
+        name: "floor",
+        positions: p,
+        indices: i,
+    });
+    // Compound objects (two boxes in one mesh) bake the occlusion between
+    // their parts into the map; separate objects occlude each other live.
+    let groups: [(&'static str, &[(Vec3, Vec3)]); 3] = [
+        (
+            "group_a",
+            &[
+                (Vec3::new(-1.2, 0.0, -0.4), Vec3::new(-0.4, 0.8, 0.4)),
+                (Vec3::new(-0.6, 0.0, 0.55), Vec3::new(-0.2, 0.3, 0.95)),
+            ],
+        ),
+        (
+            "box_b",
+            &[(Vec3::new(-0.3, 0.0, -0.5), Vec3::new(0.3, 1.4, 0.1))],
+        ),
+        (
+            "stack_c",
+            &[
+                (Vec3::new(0.5, 0.0, -0.2), Vec3::new(1.1, 0.5, 0.6)),
+                (Vec3::new(0.55, 0.5, -0.15), Vec3::new(0.85, 0.9, 0.15)),
+            ],
+        ),
+    ];
+    for (name, boxes) in groups {
+        let (mut p, mut i) = (Vec::new(), Vec::new());
+        for &(lo, hi) in boxes {
+            let (bp, bi) = common::boxed(lo, hi, false);
+            let base = p.len() as u32;
+            p.extend(bp);
+            i.extend(bi.iter().map(|k| k + base));
+        }
+        meshes.push(MeshSpec {
+            name,
+            positions: p,
+            indices: i,
+        });
+    }
+    write_glb(&path, &meshes);
+    path
+}
+
+fn stairs_scene() -> PathBuf {
+    let path = tmp_dir().join("stairs.glb");
+    let (n, d, h, w) = (8, 0.3f32, 0.18f32, 1.2f32);
+    let (mut p, mut i) = (Vec::new(), Vec::new());
+    let v = Vec3::new;
+    let (z0, z1) = (-w / 2.0, w / 2.0);
+    for k in 0..n {
+        let (x0, x1, y0, y1) = (
+            k as f32 * d,
+            (k + 1) as f32 * d,
+            k as f32 * h,
+            (k + 1) as f32 * h,
+        );
+        quad(
+            &mut p,
+            &mut i,
+            v(x0, y1, z0),
+            v(x0, y1, z1),
+            v(x1, y1, z1),
+            v(x1, y1, z0),
+        ); // tread, +y
+        quad(
+            &mut p,
+            &mut i,
+            v(x0, y0, z0),
+            v(x0, y0, z1),
+            v(x0, y1, z1),
+            v(x0, y1, z0),
+        ); // riser, -x
+        quad(
+            &mut p,
+            &mut i,
+            v(x0, 0.0, z1),
+            v(x1, 0.0, z1),
+            v(x1, y1, z1),
+            v(x0, y1, z1),
+        ); // side, +z
+        quad(
+            &mut p,
+            &mut i,
+            v(x0, 0.0, z0),
+            v(x0, y1, z0),
+            v(x1, y1, z0),
+            v(x1, 0.0, z0),
+        ); // side, -z
+    }
+    let (xe, ye) = (n as f32 * d, n as f32 * h);
+    quad(
+        &mut p,
+        &mut i,
+        v(xe, 0.0, z0),
+        v(xe, ye, z0),
+        v(xe, ye, z1),
+        v(xe, 0.0, z1),
+    ); // back, +x
+    quad(
+        &mut p,
+        &mut i,
+        v(0.0, 0.0, z0),
+        v(xe, 0.0, z0),
+        v(xe, 0.0, z1),
+        v(0.0, 0.0, z1),
+    ); // bottom, -y
+    let mut meshes = vec![MeshSpec {
+        name: "stairs",
+        positions: p,
+        indices: i,
+    }];
+    let (mut p, mut i) = (Vec::new(), Vec::new());
+    quad(
+        &mut p,
+        &mut i,
+        v(-1.5, 0.0, -1.5),
+        v(-1.5, 0.0, 1.5),
+        v(3.5, 0.0, 1.5),
+        v(3.5, 0.0, -1.5),
+    );
+    meshes.push(MeshSpec {
+        name: "ground",
+        positions: p,
+        indices: i,
+    });
+    // A wall along the stairs' -z side, facing +z.
+    let (mut p, mut i) = (Vec::new(), Vec::new());
+    quad(
+        &mut p,
+        &mut i,
+        v(-0.5, 0.0, z0 - 0.15),
+        v(3.0, 0.0, z0 - 0.15),
+        v(3.0, 2.0, z0 - 0.15),
+        v(-0.5, 2.0, z0 - 0.15),
+    );
+    meshes.push(MeshSpec {
+        name: "wall",
+        positions: p,
+        indices: i,
+    });
+    write_glb(&path, &meshes);
+    path
+}
+
+fn options(delta: f32, size: f32, mode: rt::Mode) -> rt::RuntimeOptions {
+    rt::RuntimeOptions {
+        max_distance: delta,
+        epsilon_size: size,
+        mode,
+        ..Default::default()
+    }
+}
+
+fn cam(eye: Vec3, target: Vec3) -> rt::Camera {
+    rt::Camera::look_at(eye, target, Vec3::Y, 0.9, W as f32 / H as f32, 0.02)
+}
+
+/// Composite vs live reference and half vs full on one scene.
+fn check_scene(name: &str, baked: &[Baked], delta: f32, camera: &rt::Camera) -> Image {
+    let gpu = gpu();
+    let size = baked.iter().map(|b| b.object_size).fold(0.0, f32::max);
+    let reference = render(
+        &gpu,
+        baked,
+        &options(delta, size, rt::Mode::LiveReference),
+        camera,
+    );
+    let composite = render(
+        &gpu,
+        baked,
+        &options(delta, size, rt::Mode::Composite),
+        camera,
+    );
+    let half = render(
+        &gpu,
+        baked,
+        &rt::RuntimeOptions {
+            resolution: rt::Resolution::Half,
+            ..options(delta, size, rt::Mode::Composite)
+        },
+        camera,
+    );
+    // How much the maps carry: the same composite with every map fully open.
+    let open: Vec<Baked> = baked
+        .iter()
+        .map(|b| Baked {
+            map: vec![1.0; b.map.len()],
+            instances: b.instances.clone(),
+            positions: b.positions.clone(),
+            uvs: b.uvs.clone(),
+            indices: b.indices.clone(),
+            object_size: b.object_size,
+        })
+        .collect();
+    let without_maps = render(
+        &gpu,
+        &open,
+        &options(delta, size, rt::Mode::Composite),
+        camera,
+    );
+    let (self_mean, self_p99, _) = diff(&without_maps, &reference);
+    eprintln!("{name}: baked self-occlusion carries mean {self_mean:.4}, p99 {self_p99:.4} of the reference (composite with open maps vs reference)");
+    let (mean, p99, n) = diff(&composite, &reference);
+    let (hmean, hp99, _) = diff(&half, &composite);
+    let occl = occluded_fraction(&reference);
+    eprintln!("{name}: {n} pixels, {:.1} % with accessibility < 0.9; composite vs live reference: mean {mean:.4}, p99 {p99:.4}; half vs full: mean {hmean:.4}, p99 {hp99:.4}", 100.0 * occl);
+    if std::env::var("AOBAKE_DEBUG_DIFF").is_ok() {
+        let img = image::GrayImage::from_fn(W, H, |x, y| {
+            let k = (y * W + x) as usize;
+            image::Luma([((composite.ao[k] - reference.ao[k]).abs() * 2550.0).min(255.0) as u8])
+        });
+        img.save(tmp_dir().join(format!("{}-diff.png", name.replace(' ', "_"))))
+            .unwrap();
+        let img = image::GrayImage::from_fn(W, H, |x, y| {
+            image::Luma([(reference.ao[(y * W + x) as usize] * 255.0) as u8])
+        });
+        img.save(tmp_dir().join(format!("{}-ref.png", name.replace(' ', "_"))))
+            .unwrap();
+    }
+    assert!(n > (W * H / 3) as usize, "{name}: only {n} covered pixels");
+    assert!(occl > 0.05, "{name}: too little occlusion to test ({occl})");
+    assert!(
+        mean < 0.01 && p99 < 0.05,
+        "{name}: composite vs reference mean {mean}, p99 {p99}"
+    );
+    assert!(hmean < 0.02, "{name}: half vs full mean {hmean}");
+    composite
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn boxes_on_floor_composite_matches_live_reference_and_golden() {
+    let delta = 0.5;
+    let baked = bake_scene(&boxes_scene(), delta);
+    let image = check_scene(
+        "boxes on a floor",
+        &baked,
+        delta,
+        &cam(Vec3::new(2.2, 2.4, 3.2), Vec3::new(0.0, 0.3, 0.0)),
+    );
+    golden("runtime_boxes", &image.color);
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn staircase_composite_matches_live_reference() {
+    let delta = 0.4;
+    let baked = bake_scene(&stairs_scene(), delta);
+    check_scene(
+        "staircase",
+        &baked,
+        delta,
+        &cam(Vec3::new(-1.2, 2.2, 2.6), Vec3::new(1.0, 0.6, 0.0)),
+    );
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn cornell_box_composite_matches_live_reference() {
+    let path = common::shared("cornell-box/cornell-box-original.glb");
+    let scene = aobake::scene::load(&path).unwrap();
+    let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+    eprintln!(
+        "cornell box bounds {lo:?} .. {hi:?}, {} objects",
+        scene.objects.len()
+    );
+    let delta = 1.0;
+    let baked = bake_scene(&path, delta);
+    let c = (lo + hi) * 0.5;
+    // From in front of the open side (+z).
+    let eye = Vec3::new(c.x, c.y + 0.1, hi.z + 1.8);
+    check_scene(
+        "cornell box",
+        &baked,
+        delta,
+        &cam(eye, Vec3::new(c.x, c.y - 0.1, lo.z)),
+    );
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn sample_room_composite_matches_live_reference() {
+    let path = common::shared("sample-room/sample-room.glb");
+    let scene = aobake::scene::load(&path).unwrap();
+    let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+    eprintln!(
+        "sample room bounds {lo:?} .. {hi:?}, {} objects",
+        scene.objects.len()
+    );
+    let delta = 2.0;
+    let baked = bake_scene(&path, delta);
+    let c = (lo + hi) * 0.5;
+    let e = hi - lo;
+    let eye = c + Vec3::new(0.35 * e.x, -0.2 * e.y, 0.35 * e.z);
+    check_scene(
+        "sample room",
+        &baked,
+        delta,
+        &cam(eye, Vec3::new(c.x, lo.y, c.z)),
+    );
+}
+
+/// Compares an RGBA8 image with `tests/golden/<name>.png`: mean |Δ| ≤ 1/255 and
+/// 99th percentile ≤ 6/255 per channel. On failure writes the actual image and
+/// a diff image to `target/test-output/`. `AOBAKE_BLESS=1` rewrites the golden.
+fn golden(name: &str, rgba: &[u8]) {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden")
+        .join(format!("{name}.png"));
+    let actual = image::RgbaImage::from_raw(W, H, rgba.to_vec()).unwrap();
+    if std::env::var("AOBAKE_BLESS").is_ok_and(|v| v == "1") {
+        actual.save(&golden).unwrap();
+        eprintln!("blessed {}", golden.display());
+        return;
+    }
+    let want = image::open(&golden)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{e}: {} (run with AOBAKE_BLESS=1 to create it)",
+                golden.display()
+            )
+        })
+        .to_rgba8();
+    assert_eq!(want.dimensions(), (W, H), "golden size");
+    let mut d: Vec<u8> = actual
+        .as_raw()
+        .iter()
+        .zip(want.as_raw())
+        .map(|(a, b)| a.abs_diff(*b))
+        .collect();
+    let diff_img = image::RgbaImage::from_fn(W, H, |x, y| {
+        let k = 4 * (y * W + x) as usize;
+        let m = d[k].max(d[k + 1]).max(d[k + 2]).saturating_mul(8);
+        image::Rgba([m, m, m, 255])
+    });
+    let mean = d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64;
+    d.sort_unstable();
+    let p99 = d[d.len() * 99 / 100];
+    eprintln!("golden {name}: mean |Δ| {mean:.3}/255, p99 {p99}/255");
+    if mean > 1.0 || p99 > 6 {
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-output");
+        std::fs::create_dir_all(&out).unwrap();
+        actual.save(out.join(format!("{name}-actual.png"))).unwrap();
+        diff_img.save(out.join(format!("{name}-diff.png"))).unwrap();
+        panic!("golden {name}: mean {mean:.3}/255, p99 {p99}/255; wrote {}/{name}-actual.png and -diff.png", out.display());
+    }
+}
