@@ -34,7 +34,10 @@ struct AortObject {
 fn read_aort(path: &Path) -> Aort {
     let bytes = std::fs::read(path).unwrap();
     assert_eq!(&bytes[..8], b"AORT1\0\0\0", "{}", path.display());
-    let words: Vec<u32> = bytes[8..].chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let words: Vec<u32> = bytes[8..]
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
     let mut at = 0usize;
     let mut take = |n: usize| {
         let s = words[at..at + n].to_vec();
@@ -61,7 +64,10 @@ fn read_aort(path: &Path) -> Aort {
             instances: ins.chunks_exact(16).map(Mat4::from_cols_slice).collect(),
         });
     }
-    Aort { delta: f32::from_bits(head[0]), objects }
+    Aort {
+        delta: f32::from_bits(head[0]),
+        objects,
+    }
 }
 
 fn write_aort(path: &Path, a: &Aort) {
@@ -70,14 +76,23 @@ fn write_aort(path: &Path, a: &Aort) {
     put(a.delta.to_bits());
     put(a.objects.len() as u32);
     for o in &a.objects {
-        for v in [o.positions.len(), o.indices.len(), o.map_size as usize, o.map_size as usize, o.instances.len()] {
+        for v in [
+            o.positions.len(),
+            o.indices.len(),
+            o.map_size as usize,
+            o.map_size as usize,
+            o.instances.len(),
+        ] {
             put(v as u32);
         }
         o.positions.iter().flatten().for_each(|v| put(v.to_bits()));
         o.uvs.iter().flatten().for_each(|v| put(v.to_bits()));
         o.indices.iter().for_each(|&v| put(v));
         o.map.iter().for_each(|v| put(v.to_bits()));
-        o.instances.iter().flat_map(|m| m.to_cols_array()).for_each(|v| put(v.to_bits()));
+        o.instances
+            .iter()
+            .flat_map(|m| m.to_cols_array())
+            .for_each(|v| put(v.to_bits()));
     }
     std::fs::write(path, b).unwrap();
 }
@@ -107,7 +122,12 @@ fn bake_scene(scene: &Scene, size: u32, delta: f32) -> Aort {
             indices.extend(p.triangles.iter().flatten().map(|i| i + base));
         }
         let first_inv = o.instances[0].inverse();
-        eprintln!("  {}: {} triangles, {:.1} s", o.name, indices.len() / 3, t.elapsed().as_secs_f64());
+        eprintln!(
+            "  {}: {} triangles, {:.1} s",
+            o.name,
+            indices.len() / 3,
+            t.elapsed().as_secs_f64()
+        );
         objects.push(AortObject {
             positions,
             uvs,
@@ -137,17 +157,29 @@ fn scene_of(path: &Path, a: &Aort) -> Scene {
                     index: 0,
                     positions,
                     texcoords: Vec::new(),
-                    triangles: o.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+                    triangles: o
+                        .indices
+                        .chunks_exact(3)
+                        .map(|t| [t[0], t[1], t[2]])
+                        .collect(),
                 }],
             }
         })
         .collect();
-    Scene { path: path.to_path_buf(), objects, bounds, warnings: LoadWarnings::default() }
+    Scene {
+        path: path.to_path_buf(),
+        objects,
+        bounds,
+        warnings: LoadWarnings::default(),
+    }
 }
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let dir = PathBuf::from(args.next().expect("usage: runtime_scenes DIR [--size N] [--max-distance D] [FILE.glb ...]"));
+    let dir = PathBuf::from(
+        args.next()
+            .expect("usage: runtime_scenes DIR [--size N] [--max-distance D] [FILE.glb ...]"),
+    );
     let (mut size, mut delta, mut inputs) = (1024u32, None, Vec::new());
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -166,14 +198,22 @@ fn main() {
     for path in existing {
         let a = read_aort(&path);
         let d = delta.unwrap_or(a.delta);
-        eprintln!("{}: baking {} objects at {size}², δ = {d}", path.display(), a.objects.len());
+        eprintln!(
+            "{}: baking {} objects at {size}², δ = {d}",
+            path.display(),
+            a.objects.len()
+        );
         let baked = bake_scene(&scene_of(&path, &a), size, d);
         write_aort(&path, &baked);
     }
     for input in inputs {
         let scene = aobake::scene::load(&input).unwrap();
         let d = delta.unwrap_or(1.0);
-        eprintln!("{}: baking {} objects at {size}², δ = {d}", input.display(), scene.objects.len());
+        eprintln!(
+            "{}: baking {} objects at {size}², δ = {d}",
+            input.display(),
+            scene.objects.len()
+        );
         let baked = bake_scene(&scene, size, d);
         let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
         write_aort(&dir.join(format!("{stem}.aort")), &baked);

@@ -1,8 +1,9 @@
 //! The runtime compositor against baked maps (issue #4): baked self-occlusion
-//! + stencil-culled inter-object AOV must match full live AOV (every volume,
-//! no maps, no culling) within mean |Δ| 0.01 and p99 0.05 at 1024² maps on
-//! boxes on a floor, a staircase and the Cornell box; half resolution within
-//! mean 0.02 of full; and a golden image of the lit composite.
+//! with stencil-culled inter-object AOV must match full live AOV (every
+//! volume, no maps, no culling) within mean |Δ| 0.01 and p99 0.05 at 1024²
+//! maps on boxes on a floor, a staircase, the Cornell box and the sample room;
+//! half resolution must stay within mean 0.02 of full; and a golden image of
+//! the lit composite.
 //!
 //! Maps are baked here with the baker's CPU backend (`object_inputs` →
 //! `Evaluator::Cpu` → push-pull), exactly what `aobake bake` writes into the

@@ -1,6 +1,6 @@
 //! Thesis-style benchmark (Carlsson 2010 §4): a fixed camera path at 1280×720
 //! through several scenes, in the variants baseline AOV, baked self-occlusion
-//! + stencil culling, pre-calculated volumes, and AOV at ½ and ¼ resolution.
+//! with stencil culling, pre-calculated volumes, and AOV at ½ and ¼ resolution.
 //! Prints min / mean / max GPU frame time (timestamps; wall time where the
 //! device has none), fragment-shader invocations and samples passing the
 //! stencil per frame, and writes one PNG per scene and variant.
@@ -51,12 +51,66 @@ fn quad(p: &mut Vec<[f32; 3]>, i: &mut Vec<u32>, q: [Vec3; 4]) {
 
 fn boxed(p: &mut Vec<[f32; 3]>, i: &mut Vec<u32>, a: Vec3, b: Vec3) {
     let v = Vec3::new;
-    quad(p, i, [v(a.x, a.y, a.z), v(a.x, b.y, a.z), v(b.x, b.y, a.z), v(b.x, a.y, a.z)]);
-    quad(p, i, [v(a.x, a.y, b.z), v(b.x, a.y, b.z), v(b.x, b.y, b.z), v(a.x, b.y, b.z)]);
-    quad(p, i, [v(a.x, a.y, a.z), v(b.x, a.y, a.z), v(b.x, a.y, b.z), v(a.x, a.y, b.z)]);
-    quad(p, i, [v(a.x, b.y, a.z), v(a.x, b.y, b.z), v(b.x, b.y, b.z), v(b.x, b.y, a.z)]);
-    quad(p, i, [v(a.x, a.y, a.z), v(a.x, a.y, b.z), v(a.x, b.y, b.z), v(a.x, b.y, a.z)]);
-    quad(p, i, [v(b.x, a.y, a.z), v(b.x, b.y, a.z), v(b.x, b.y, b.z), v(b.x, a.y, b.z)]);
+    quad(
+        p,
+        i,
+        [
+            v(a.x, a.y, a.z),
+            v(a.x, b.y, a.z),
+            v(b.x, b.y, a.z),
+            v(b.x, a.y, a.z),
+        ],
+    );
+    quad(
+        p,
+        i,
+        [
+            v(a.x, a.y, b.z),
+            v(b.x, a.y, b.z),
+            v(b.x, b.y, b.z),
+            v(a.x, b.y, b.z),
+        ],
+    );
+    quad(
+        p,
+        i,
+        [
+            v(a.x, a.y, a.z),
+            v(b.x, a.y, a.z),
+            v(b.x, a.y, b.z),
+            v(a.x, a.y, b.z),
+        ],
+    );
+    quad(
+        p,
+        i,
+        [
+            v(a.x, b.y, a.z),
+            v(a.x, b.y, b.z),
+            v(b.x, b.y, b.z),
+            v(b.x, b.y, a.z),
+        ],
+    );
+    quad(
+        p,
+        i,
+        [
+            v(a.x, a.y, a.z),
+            v(a.x, a.y, b.z),
+            v(a.x, b.y, b.z),
+            v(a.x, b.y, a.z),
+        ],
+    );
+    quad(
+        p,
+        i,
+        [
+            v(b.x, a.y, a.z),
+            v(b.x, b.y, a.z),
+            v(b.x, b.y, b.z),
+            v(b.x, a.y, b.z),
+        ],
+    );
 }
 
 fn object(positions: Vec<[f32; 3]>, indices: Vec<u32>) -> Object {
@@ -73,7 +127,11 @@ fn object(positions: Vec<[f32; 3]>, indices: Vec<u32>) -> Object {
 fn plane(r: f32) -> Object {
     let (mut p, mut i) = (Vec::new(), Vec::new());
     let v = Vec3::new;
-    quad(&mut p, &mut i, [v(-r, 0.0, -r), v(-r, 0.0, r), v(r, 0.0, r), v(r, 0.0, -r)]);
+    quad(
+        &mut p,
+        &mut i,
+        [v(-r, 0.0, -r), v(-r, 0.0, r), v(r, 0.0, r), v(r, 0.0, -r)],
+    );
     object(p, i)
 }
 
@@ -81,7 +139,12 @@ fn plane(r: f32) -> Object {
 fn generated_scenes() -> Vec<Scene> {
     let single = {
         let (mut p, mut i) = (Vec::new(), Vec::new());
-        boxed(&mut p, &mut i, Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5));
+        boxed(
+            &mut p,
+            &mut i,
+            Vec3::new(-0.5, 0.0, -0.5),
+            Vec3::new(0.5, 1.0, 0.5),
+        );
         vec![plane(3.0), object(p, i)]
     };
     let multiple = {
@@ -91,7 +154,12 @@ fn generated_scenes() -> Vec<Scene> {
             let (x, z) = ((k % 5) as f32 * 1.1 - 2.2, (k / 5) as f32 * 1.1 - 2.2);
             let s = 0.25 + 0.1 * ((k * 7) % 4) as f32;
             let h = 0.3 + 0.25 * ((k * 5) % 5) as f32;
-            boxed(&mut p, &mut i, Vec3::new(x - s, 0.0, z - s), Vec3::new(x + s, h, z + s));
+            boxed(
+                &mut p,
+                &mut i,
+                Vec3::new(x - s, 0.0, z - s),
+                Vec3::new(x + s, h, z + s),
+            );
             objects.push(object(p, i));
         }
         objects
@@ -102,30 +170,69 @@ fn generated_scenes() -> Vec<Scene> {
         let v = Vec3::new;
         let (z0, z1) = (-w / 2.0, w / 2.0);
         for k in 0..n {
-            let (x0, x1, y0, y1) = (k as f32 * d, (k + 1) as f32 * d, k as f32 * h, (k + 1) as f32 * h);
-            quad(&mut p, &mut i, [v(x0, y1, z0), v(x0, y1, z1), v(x1, y1, z1), v(x1, y1, z0)]);
-            quad(&mut p, &mut i, [v(x0, y0, z0), v(x0, y0, z1), v(x0, y1, z1), v(x0, y1, z0)]);
-            quad(&mut p, &mut i, [v(x0, 0.0, z1), v(x1, 0.0, z1), v(x1, y1, z1), v(x0, y1, z1)]);
-            quad(&mut p, &mut i, [v(x0, 0.0, z0), v(x0, y1, z0), v(x1, y1, z0), v(x1, 0.0, z0)]);
+            let (x0, x1, y0, y1) = (
+                k as f32 * d,
+                (k + 1) as f32 * d,
+                k as f32 * h,
+                (k + 1) as f32 * h,
+            );
+            quad(
+                &mut p,
+                &mut i,
+                [v(x0, y1, z0), v(x0, y1, z1), v(x1, y1, z1), v(x1, y1, z0)],
+            );
+            quad(
+                &mut p,
+                &mut i,
+                [v(x0, y0, z0), v(x0, y0, z1), v(x0, y1, z1), v(x0, y1, z0)],
+            );
+            quad(
+                &mut p,
+                &mut i,
+                [v(x0, 0.0, z1), v(x1, 0.0, z1), v(x1, y1, z1), v(x0, y1, z1)],
+            );
+            quad(
+                &mut p,
+                &mut i,
+                [v(x0, 0.0, z0), v(x0, y1, z0), v(x1, y1, z0), v(x1, 0.0, z0)],
+            );
         }
         let (xe, ye) = (n as f32 * d, n as f32 * h);
-        quad(&mut p, &mut i, [v(xe, 0.0, z0), v(xe, ye, z0), v(xe, ye, z1), v(xe, 0.0, z1)]);
+        quad(
+            &mut p,
+            &mut i,
+            [v(xe, 0.0, z0), v(xe, ye, z0), v(xe, ye, z1), v(xe, 0.0, z1)],
+        );
         let mut ground = plane(4.0);
         for q in &mut ground.positions {
             q[0] += 2.0;
         }
         vec![object(p, i), ground]
     };
-    [("box-on-plane", single), ("multiple-boxes", multiple), ("stairs", stairs)]
-        .into_iter()
-        .map(|(name, objects)| Scene { name: name.into(), delta: 0.5, objects, baked: false })
-        .collect()
+    [
+        ("box-on-plane", single),
+        ("multiple-boxes", multiple),
+        ("stairs", stairs),
+    ]
+    .into_iter()
+    .map(|(name, objects)| Scene {
+        name: name.into(),
+        delta: 0.5,
+        objects,
+        baked: false,
+    })
+    .collect()
 }
 
 /// Reads one `.aort` file (see `examples/runtime_scenes.rs` in the root package).
 fn read_aort(path: &Path) -> std::io::Result<Scene> {
     let bytes = std::fs::read(path)?;
-    let bad = || std::io::Error::new(std::io::ErrorKind::InvalidData, format!("not an aort file: {}", path.display()));
+    let bad = || {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not an aort file: {}", path.display()),
+        )
+    };
     if bytes.len() < 16 || &bytes[..8] != b"AORT1\0\0\0" {
         return Err(bad());
     }
@@ -134,7 +241,9 @@ fn read_aort(path: &Path) -> std::io::Result<Scene> {
         let end = at + 4 * n;
         let s = bytes.get(at..end).ok_or_else(bad)?;
         at = end;
-        Ok(s.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        Ok(s.chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
     };
     let f = |v: Vec<u32>| -> Vec<f32> { v.into_iter().map(f32::from_bits).collect() };
     let head = u32s(2)?;
@@ -157,8 +266,17 @@ fn read_aort(path: &Path) -> std::io::Result<Scene> {
             instances: ins.chunks_exact(16).map(Mat4::from_cols_slice).collect(),
         });
     }
-    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
-    Ok(Scene { name, delta, objects, baked: true })
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scene")
+        .to_owned();
+    Ok(Scene {
+        name,
+        delta,
+        objects,
+        baked: true,
+    })
 }
 
 /// Writes a scene as `.aort` (little-endian): magic `AORT1\0\0\0`, f32 δ,
@@ -171,14 +289,23 @@ fn write_aort(path: &Path, scene: &Scene) -> std::io::Result<()> {
     put(scene.delta.to_bits());
     put(scene.objects.len() as u32);
     for o in &scene.objects {
-        for v in [o.positions.len(), o.indices.len(), o.map_size.0 as usize, o.map_size.1 as usize, o.instances.len()] {
+        for v in [
+            o.positions.len(),
+            o.indices.len(),
+            o.map_size.0 as usize,
+            o.map_size.1 as usize,
+            o.instances.len(),
+        ] {
             put(v as u32);
         }
         o.positions.iter().flatten().for_each(|v| put(v.to_bits()));
         o.uvs.iter().flatten().for_each(|v| put(v.to_bits()));
         o.indices.iter().for_each(|&v| put(v));
         o.map.iter().for_each(|v| put(v.to_bits()));
-        o.instances.iter().flat_map(|m| m.to_cols_array()).for_each(|v| put(v.to_bits()));
+        o.instances
+            .iter()
+            .flat_map(|m| m.to_cols_array())
+            .for_each(|v| put(v.to_bits()));
     }
     std::fs::write(path, b)
 }
@@ -194,7 +321,15 @@ struct Args {
 }
 
 fn parse_args() -> Args {
-    let mut a = Args { frames: 8, width: 1280, height: 720, out: PathBuf::from("flythrough-out"), scenes: None, only: None, write_scenes: None };
+    let mut a = Args {
+        frames: 8,
+        width: 1280,
+        height: 720,
+        out: PathBuf::from("flythrough-out"),
+        scenes: None,
+        only: None,
+        write_scenes: None,
+    };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
         let mut v = || it.next().unwrap_or_else(|| panic!("{k} needs a value"));
@@ -253,11 +388,36 @@ struct Variant {
 }
 
 const VARIANTS: [Variant; 5] = [
-    Variant { name: "baseline", mode: Mode::LiveReference, source: VolumeSource::VertexPulling, resolution: Resolution::Full },
-    Variant { name: "baked+stencil", mode: Mode::Composite, source: VolumeSource::VertexPulling, resolution: Resolution::Full },
-    Variant { name: "precomputed", mode: Mode::LiveReference, source: VolumeSource::Precomputed, resolution: Resolution::Full },
-    Variant { name: "upsample-1/2", mode: Mode::LiveReference, source: VolumeSource::VertexPulling, resolution: Resolution::Half },
-    Variant { name: "upsample-1/4", mode: Mode::LiveReference, source: VolumeSource::VertexPulling, resolution: Resolution::Quarter },
+    Variant {
+        name: "baseline",
+        mode: Mode::LiveReference,
+        source: VolumeSource::VertexPulling,
+        resolution: Resolution::Full,
+    },
+    Variant {
+        name: "baked+stencil",
+        mode: Mode::Composite,
+        source: VolumeSource::VertexPulling,
+        resolution: Resolution::Full,
+    },
+    Variant {
+        name: "precomputed",
+        mode: Mode::LiveReference,
+        source: VolumeSource::Precomputed,
+        resolution: Resolution::Full,
+    },
+    Variant {
+        name: "upsample-1/2",
+        mode: Mode::LiveReference,
+        source: VolumeSource::VertexPulling,
+        resolution: Resolution::Half,
+    },
+    Variant {
+        name: "upsample-1/4",
+        mode: Mode::LiveReference,
+        source: VolumeSource::VertexPulling,
+        resolution: Resolution::Quarter,
+    },
 ];
 
 fn bounds(scene: &Scene) -> (Vec3, Vec3) {
@@ -280,7 +440,9 @@ fn bounds(scene: &Scene) -> (Vec3, Vec3) {
 fn camera_at(scene: &Scene, t: f32, aspect: f32) -> Camera {
     let (lo, hi) = bounds(scene);
     let (c, e) = ((lo + hi) * 0.5, hi - lo);
-    let indoor = ["cornell", "room", "sponza"].iter().any(|k| scene.name.contains(k));
+    let indoor = ["cornell", "room", "sponza"]
+        .iter()
+        .any(|k| scene.name.contains(k));
     if indoor {
         let eye = c + Vec3::new(0.35 * e.x * (t - 0.5), -0.1 * e.y, 0.42 * e.z);
         let look = c + Vec3::new(-0.2 * e.x * (t - 0.5), -0.25 * e.y, -0.1 * e.z);
@@ -289,7 +451,14 @@ fn camera_at(scene: &Scene, t: f32, aspect: f32) -> Camera {
     let r = e.length() * 0.75;
     let a = 0.6 + t * std::f32::consts::FRAC_PI_2;
     let eye = c + Vec3::new(r * a.cos(), r * (0.55 - 0.15 * t), r * a.sin());
-    Camera::look_at(eye, Vec3::new(c.x, lo.y + 0.2 * e.y, c.z), Vec3::Y, 0.9, aspect, 0.01 * r)
+    Camera::look_at(
+        eye,
+        Vec3::new(c.x, lo.y + 0.2 * e.y, c.z),
+        Vec3::Y,
+        0.9,
+        aspect,
+        0.01 * r,
+    )
 }
 
 fn main() {
@@ -312,7 +481,10 @@ fn main() {
                 .filter(|p| p.extension().is_some_and(|e| e == "aort"))
                 .collect();
             files.sort();
-            files.iter().map(|p| read_aort(p).expect("read scene")).collect()
+            files
+                .iter()
+                .map(|p| read_aort(p).expect("read scene"))
+                .collect()
         }
         None => generated_scenes(),
     };
@@ -320,14 +492,21 @@ fn main() {
         scenes.retain(|s| s.name.contains(only.as_str()));
     }
     std::fs::create_dir_all(&args.out).unwrap();
-    println!("adapter: {adapter}; {}x{}, {} frames per variant", args.width, args.height, args.frames);
+    println!(
+        "adapter: {adapter}; {}x{}, {} frames per variant",
+        args.width, args.height, args.frames
+    );
     println!("| scene | tris | variant | min ms | mean ms | max ms | ratio (mean) | frag. invocations | samples passed | wall ms |");
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     let (w, h) = (args.width, args.height);
     let make = |label, format| {
         device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
-            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -338,9 +517,16 @@ fn main() {
     };
     let ao = make("flythrough::ao", AO_FORMAT);
     let color = make("flythrough::color", wgpu::TextureFormat::Rgba8Unorm);
-    let (aov, cv) = (ao.create_view(&Default::default()), color.create_view(&Default::default()));
+    let (aov, cv) = (
+        ao.create_view(&Default::default()),
+        color.create_view(&Default::default()),
+    );
     for scene in &scenes {
-        let tris: usize = scene.objects.iter().map(|o| o.indices.len() / 3 * o.instances.len()).sum();
+        let tris: usize = scene
+            .objects
+            .iter()
+            .map(|o| o.indices.len() / 3 * o.instances.len())
+            .sum();
         let mut baseline_mean = None;
         for v in &VARIANTS {
             let opts = RuntimeOptions {
@@ -354,24 +540,61 @@ fn main() {
             let mut rt = Runtime::new(&device, &queue, &opts).unwrap();
             for o in &scene.objects {
                 let mesh = rt
-                    .add_mesh(&device, &MeshData { positions: &o.positions, normals: &[], uvs: &o.uvs, indices: &o.indices })
+                    .add_mesh(
+                        &device,
+                        &MeshData {
+                            positions: &o.positions,
+                            normals: &[],
+                            uvs: &o.uvs,
+                            indices: &o.indices,
+                        },
+                    )
                     .unwrap();
                 let map = rt
-                    .add_map(&device, &queue, &MapData { texels: &o.map, width: o.map_size.0, height: o.map_size.1, max_distance: None })
+                    .add_map(
+                        &device,
+                        &queue,
+                        &MapData {
+                            texels: &o.map,
+                            width: o.map_size.0,
+                            height: o.map_size.1,
+                            max_distance: None,
+                        },
+                    )
                     .unwrap();
                 for &m in &o.instances {
-                    rt.add_instance(Instance { mesh, transform: m, map: Some(map) });
+                    rt.add_instance(Instance {
+                        mesh,
+                        transform: m,
+                        map: Some(map),
+                    });
                 }
             }
-            let (mut times, mut walls, mut frags, mut passed) = (Vec::new(), Vec::new(), 0u64, 0u64);
+            let (mut times, mut walls, mut frags, mut passed) =
+                (Vec::new(), Vec::new(), 0u64, 0u64);
             // One warm-up frame (pipeline compilation, volume upload), then the path.
             for f in 0..=args.frames {
-                let t = if args.frames > 1 { (f.max(1) - 1) as f32 / (args.frames - 1) as f32 } else { 0.0 };
+                let t = if args.frames > 1 {
+                    (f.max(1) - 1) as f32 / (args.frames - 1) as f32
+                } else {
+                    0.0
+                };
                 let camera = camera_at(scene, t, w as f32 / h as f32);
                 let start = Instant::now();
                 let mut encoder = device.create_command_encoder(&Default::default());
-                rt.render(&device, &queue, &mut encoder, &camera, &Targets { ao: &aov, color: &cv, width: w, height: h })
-                    .unwrap();
+                rt.render(
+                    &device,
+                    &queue,
+                    &mut encoder,
+                    &camera,
+                    &Targets {
+                        ao: &aov,
+                        color: &cv,
+                        width: w,
+                        height: h,
+                    },
+                )
+                .unwrap();
                 queue.submit([encoder.finish()]);
                 let stats = rt.read_stats(&device, &queue).unwrap();
                 let wall = start.elapsed().as_secs_f64() * 1e3;
@@ -385,7 +608,12 @@ fn main() {
                 if f == 1 {
                     let px = readback::read_texture_bytes(&device, &queue, &color, 4).unwrap();
                     let img = image::RgbaImage::from_raw(w, h, px).unwrap();
-                    img.save(args.out.join(format!("{}-{}.png", scene.name, v.name.replace('/', "_")))).unwrap();
+                    img.save(args.out.join(format!(
+                        "{}-{}.png",
+                        scene.name,
+                        v.name.replace('/', "_")
+                    )))
+                    .unwrap();
                 }
             }
             let n = times.len() as f64;

@@ -282,3 +282,44 @@ mod tests {
         assert_eq!(mip_chain(&t, 4, 4, 2).len(), 2);
     }
 }
+
+#[cfg(all(test, feature = "loaders"))]
+mod loader_tests {
+    use super::load::load_map;
+
+    #[test]
+    fn reads_baker_style_exr_and_png() {
+        let dir =
+            std::env::temp_dir().join(format!("aobake-runtime-loaders-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (w, h) = (5usize, 3usize);
+        let values: Vec<f32> = (0..w * h).map(|k| k as f32 / (w * h) as f32).collect();
+        // EXR as the baker writes it: one channel "Y", ZIP16 (SMALL_LOSSLESS).
+        use exr::prelude::*;
+        let channels = SpecificChannels::build()
+            .with_channel("Y")
+            .with_pixel_fn(|p: Vec2<usize>| (values[p.y() * w + p.x()],));
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::default(),
+            Encoding::SMALL_LOSSLESS,
+            channels,
+        );
+        let exr_path = dir.join("map.exr");
+        Image::from_layer(layer).write().to_file(&exr_path).unwrap();
+        let m = load_map(&exr_path).unwrap();
+        assert_eq!((m.width, m.height), (5, 3));
+        assert_eq!(m.texels, values, "row 0 = top, exact f32");
+        // L16 PNG.
+        let png_path = dir.join("map.png");
+        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(w as u32, h as u32, |x, y| {
+            image::Luma([(values[y as usize * w + x as usize] * 65535.0).round() as u16])
+        });
+        img.save(&png_path).unwrap();
+        let m = load_map(&png_path).unwrap();
+        for (a, b) in m.texels.iter().zip(&values) {
+            assert!((a - b).abs() < 1e-4);
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
