@@ -1,4 +1,4 @@
-//! Bakes scenes for the runtime benchmark (`runtime/examples/flythrough.rs`):
+//! Bakes scenes for the runtime benchmark (`runtime/examples/flythrough/`):
 //! every `.aort` file in DIR (geometry written by `flythrough --write-scenes`)
 //! gets bake UVs and a self-occlusion map in place, and every glTF given is
 //! loaded, baked and written as `DIR/<stem>.aort`. The runtime crate does not

@@ -254,7 +254,6 @@ impl Runtime {
             s.used = passes.min(MAX_STAT_PASSES);
             s.resolve(encoder);
         }
-        let _ = AO_FORMAT;
         Ok(())
     }
 }

@@ -9,7 +9,7 @@ use aobake_shaders::AoParams;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
-use crate::composite_pass::{CompositePass, AO_FORMAT};
+use crate::composite_pass::CompositePass;
 use crate::gbuffer_pass::{GBufferDraw, GBufferLevel, GBufferPass};
 use crate::gpu_types::{size4, FrameUniform, InstanceUniform, INSTANCE_STRIDE};
 use crate::layouts::Layouts;
