@@ -74,6 +74,7 @@ pub(crate) enum Command {
     ///
     /// Mouse: left drag orbits, right or middle drag pans, the wheel zooms.
     /// Keys: 1 AO, 2 lit, 3 lit without AO, 4 UV charts, 5 UV coordinates,
+    /// L toggles the runtime compositor (baked maps + live inter-object AOV),
     /// R resets the camera, Esc or Q quits. Needs a display (X11 or Wayland).
     ///
     /// Example: aobake view out/Duck.baked.glb
@@ -94,6 +95,23 @@ pub(crate) struct ViewArgs {
     /// Close after this many frames (smoke tests) [default: stay open].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub(crate) frames: Option<u32>,
+    /// Start with the runtime compositor (key L): baked maps plus live inter-object AOV.
+    #[arg(long)]
+    pub(crate) live: bool,
+    /// Falloff distance δ of the live inter-object AOV in world units; use the bake's [default: 10% of the scene diagonal, the bake's default].
+    #[arg(long, value_name = "WORLD", value_parser = parse_world_distance)]
+    pub(crate) max_distance: Option<f32>,
+}
+
+fn parse_world_distance(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected world units (e.g. 0.5), got {s:?}"))?;
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(format!("distance must be > 0, got {s:?}"));
+    }
+    Ok(v)
 }
 
 /// What `aobake preview` shows.

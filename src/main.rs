@@ -102,6 +102,8 @@ fn view(args: &cli::ViewArgs, quiet: bool) -> anyhow::Result<()> {
         size: args.size,
         view: preview_view(args.view),
         frames: args.frames,
+        max_distance: args.max_distance,
+        live: args.live,
     };
     let frames = aobake::preview::window::run(&args.input, options).context("viewer failed")?;
     if !quiet {

@@ -3,8 +3,9 @@
 //!
 //! Mouse: left drag orbits, right or middle drag pans, the wheel zooms.
 //! Keys: 1 AO, 2 lit, 3 lit without AO, 4 UV charts, 5 UV coordinates,
-//! R resets the camera, Esc or Q quits. Without a display it fails with a
-//! message, never a panic.
+//! L toggles the runtime compositor (`aobake-runtime`: the baked maps plus
+//! live, stencil-culled inter-object AOV, lit), R resets the camera, Esc or Q
+//! quits. Without a display it fails with a message, never a panic.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -42,6 +43,11 @@ pub struct ViewOptions {
     pub view: PreviewView,
     /// Close after this many frames (tests, smoke checks); None = until closed. Default None.
     pub frames: Option<u32>,
+    /// Falloff distance δ of the live inter-object AOV, world units; None = 10%
+    /// of the scene diagonal (the bake's default). Default None.
+    pub max_distance: Option<f32>,
+    /// Start with the runtime compositor on (key L). Default false.
+    pub live: bool,
 }
 
 impl Default for ViewOptions {
@@ -50,6 +56,8 @@ impl Default for ViewOptions {
             size: (1280, 800),
             view: PreviewView::Ao,
             frames: None,
+            max_distance: None,
+            live: false,
         }
     }
 }
@@ -114,10 +122,93 @@ struct Gpu {
     pass: PreviewPass,
     scene: GpuScene,
     depth: wgpu::TextureView,
+    live: Option<Live>,
+}
+
+/// The runtime compositor over the same model (built on first use of L).
+struct Live {
+    runtime: aobake_runtime::Runtime,
+    ao: wgpu::TextureView,
+    size: (u32, u32),
+}
+
+impl Live {
+    fn new(g: &Gpu, model: &PreviewScene, delta: f32) -> Result<Self, String> {
+        let diagonal = (model.bounds.1 - model.bounds.0).length();
+        let options = aobake_runtime::RuntimeOptions {
+            max_distance: delta,
+            epsilon_size: diagonal,
+            color_format: g.config.format,
+            ..Default::default()
+        };
+        let mut runtime = aobake_runtime::Runtime::new(&g.device, &g.queue, &options)
+            .map_err(|e| e.to_string())?;
+        for m in &model.meshes {
+            let positions: Vec<[f32; 3]> = m.vertices.iter().map(|v| v.position).collect();
+            let normals: Vec<[f32; 3]> = m.vertices.iter().map(|v| v.normal).collect();
+            let uvs: Vec<[f32; 2]> = m.vertices.iter().map(|v| v.uv).collect();
+            let mesh = runtime
+                .add_mesh(
+                    &g.device,
+                    &aobake_runtime::MeshData {
+                        positions: &positions,
+                        normals: &normals,
+                        uvs: &uvs,
+                        indices: &m.indices,
+                    },
+                )
+                .map_err(|e| e.to_string())?;
+            // A primitive without a map is dynamic: all of its occlusion is live.
+            let map = match &m.ao {
+                Some(a) => {
+                    let texels: Vec<f32> = a.texels.iter().map(|&t| t as f32 / 255.0).collect();
+                    Some(
+                        runtime
+                            .add_map(
+                                &g.device,
+                                &g.queue,
+                                &aobake_runtime::MapData {
+                                    texels: &texels,
+                                    width: a.width,
+                                    height: a.height,
+                                    max_distance: None,
+                                },
+                            )
+                            .map_err(|e| e.to_string())?,
+                    )
+                }
+                None => None,
+            };
+            runtime.add_instance(aobake_runtime::Instance {
+                mesh,
+                transform: Mat4::IDENTITY,
+                map,
+            });
+        }
+        let size = (g.config.width, g.config.height);
+        Ok(Live {
+            runtime,
+            ao: Self::ao_target(&g.device, size),
+            size,
+        })
+    }
+
+    fn ao_target(device: &wgpu::Device, size: (u32, u32)) -> wgpu::TextureView {
+        target(
+            device,
+            "aobake::view::live_ao",
+            size,
+            aobake_runtime::AO_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .create_view(&Default::default())
+    }
 }
 
 struct App {
     model: PreviewScene,
+    title: String,
+    live: bool,
     path: PathBuf,
     options: ViewOptions,
     view: PreviewView,
@@ -162,6 +253,8 @@ impl App {
         .map_err(|e| werr(format!("no gpu adapter can present to this window: {e}")))?;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("aobake::view::device"),
+            required_features: adapter.features() & aobake_runtime::optional_features(),
+            required_limits: adapter.limits(),
             ..Default::default()
         }))
         .map_err(|e| werr(format!("device: {e}")))?;
@@ -203,7 +296,33 @@ impl App {
             pass,
             scene,
             depth,
+            live: None,
         })
+    }
+
+    /// Switches the runtime compositor on or off (building it the first time).
+    fn toggle_live(&mut self) {
+        let Some(g) = &mut self.gpu else { return };
+        if g.live.is_some() {
+            self.live = !self.live;
+        } else {
+            let diagonal = (self.model.bounds.1 - self.model.bounds.0).length();
+            let delta = self.options.max_distance.unwrap_or(0.1 * diagonal);
+            match Live::new(g, &self.model, delta) {
+                Ok(l) => {
+                    g.live = Some(l);
+                    self.live = true;
+                }
+                Err(e) => log::error!("live inter-object AOV is unavailable: {e}"),
+            }
+        }
+        let mode = if self.live {
+            "runtime compositor (L)"
+        } else {
+            "preview"
+        };
+        g.window
+            .set_title(&format!("aobake view: {} [{mode}]", self.title));
     }
 
     fn redraw(&mut self, el: &ActiveEventLoop) {
@@ -229,15 +348,44 @@ impl App {
                 label: Some("aobake::view::encoder"),
             });
         let aspect = g.config.width as f32 / g.config.height.max(1) as f32;
-        g.pass.encode(
-            &g.queue,
-            &mut encoder,
-            &g.scene,
-            self.orbit.view_proj(aspect),
-            self.view,
-            &view,
-            &g.depth,
-        );
+        match (&mut g.live, self.live) {
+            (Some(live), true) => {
+                let (w, h) = (g.config.width, g.config.height);
+                if live.size != (w, h) {
+                    live.ao = Live::ao_target(&g.device, (w, h));
+                    live.size = (w, h);
+                }
+                let o = &self.orbit;
+                let eye = o.target + o.eye_dir() * o.distance;
+                let near = (o.distance - o.radius * 1.5).max(o.distance * 0.001);
+                let fov = 40f32.to_radians();
+                let camera =
+                    aobake_runtime::Camera::look_at(eye, o.target, Vec3::Y, fov, aspect, near);
+                let targets = aobake_runtime::Targets {
+                    ao: &live.ao,
+                    color: &view,
+                    width: w,
+                    height: h,
+                };
+                let r = live
+                    .runtime
+                    .render(&g.device, &g.queue, &mut encoder, &camera, &targets);
+                if let Err(e) = r {
+                    self.error = Some(ViewError::Window(format!("runtime compositor: {e}")));
+                    el.exit();
+                    return;
+                }
+            }
+            _ => g.pass.encode(
+                &g.queue,
+                &mut encoder,
+                &g.scene,
+                self.orbit.view_proj(aspect),
+                self.view,
+                &view,
+                &g.depth,
+            ),
+        }
         g.queue.submit([encoder.finish()]);
         g.queue.present(frame);
         self.frames += 1;
@@ -269,6 +417,15 @@ impl ApplicationHandler for App {
             Ok(g) => {
                 g.window.request_redraw();
                 self.gpu = Some(g);
+                if self.options.live {
+                    self.toggle_live();
+                    if !self.live {
+                        self.error = Some(ViewError::Window(
+                            "the runtime compositor could not start (see the log)".into(),
+                        ));
+                        el.exit();
+                    }
+                }
             }
             Err(e) => {
                 self.error = Some(e);
@@ -302,6 +459,7 @@ impl ApplicationHandler for App {
                         "4" => self.view = PreviewView::Charts,
                         "5" => self.view = PreviewView::Uv,
                         "r" | "R" => self.orbit = Orbit::fit(self.model.bounds),
+                        "l" | "L" => self.toggle_live(),
                         _ => {}
                     },
                     _ => {}
@@ -360,6 +518,11 @@ pub fn run(path: &Path, options: ViewOptions) -> Result<u32, ViewError> {
     let model = super::load(path)?;
     let event_loop = EventLoop::new().map_err(|e| ViewError::NoDisplay(e.to_string()))?;
     let mut app = App {
+        title: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        live: false,
         orbit: Orbit::fit(model.bounds),
         model,
         path: path.to_path_buf(),
