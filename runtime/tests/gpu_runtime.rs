@@ -198,15 +198,22 @@ fn finite_far_plane_cutting_volumes() {
     let a = render(&gpu, &mut rt, &infinite, W, H);
     let b = render(&gpu, &mut rt, &finite, W, H);
     let (mean, p99, n) = diff_stats(&a, &b);
+    let max = (0..a.ao.len())
+        .filter(|&k| a.covered[k] && b.covered[k])
+        .map(|k| (a.ao[k] - b.ao[k]).abs())
+        .fold(0.0, f32::max);
     eprintln!(
-        "finite far plane (unclipped_depth = {}): {n} pixels, mean {mean:.2e}, p99 {p99:.2e}",
+        "finite far plane (unclipped_depth = {}): {n} pixels, mean {mean:.2e}, p99 {p99:.2e}, max {max:.2e}",
         rt.unclipped_depth()
     );
     assert!(
         rt.unclipped_depth(),
         "lavapipe is expected to offer DEPTH_CLIP_CONTROL"
     );
-    assert!(mean < 1e-3 && p99 < 1e-2, "mean {mean}, p99 {p99}");
+    // Clipped volume back faces lose whole contributions near the far plane
+    // (measured with unclipped depth forced off: mean 2.4e-5 but single
+    // pixels off by far more than 1e-3).
+    assert!(max < 1e-3, "mean {mean}, p99 {p99}, max {max}");
 }
 
 #[test]
