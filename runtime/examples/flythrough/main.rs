@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! cargo run --release -p aobake-runtime --example flythrough -- [--frames N]
-//!     [--size WxH] [--out DIR] [--scenes DIR] [--only NAME]
+//!     [--size WxH] [--out DIR] [--scenes DIR] [--only NAME] [--warmup N]
 //! ```
 //!
 //! Without `--scenes` it renders the three generated scenes (box on a plane,
@@ -36,6 +36,7 @@ struct Args {
     out: PathBuf,
     scenes: Option<PathBuf>,
     only: Option<String>,
+    warmup: u32,
     write_scenes: Option<PathBuf>,
 }
 
@@ -47,6 +48,7 @@ fn parse_args() -> Args {
         out: PathBuf::from("flythrough-out"),
         scenes: None,
         only: None,
+        warmup: 1,
         write_scenes: None,
     };
     let mut it = std::env::args().skip(1);
@@ -62,6 +64,7 @@ fn parse_args() -> Args {
             "--out" => a.out = v().into(),
             "--scenes" => a.scenes = Some(v().into()),
             "--only" => a.only = Some(v()),
+            "--warmup" => a.warmup = v().parse().expect("--warmup N"),
             "--write-scenes" => a.write_scenes = Some(v().into()),
             other => panic!("unknown argument {other}; see the file header for usage"),
         }
@@ -291,10 +294,13 @@ fn main() {
             }
             let (mut times, mut walls, mut frags, mut passed) =
                 (Vec::new(), Vec::new(), 0u64, 0u64);
-            // One warm-up frame (pipeline compilation, volume upload), then the path.
-            for f in 0..=args.frames {
+            // `--warmup` frames (default 1: pipeline compilation, volume
+            // upload) at the path's start, then the measured path.
+            let warm = args.warmup;
+            for f in 0..warm + args.frames {
+                let k = f.saturating_sub(warm);
                 let t = if args.frames > 1 {
-                    (f.max(1) - 1) as f32 / (args.frames - 1) as f32
+                    k as f32 / (args.frames - 1) as f32
                 } else {
                     0.0
                 };
@@ -317,14 +323,14 @@ fn main() {
                 queue.submit([encoder.finish()]);
                 let stats = rt.read_stats(&device, &queue).unwrap();
                 let wall = start.elapsed().as_secs_f64() * 1e3;
-                if f == 0 {
+                if f < warm {
                     continue;
                 }
                 walls.push(wall);
                 times.push(stats.gpu_time_ms.unwrap_or(wall));
                 frags += stats.volume_fragments.unwrap_or(0);
                 passed += stats.volume_samples_passed;
-                if f == 1 {
+                if f == warm {
                     let px = readback::read_texture_bytes(&device, &queue, &color, 4).unwrap();
                     let img = image::RgbaImage::from_raw(w, h, px).unwrap();
                     img.save(args.out.join(format!(
