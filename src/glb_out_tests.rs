@@ -2,6 +2,7 @@
 //! Set `AOBAKE_KEEP_GLB=<dir>` to keep every output there (e.g. to run the Khronos validator on them).
 
 use super::*;
+use base64::Engine as _;
 use std::path::Path;
 
 /// A file of the shared test assets (`shared/` lies beside the repository).
