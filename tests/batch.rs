@@ -2,27 +2,11 @@
 //! not stopping the others, `aobake.toml` overrides, the JSON report,
 //! incremental stamps, shards and byte-identical outputs.
 
+mod common;
+
+use common::{aobake, shared, stderr};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets")
-        .join(rel)
-}
-
-fn aobake(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aobake"))
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("run aobake")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// A small library: two good models in two folders, one broken file, an aobake.toml.
 fn library(root: &Path) {

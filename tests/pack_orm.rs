@@ -3,17 +3,12 @@
 //! materials whose texture space cannot hold one value per texel keep a
 //! separate occlusion texture with a warning.
 
+mod common;
+
+use common::aobake;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde_json::json;
-
-fn aobake(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_aobake"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 /// A floor and a wall (one mesh, so the wall occludes the floor) laid out side
 /// by side in TEXCOORD_0, with a 32² metallicRoughness texture (R 7, G 100, B 50).

@@ -1,19 +1,10 @@
 //! `aobake preview`: golden images with a tolerance (the actual image and a
 //! difference image are written on failure), turntable sheets and errors.
 
+mod common;
+
+use common::{aobake, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn aobake(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aobake"))
-        .args(args)
-        .output()
-        .expect("run aobake")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn root(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)

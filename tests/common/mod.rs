@@ -232,3 +232,17 @@ pub fn interior_texels(bake: &ObjectBake, gbuf: &TexelBuffer) -> Vec<usize> {
     }
     out
 }
+
+/// Runs the `aobake` binary with `args` (RUST_LOG=warn) and waits for it.
+pub fn aobake(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_aobake"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run aobake")
+}
+
+/// A finished command's stderr as text.
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
