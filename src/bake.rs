@@ -14,6 +14,7 @@ use crate::cull::{self, CullMode, CullPlan};
 pub use crate::evaluate::{raytrace_object, Evaluator, ObjectBake};
 use crate::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::maps_out::{self, PngDepth};
+use crate::overlap::OverlapMode;
 use crate::padding::{self, PaddingOptions};
 use crate::progress::{Progress, Stage};
 use crate::raytrace::RayOptions;
@@ -125,6 +126,9 @@ pub struct BakeConfig {
     pub write_glb: bool,
     /// Pair culling. Default tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
+    /// AOV: how occluders that hide one another combine. Default `None`, the
+    /// seed's sum; `Compensate` uses the bracket of `overlap`.
+    pub overlap: OverlapMode,
     /// Analytic AOV (default) or the ray-traced reference.
     pub method: Method,
     /// Also store per-vertex accessibility (the map sampled at each vertex's
@@ -150,6 +154,7 @@ impl Default for BakeConfig {
             padding: PaddingOptions::default(),
             write_glb: true,
             cull: CullMode::default(),
+            overlap: OverlapMode::default(),
             method: Method::default(),
             vertex_ao: false,
             pack_orm: false,
@@ -409,7 +414,10 @@ pub fn bake_with(
         }
         progress.stage(&object.name, Stage::Padding, 0);
         clock.start(Stage::Padding);
-        let mut map = result.accessibility;
+        let mut map = match config.method {
+            Method::Aov => crate::overlap::accessibility(config.overlap, &result.sum, &result.max),
+            Method::Raytrace(_) => result.accessibility,
+        };
         let texels_covered = result.covered.iter().filter(|&&c| c).count();
         if config.padding.enabled {
             padding::push_pull(

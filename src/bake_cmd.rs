@@ -159,6 +159,7 @@ fn settings_json(c: &BakeConfig) -> Value {
         "method": format!("{:?}", c.method),
         "backend": format!("{:?}", c.backend),
         "cull": format!("{:?}", c.cull),
+        "overlap": format!("{:?}", c.overlap),
         "padding": c.padding.enabled,
         "png": format!("{:?}", c.png_depth),
         "glb": c.write_glb,

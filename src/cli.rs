@@ -13,7 +13,7 @@ use aobake::maps_out::PngDepth;
 use aobake::padding::PaddingOptions;
 use aobake::raytrace::{Backfaces, RayOptions};
 use aobake::uv::{UnwrapOptions, UvSource};
-use aobake::{Backend, BakeConfig, CullMode, MaxDistance, Method, OccluderScope};
+use aobake::{Backend, BakeConfig, CullMode, MaxDistance, Method, OccluderScope, OverlapMode};
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
 #[derive(Debug, Parser)]
@@ -256,6 +256,9 @@ pub(crate) struct BakeArgs {
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
+    /// AOV: how occluders that hide one another combine. none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum, as fitted against ray-traced references (closer on single objects at --max-distance inf, farther in furnished rooms and at finite distances: README "Accuracy").
+    #[arg(long, value_enum, default_value_t = OverlapArg::None)]
+    pub(crate) overlap: OverlapArg,
     /// Occlusion method: analytic AOV, or a ray-traced reference on the same texels (for comparison with `aobake compare`).
     #[arg(long, value_enum, default_value_t = MethodArg::Aov)]
     pub(crate) method: MethodArg,
@@ -311,6 +314,15 @@ pub(crate) enum PackArg {
     Separate,
     /// Occlusion in R of the metallicRoughness texture (glTF's ORM convention).
     Orm,
+}
+
+/// Overlap rule on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum OverlapArg {
+    /// The seed's sum (min(1, Σ terms)).
+    None,
+    /// Compensated: inside the bracket [largest disjoint group, sum].
+    Compensate,
 }
 
 /// Culling on the command line.
@@ -383,6 +395,10 @@ impl BakeArgs {
                     },
                     seed: self.seed,
                 }),
+            },
+            overlap: match self.overlap {
+                OverlapArg::Compensate => OverlapMode::compensate(),
+                OverlapArg::None => OverlapMode::None,
             },
             cull: match self.cull {
                 CullArg::Tiles => CullMode::Tiles,

@@ -74,8 +74,8 @@ use crate::gpu::TexelSums;
 use crate::texel_raster::TexelBuffer;
 
 /// Per texel: Σ sat(g_P·AO_P) over the occluders the plan assigns to its tile
-/// (ascending, as the exhaustive sum), or −1 where uncovered, and the largest
-/// single term (as the GPU pass).
+/// (ascending, as the exhaustive sum, summed per disjoint group), or −1 where
+/// uncovered, and the largest group sum (as the GPU pass).
 /// `progress(done_rows, total_rows)` is called as rows finish (from worker threads).
 pub fn occlusion_sum(
     gbuffer: &TexelBuffer,
@@ -118,15 +118,24 @@ pub fn occlusion_sum(
                 }
                 let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);
                 let (mut sum, mut max) = (0.0f32, 0.0f32);
-                for &ti in &per_tile[(j / tile) * per_row + i / tile] {
-                    if !pre[ti as usize].may_contribute(x, &params, delta, margin) {
-                        continue;
+                for &(first, mask) in &per_tile[(j / tile) * per_row + i / tile] {
+                    // The group's sum, then added whole: the GPU blends one
+                    // fragment per (group, tile) in the same order.
+                    let mut group = 0.0f32;
+                    let mut bits = mask;
+                    while bits != 0 {
+                        let ti = (first + bits.trailing_zeros()) as usize;
+                        bits &= bits - 1;
+                        if !pre[ti].may_contribute(x, &params, delta, margin) {
+                            continue;
+                        }
+                        let t = &occluders[ti];
+                        let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
+                        group += ao;
+                        row_useful += (ao > 0.0) as u64;
                     }
-                    let t = &occluders[ti as usize];
-                    let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
-                    sum += ao;
-                    max = max.max(ao);
-                    row_useful += (ao > 0.0) as u64;
+                    sum += group;
+                    max = max.max(group);
                 }
                 *value = sum;
                 *largest = max;

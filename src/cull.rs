@@ -36,8 +36,12 @@ pub struct CullPlan {
     pub tile: u32,
     /// Tiles per row (and per column).
     pub tiles_per_row: u32,
-    /// (occluder, tile) pairs, sorted by occluder then tile.
-    pub pairs: Vec<[u32; 2]>,
+    /// (group's first occluder, tile, mask) triples, sorted by group then tile:
+    /// bit b of the mask means occluder first + b is evaluated over the tile.
+    /// Groups are the disjoint runs of [`crate::overlap::disjoint_groups`].
+    pub pairs: Vec<[u32; 3]>,
+    /// Start of every disjoint group, plus the occluder count at the end.
+    pub groups: Vec<u32>,
     /// Covered texels per tile (CPU rasterisation), for pair statistics.
     pub covered_per_tile: Vec<u32>,
 }
@@ -47,15 +51,16 @@ impl CullPlan {
     pub fn texel_pairs(&self) -> u64 {
         self.pairs
             .iter()
-            .map(|p| self.covered_per_tile[p[1] as usize] as u64)
+            .map(|p| self.covered_per_tile[p[1] as usize] as u64 * p[2].count_ones() as u64)
             .sum()
     }
 
-    /// Occluders of each tile, ascending (the order the exhaustive sum uses).
-    pub fn per_tile(&self) -> Vec<Vec<u32>> {
+    /// (group's first occluder, mask) of each tile, ascending (the order the
+    /// exhaustive sum uses).
+    pub fn per_tile(&self) -> Vec<Vec<(u32, u32)>> {
         let mut out = vec![Vec::new(); self.covered_per_tile.len()];
-        for &[t, tile] in &self.pairs {
-            out[tile as usize].push(t);
+        for &[first, tile, mask] in &self.pairs {
+            out[tile as usize].push((first, mask));
         }
         out
     }
@@ -336,12 +341,39 @@ pub fn plan(
                 .map(move |(k, _, _)| [ti as u32, *k])
         })
         .collect();
+    let groups = crate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
     CullPlan {
         tile,
         tiles_per_row: per_row,
-        pairs,
+        pairs: group_pairs(&pairs, &groups),
+        groups,
         covered_per_tile,
     }
+}
+
+/// Merges (occluder, tile) pairs, sorted by occluder then tile, into (group's
+/// first occluder, tile, mask) triples sorted by group then tile.
+fn group_pairs(pairs: &[[u32; 2]], groups: &[u32]) -> Vec<[u32; 3]> {
+    groups
+        .par_windows(2)
+        .flat_map_iter(|g| {
+            let lo = pairs.partition_point(|p| p[0] < g[0]);
+            let hi = pairs.partition_point(|p| p[0] < g[1]);
+            let mut tiles: Vec<(u32, u32)> = pairs[lo..hi]
+                .iter()
+                .map(|p| (p[1], 1u32 << (p[0] - g[0])))
+                .collect();
+            tiles.sort_unstable_by_key(|t| t.0);
+            let mut out: Vec<[u32; 3]> = Vec::new();
+            for (tile, bit) in tiles {
+                match out.last_mut() {
+                    Some(last) if last[1] == tile => last[2] |= bit,
+                    _ => out.push([g[0], tile, bit]),
+                }
+            }
+            out
+        })
+        .collect()
 }
 
 fn overlaps(a: &Aabb, b: &Aabb) -> bool {

@@ -32,6 +32,7 @@ pub mod evaluate;
 pub mod glb_out;
 pub mod gpu;
 pub mod maps_out;
+pub mod overlap;
 pub mod padding;
 pub mod preview;
 pub mod progress;
@@ -47,6 +48,7 @@ pub use bake::{
     OccluderScope,
 };
 pub use cull::CullMode;
+pub use overlap::OverlapMode;
 pub use progress::{NoProgress, Progress, Stage};
 
 /// Why a bake failed. Messages are lowercase with the path last.

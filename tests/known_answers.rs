@@ -7,6 +7,7 @@
 mod common;
 
 use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
+use aobake::overlap::{self, OverlapMode};
 use aobake::BakeConfig;
 use common::{boxed, interior_texels, quad, test_gpu, texel_positions, write_glb, MeshSpec};
 use glam::Vec3;
@@ -40,16 +41,34 @@ fn scene_config(size: u32, max_distance: MaxDistance) -> BakeConfig {
     }
 }
 
-/// Largest |baked − expected| over interior texels of `name`, with the count checked.
-fn max_error(baked: &[Baked], name: &str, expected: impl Fn(Vec3) -> f32) -> (f32, usize) {
+/// Both overlap rules: the seed's sum and the compensation, which must keep
+/// every single-occluder answer (and the closed room) as exact as the sum.
+const MODES: [OverlapMode; 2] = [OverlapMode::None, OverlapMode::compensate()];
+
+/// Largest |baked − expected| over interior texels of `name` under `mode`, with the count.
+fn max_error_with(
+    baked: &[Baked],
+    name: &str,
+    mode: OverlapMode,
+    expected: impl Fn(Vec3) -> f32,
+) -> (f32, usize) {
     let b = baked.iter().find(|b| b.name == name).expect("object baked");
+    let accessibility = overlap::accessibility(mode, &b.bake.sum, &b.bake.max);
     let texels = interior_texels(&b.bake, &b.positions);
     let mut worst = 0.0f32;
     for &k in &texels {
-        let e = (b.bake.accessibility[k] - expected(b.positions.position[k])).abs();
+        let e = (accessibility[k] - expected(b.positions.position[k])).abs();
         worst = worst.max(e);
     }
     (worst, texels.len())
+}
+
+/// The larger error of the two overlap rules.
+fn max_error(baked: &[Baked], name: &str, expected: impl Fn(Vec3) -> f32) -> (f32, usize) {
+    MODES
+        .iter()
+        .map(|&m| max_error_with(baked, name, m, &expected))
+        .fold((0.0, 0), |a, b| (a.0.max(b.0), b.1))
 }
 
 /// T5: floor beside a tall, very long wall at x = 0; F = ½(1 − d/√(d² + H²)).
@@ -168,6 +187,92 @@ fn closed_box_case(evaluator: &Evaluator) {
     );
 }
 
+/// T14: two squares stacked over a floor, facing it (half-width 1 at heights 1
+/// and 2): the lower one hides the upper, so the truth is the lower square's
+/// form factor alone, which the seed's sum exceeds by the upper one's. The
+/// compensation must move every texel toward the truth and never past it.
+fn stacked_squares_case(evaluator: &Evaluator) {
+    let (mut fp, mut fi) = (Vec::new(), Vec::new());
+    quad(
+        &mut fp,
+        &mut fi,
+        Vec3::new(-0.5, -0.5, 0.0),
+        Vec3::new(0.5, -0.5, 0.0),
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::new(-0.5, 0.5, 0.0),
+    );
+    let square = |z: f32| {
+        let (mut p, mut i) = (Vec::new(), Vec::new());
+        // Facing -z, toward the floor.
+        quad(
+            &mut p,
+            &mut i,
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(-1.0, 1.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(1.0, -1.0, z),
+        );
+        (p, i)
+    };
+    let ((lp, li), (up, ui)) = (square(1.0), square(2.0));
+    let lower_tris: Vec<[Vec3; 3]> = li
+        .chunks(3)
+        .map(|t| std::array::from_fn(|k| Vec3::from(lp[t[k] as usize])))
+        .collect();
+    let meshes = [
+        MeshSpec {
+            name: "floor",
+            positions: fp,
+            indices: fi,
+        },
+        MeshSpec {
+            name: "lower",
+            positions: lp,
+            indices: li,
+        },
+        MeshSpec {
+            name: "upper",
+            positions: up,
+            indices: ui,
+        },
+    ];
+    let config = scene_config(64, MaxDistance::Infinite);
+    let baked = bake_scene(&meshes, config, evaluator);
+    let b = baked.iter().find(|b| b.name == "floor").unwrap();
+    let params = aobake_shaders::AoParams::for_scene(
+        (Vec3::new(1.0, 1.0, 2.0) - Vec3::new(-1.0, -1.0, 0.0)).length(),
+        None,
+    );
+    let compensated = overlap::accessibility(OverlapMode::compensate(), &b.bake.sum, &b.bake.max);
+    let texels = interior_texels(&b.bake, &b.positions);
+    assert!(texels.len() > 500, "too few interior texels: {}", texels.len());
+    let (mut err_none, mut err_comp) = (0.0f64, 0.0f64);
+    for &k in &texels {
+        let (x, n) = (b.positions.position[k], b.positions.normal[k]);
+        let truth = 1.0
+            - lower_tris
+                .iter()
+                .map(|t| aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], params))
+                .sum::<f32>();
+        let (none, comp) = (b.bake.accessibility[k], compensated[k]);
+        // The seed over-occludes; the compensation stays between it and the truth.
+        assert!(none < truth - 0.05, "sum should over-occlude: {none} vs {truth}");
+        assert!(
+            comp > none + 0.05 && comp <= truth + 1e-5,
+            "compensated {comp} outside ({none}, {truth}] at {x}"
+        );
+        err_none += (truth - none) as f64;
+        err_comp += (truth - comp) as f64;
+    }
+    let n = texels.len() as f64;
+    eprintln!(
+        "T14 stacked squares: mean error none {:.4}, compensate {:.4} over {n} texels",
+        err_none / n,
+        err_comp / n
+    );
+    assert!(err_comp < 0.6 * err_none, "compensation must cut the T14 error");
+}
+
 /// A cube resting on a ground plane: the ground under it and its bottom face are fully
 /// occluded (coplanar contact: what the m_k offset is for), at the default δ.
 fn cube_on_ground_case(evaluator: &Evaluator) {
@@ -243,6 +348,17 @@ fn cpu_crease_t6() {
 #[test]
 fn cpu_closed_box_t7() {
     closed_box_case(&Evaluator::Cpu);
+}
+
+#[test]
+fn cpu_stacked_squares_t14() {
+    stacked_squares_case(&Evaluator::Cpu);
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_stacked_squares_t14() {
+    stacked_squares_case(test_gpu());
 }
 
 #[test]

@@ -1,16 +1,18 @@
 // bake_occlusion.wgsl: the baker's occlusion pass, as in the seed (thesis §3.1.2 step 2, spec §6.3).
 //
-// Appended after common/occlusion.wgsl. For every (occluder, tile) pair of the
-// cull plan one instance of a quad over that tile is drawn (the seed's
+// Appended after common/occlusion.wgsl. For every (group, tile, mask) triple of
+// the cull plan one instance of a quad over that tile is drawn (the seed's
 // exhaustive method is the plan with one tile covering the whole map, i.e. a
-// fullscreen quad per occluder); its fragment shader reads the
-// texel's world position and normal from the G-buffer and outputs
-// aov_occlusion(..) = sat(g_P * AO_P), additively blended (One + One) into an
-// R32Float accumulator cleared to 0 (needs FLOAT32_BLENDABLE; f32 so that
-// thousands of small terms do not drift, spec §5.5). A second R32Float target
-// keeps the largest single term (blend op Max): the union of the occluders
-// covers at least that much, so [max, min(1, sum)] bounds the true occlusion
-// (used by the overlap compensation). `fs_resolve` then packs (sum, max) into
+// fullscreen quad per occluder); a group is a run of up to 32 coplanar
+// occluders (src/overlap.rs) and the mask says which of them the tile
+// evaluates. Its fragment shader reads the texel's world position and normal
+// from the G-buffer and sums aov_occlusion(..) = sat(g_P * AO_P) over the
+// masked occluders in order; the group sum is additively blended (One + One)
+// into an R32Float accumulator cleared to 0 (needs FLOAT32_BLENDABLE; f32 so
+// that thousands of small terms do not drift, spec §5.5). A second R32Float
+// target keeps the largest group sum (blend op Max): coplanar triangles never
+// hide each other, so the union of the occluders covers at least that much and
+// [max, min(1, sum)] bounds the true occlusion (the overlap compensation). `fs_resolve` then packs (sum, max) into
 // an Rg32Float target with sum = -1 on uncovered texels, for one readback.
 //
 // Bindings:
@@ -23,7 +25,7 @@
 // | 0     | 4       | uniform TileGrid                              | vs_tile      |
 // | 1     | 0       | texture_2d<f32> accumulated occlusion sum     | fs_resolve   |
 // | 1     | 1       | texture_2d<f32> largest single term           | fs_resolve   |
-// Instance vertex buffer of vs_tile: location 0 = vec2<u32> (occluder, tile).
+// Instance vertex buffer of vs_tile: location 0 = vec3<u32> (group's first occluder, tile, mask).
 
 @group(0) @binding(0) var gbuf_position: texture_2d<f32>;
 @group(0) @binding(1) var gbuf_normal: texture_2d<f32>;
@@ -49,6 +51,7 @@ struct TileGrid {
 struct FullscreenOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate(flat) triangle: u32,
+    @location(1) @interpolate(flat) mask: u32,
 }
 
 // One triangle covering the whole target: (-1,-1), (3,-1), (-1,3).
@@ -58,12 +61,13 @@ fn vs_fullscreen(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u3
     var out: FullscreenOut;
     out.clip = vec4<f32>(xy, 0.0, 1.0);
     out.triangle = ii;
+    out.mask = 1u;
     return out;
 }
 
-// Two triangles over tile `pair.y`, carrying occluder `pair.x` to the fragment stage.
+// Two triangles over tile `pair.y`, carrying group `pair.x` and mask `pair.z` to the fragment stage.
 @vertex
-fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec2<u32>) -> FullscreenOut {
+fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec3<u32>) -> FullscreenOut {
     let corner = array<vec2<u32>, 6>(vec2(0u, 0u), vec2(1u, 0u), vec2(1u, 1u), vec2(0u, 0u), vec2(1u, 1u), vec2(0u, 1u))[vi];
     let t = vec2<u32>(pair.y % grid.tiles_per_row, pair.y / grid.tiles_per_row);
     let texel = min((t + corner) * grid.tile, vec2<u32>(grid.size));
@@ -71,6 +75,7 @@ fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec2<u32>) -> Full
     var out: FullscreenOut;
     out.clip = vec4<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y, 0.0, 1.0);
     out.triangle = pair.x;
+    out.mask = pair.z;
     return out;
 }
 
@@ -82,10 +87,15 @@ fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
         discard;
     }
     let n = textureLoad(gbuf_normal, texel, 0).xyz;
-    let base = 3u * f.triangle;
-    let ao = aov_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
+    var group = 0.0;
+    var bits = f.mask;
+    while (bits != 0u) {
+        let base = 3u * (f.triangle + firstTrailingBit(bits));
+        bits = bits & (bits - 1u);
+        group += aov_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
+    }
     var out: OcclusionOut;
-    out.sum = vec4<f32>(ao, 0.0, 0.0, 0.0);
+    out.sum = vec4<f32>(group, 0.0, 0.0, 0.0);
     out.max = out.sum;
     return out;
 }

@@ -126,9 +126,9 @@ impl OcclusionPass {
             entries: &[tex(0), tex(1)],
         });
         let pair_layout = [Some(wgpu::VertexBufferLayout {
-            array_stride: 8,
+            array_stride: 12,
             step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![0 => Uint32x2],
+            attributes: &wgpu::vertex_attr_array![0 => Uint32x3],
         })];
         let make = |label,
                     layouts: &[Option<&wgpu::BindGroupLayout>],
@@ -229,8 +229,9 @@ impl OcclusionPass {
             inputs.gbuffer.position.height(),
         );
         // Occluders go to the GPU in chunks that fit one storage binding (and
-        // `chunk_triangles`, for tests); pairs are sorted by occluder, so each
-        // chunk's pairs are one contiguous range, uploaded batch by batch.
+        // `chunk_triangles`, for tests) and end on group boundaries;
+        // pairs are sorted by group, so each chunk's pairs are one contiguous
+        // range, uploaded batch by batch.
         let limit = device.limits().max_storage_buffer_binding_size as u64;
         let chunk = ((limit / 48) as usize)
             .min(self.chunk_triangles.unwrap_or(usize::MAX))
@@ -308,9 +309,10 @@ impl OcclusionPass {
         let total = inputs.occluders.len() as u64;
         let mut first = true;
         let mut bind0 = None;
-        let chunks = inputs.occluders.len().div_ceil(chunk).max(1);
+        let bounds = chunk_bounds(&plan.groups, chunk);
+        let chunks = bounds.len() - 1;
         'chunks: for c in 0..chunks {
-            let (c0, c1) = (c * chunk, ((c + 1) * chunk).min(inputs.occluders.len()));
+            let (c0, c1) = (bounds[c] as usize, bounds[c + 1] as usize);
             let lo = plan.pairs.partition_point(|p| (p[0] as usize) < c0);
             let hi = plan.pairs.partition_point(|p| (p[0] as usize) < c1);
             if lo == hi && !(first && c + 1 == chunks) {
@@ -321,12 +323,12 @@ impl OcclusionPass {
             loop {
                 let end = (start + per_submit).min(hi);
                 // This batch's pairs, with occluder indices relative to the chunk.
-                let rebased: Vec<[u32; 2]> = plan.pairs[start..end]
+                let rebased: Vec<[u32; 3]> = plan.pairs[start..end]
                     .iter()
-                    .map(|p| [p[0] - c0 as u32, p[1]])
+                    .map(|p| [p[0] - c0 as u32, p[1], p[2]])
                     .collect();
                 let rebased = if rebased.is_empty() {
-                    vec![[0, 0]]
+                    vec![[0, 0, 0]]
                 } else {
                     rebased
                 };
@@ -423,6 +425,25 @@ impl OcclusionPass {
     }
 }
 
+/// Occluder ranges of at most `chunk` triangles that start and end on group
+/// boundaries (a group is never split; one longer than `chunk` is a chunk of
+/// its own), as ascending boundaries from 0 to the occluder count; at least one
+/// chunk even without occluders.
+fn chunk_bounds(groups: &[u32], chunk: usize) -> Vec<u32> {
+    let end = *groups.last().unwrap_or(&0);
+    let mut out = vec![0u32];
+    for g in groups.windows(2) {
+        let start = *out.last().unwrap();
+        if g[0] > start && (g[1] - start) as usize > chunk {
+            out.push(g[0]);
+        }
+    }
+    if end > *out.last().unwrap() || out.len() == 1 {
+        out.push(end);
+    }
+    out
+}
+
 fn make_target(
     device: &wgpu::Device,
     label: &'static str,
@@ -480,4 +501,19 @@ fn begin<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chunk_bounds;
+
+    #[test]
+    fn chunks_end_on_group_boundaries() {
+        assert_eq!(chunk_bounds(&[0], 10), vec![0, 0]);
+        assert_eq!(chunk_bounds(&[0, 2, 4, 5], 10), vec![0, 5]);
+        assert_eq!(chunk_bounds(&[0, 2, 4, 5], 3), vec![0, 2, 5]);
+        assert_eq!(chunk_bounds(&[0, 2, 4, 5], 4), vec![0, 4, 5]);
+        // A group longer than the limit is a chunk of its own.
+        assert_eq!(chunk_bounds(&[0, 1, 9, 10], 3), vec![0, 1, 9, 10]);
+    }
 }
