@@ -179,6 +179,9 @@ pub struct ObjectReport {
     pub pairs_exhaustive: u64,
     /// Evaluated pairs whose term was non-zero (CPU backend only).
     pub useful_pairs: Option<u64>,
+    /// Planned pairs that passed the CPU backend's per-texel early out (plane
+    /// and edge distances) and were evaluated in full (CPU backend only).
+    pub evaluated_pairs: Option<u64>,
     /// UV charts (0 when an existing set was used).
     pub charts: u32,
     /// The EXR map written.
@@ -462,6 +465,7 @@ pub fn bake_with(
             texels_covered,
             pairs: plan.texel_pairs(),
             useful_pairs: result.useful_pairs,
+            evaluated_pairs: result.evaluated_pairs,
             pairs_exhaustive: texels_covered as u64 * occluders.len() as u64,
             charts: uvs.charts,
             exr,

@@ -200,6 +200,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "pairs": ob.pairs,
                                 "pairs_exhaustive": ob.pairs_exhaustive,
                                 "useful_pairs": ob.useful_pairs,
+                                "evaluated_pairs": ob.evaluated_pairs,
                                 "exr": ob.exr,
                                 "png": ob.png,
                                 "stage_times_s": stage_times(&ob.stage_times),

@@ -101,6 +101,7 @@ pub fn occlusion_sum(
     let total = gbuffer.height as u64;
     let done = std::sync::atomic::AtomicU64::new(0);
     let useful = std::sync::atomic::AtomicU64::new(0);
+    let evaluated = std::sync::atomic::AtomicU64::new(0);
     let mut sums = vec![-1.0f32; w * gbuffer.height];
     let mut maxes = vec![0.0f32; w * gbuffer.height];
     sums.par_chunks_mut(w)
@@ -110,7 +111,7 @@ pub fn occlusion_sum(
             if crate::cancel::requested() {
                 return;
             }
-            let mut row_useful = 0u64;
+            let (mut row_useful, mut row_evaluated) = (0u64, 0u64);
             for (i, (value, largest)) in row.iter_mut().zip(row_max.iter_mut()).enumerate() {
                 let k = j * w + i;
                 if !gbuffer.covered[k] {
@@ -129,6 +130,7 @@ pub fn occlusion_sum(
                         if !pre[ti].may_contribute(x, &params, delta, margin) {
                             continue;
                         }
+                        row_evaluated += 1;
                         let t = &occluders[ti];
                         let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
                         group += ao;
@@ -141,6 +143,7 @@ pub fn occlusion_sum(
                 *largest = max;
             }
             useful.fetch_add(row_useful, std::sync::atomic::Ordering::Relaxed);
+            evaluated.fetch_add(row_evaluated, std::sync::atomic::Ordering::Relaxed);
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(d, total);
         });
@@ -148,6 +151,7 @@ pub fn occlusion_sum(
         sum: sums,
         max: maxes,
         useful_pairs: Some(useful.into_inner()),
+        evaluated_pairs: Some(evaluated.into_inner()),
     }
 }
 

@@ -30,6 +30,8 @@ pub struct ObjectBake {
     pub covered: Vec<bool>,
     /// (texel, occluder) pairs whose term was non-zero, where the backend counts them (CPU).
     pub useful_pairs: Option<u64>,
+    /// Pairs evaluated in full after the CPU backend's per-texel early out.
+    pub evaluated_pairs: Option<u64>,
     /// Map size.
     pub size: u32,
 }
@@ -194,6 +196,7 @@ impl ObjectBake {
             sum: sums.sum,
             max: sums.max,
             useful_pairs: sums.useful_pairs,
+            evaluated_pairs: sums.evaluated_pairs,
             size,
         }
     }
@@ -232,6 +235,7 @@ pub fn raytrace_object(
             max: fraction.iter().map(|&f| f.max(0.0)).collect(),
             sum: fraction,
             useful_pairs: None,
+            evaluated_pairs: None,
         },
         size,
     )

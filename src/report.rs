@@ -263,6 +263,14 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
             100.0 * u as f64 / pairs.max(1) as f64
         )
     });
+    let evaluated: Option<u64> = report.objects.iter().map(|o| o.evaluated_pairs).sum();
+    let useful = match evaluated {
+        Some(e) => format!(
+            "{useful}, {e} past the per-texel early out ({:.2}% of exhaustive)",
+            100.0 * e as f64 / exhaustive.max(1) as f64
+        ),
+        None => useful,
+    };
     eprintln!(
         "{pairs} texel-triangle pairs ({:.2}% of {exhaustive} exhaustive{useful}), {:.3e} pairs/s in occlusion, {:.2}s total",
         100.0 * pairs as f64 / exhaustive.max(1) as f64,

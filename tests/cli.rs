@@ -51,6 +51,7 @@ fn help_lists_every_option_with_default_and_range() {
         "--force",
         "--shard",
         "--report",
+        "--overlap",
     ] {
         assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
     }
@@ -66,9 +67,55 @@ fn help_lists_every_option_with_default_and_range() {
         "[default: 8]",
         "possible values: 8, 16",
         "1..=64",
+        "[default: none]",
     ] {
         assert!(help.contains(shown), "--help lacks {shown:?}:\n{help}");
     }
+}
+
+/// `--overlap compensate` lightens a scene whose occluders hide one another
+/// (cornell-box at δ = ∞), never darkens a texel, and is a setting the stamp
+/// hashes (a re-bake with the other mode is not skipped).
+#[test]
+fn overlap_compensate_lightens_hidden_occluders() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cornell-box/cornell-box.glb");
+    let bake = |mode: &str| {
+        let o = aobake(&[
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            dir.path().to_str().unwrap(),
+            "--size",
+            "48",
+            "--occluders",
+            "scene",
+            "--max-distance",
+            "inf",
+            "--backend",
+            "cpu",
+            "--no-glb",
+            "--overlap",
+            mode,
+        ]);
+        assert!(o.status.success(), "{mode}: {}", stderr(&o));
+        let mut maps: Vec<PathBuf> = files_in(dir.path())
+            .into_iter()
+            .filter(|p| p.to_string_lossy().ends_with(".ao.exr"))
+            .collect();
+        maps.sort();
+        assert!(!maps.is_empty());
+        maps.iter()
+            .flat_map(|p| aobake::maps_out::read_exr(p).unwrap().0)
+            .collect::<Vec<f32>>()
+    };
+    let none = bake("none");
+    let comp = bake("compensate");
+    assert_eq!(none.len(), comp.len());
+    let lighter = none.iter().zip(&comp).filter(|(a, b)| **b > **a + 0.01).count();
+    let darker = none.iter().zip(&comp).filter(|(a, b)| **b < **a - 1e-5).count();
+    assert!(lighter > none.len() / 50, "only {lighter} of {} texels lighter", none.len());
+    assert_eq!(darker, 0, "compensation darkened {darker} texels");
 }
 
 #[test]

@@ -65,6 +65,9 @@ pub struct TexelSums {
     pub max: Vec<f32>,
     /// Pairs whose term was non-zero (the CPU backend counts them; None on the GPU).
     pub useful_pairs: Option<u64>,
+    /// Pairs that passed the CPU backend's per-texel early out and were
+    /// evaluated in full (None on the GPU, which evaluates every planned pair).
+    pub evaluated_pairs: Option<u64>,
 }
 
 impl OcclusionPass {
@@ -421,6 +424,7 @@ impl OcclusionPass {
             sum: packed.iter().step_by(2).copied().collect(),
             max: packed.iter().skip(1).step_by(2).copied().collect(),
             useful_pairs: None,
+            evaluated_pairs: None,
         })
     }
 }
