@@ -16,7 +16,9 @@ use crate::cull::CullPlan;
 /// Per-occluder data for a conservative early out, computed once instead of per
 /// texel. It only skips a pair when the reference would certainly return 0.0:
 /// behind the (offset) plane, or farther than δ (with a 1e-4·δ margin, far above
-/// rounding) from the plane or outside an edge's side face, where g_P = 0.
+/// rounding) from the plane or outside an edge's side face, where g_P = 0, or
+/// wholly below the receiver's tangent plane (`max_i s_i < eps_clip`, with a
+/// rounding margin), where the clipped form factor is 0.
 /// The reference is still what evaluates every pair it lets through, so sums
 /// are unchanged bit for bit.
 struct Prefilter {
@@ -48,7 +50,7 @@ impl Prefilter {
 
     /// False when the pair certainly contributes nothing.
     #[inline]
-    fn may_contribute(&self, x: Vec3, params: &AoParams, delta: f32, margin: f32) -> bool {
+    fn may_contribute(&self, x: Vec3, nr: Vec3, params: &AoParams, delta: f32, margin: f32) -> bool {
         if !self.valid {
             return true; // let the reference decide (it returns 0 for degenerate input)
         }
@@ -67,7 +69,16 @@ impl Prefilter {
                 }
             }
         }
-        true
+        // Horizon: the reference computes s_i = (q_i - x)·n from its own q_i;
+        // the slack covers the rounding of both (orders of magnitude above it).
+        let mut s_max = f32::MIN;
+        let mut scale = x.abs().max_element();
+        for c in &self.corners {
+            let a = *c - x;
+            s_max = s_max.max(a.dot(nr));
+            scale = scale.max(a.abs().max_element()).max(c.abs().max_element());
+        }
+        !(s_max < params.eps_clip - 1e-5 * scale)
     }
 }
 use crate::gpu::TexelSums;
@@ -127,7 +138,7 @@ pub fn occlusion_sum(
                     while bits != 0 {
                         let ti = (first + bits.trailing_zeros()) as usize;
                         bits &= bits - 1;
-                        if !pre[ti].may_contribute(x, &params, delta, margin) {
+                        if !pre[ti].may_contribute(x, n, &params, delta, margin) {
                             continue;
                         }
                         row_evaluated += 1;
@@ -185,7 +196,7 @@ mod tests {
             let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
             let d = delta.unwrap_or(f32::INFINITY);
             let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
-            if Prefilter::new(&t, &params).may_contribute(x, &params, d, 1e-4 * d) {
+            if Prefilter::new(&t, &params).may_contribute(x, n, &params, d, 1e-4 * d) {
                 kept_nonzero += (ao > 0.0) as usize;
             } else {
                 skipped += 1;
@@ -196,6 +207,45 @@ mod tests {
             }
         }
         // Both branches are exercised.
+        assert!(
+            skipped > 5_000 && kept_nonzero > 2_000,
+            "skipped {skipped}, kept {kept_nonzero}"
+        );
+    }
+
+    /// Occluders grazing the receiver's tangent plane (the highest vertex
+    /// within ±2·eps_clip of eps_clip): the horizon rule skips only pairs the
+    /// reference clips to 0, and it does skip some of them.
+    #[test]
+    fn horizon_prefilter_is_exact_at_the_clip_threshold() {
+        let mut seed = 0xC11Fu64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let params = AoParams::for_scene(3.0, None);
+        let (mut skipped, mut kept_nonzero) = (0, 0);
+        for _ in 0..40_000 {
+            let x = Vec3::new(rnd(), rnd(), rnd()) * 20.0;
+            let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
+            let (u, v) = (n.any_orthonormal_pair().0, n.any_orthonormal_pair().1);
+            let top = params.eps_clip * (1.0 + 2.0 * rnd());
+            // Vertices at heights ≤ top above the receiver's plane (before the
+            // occluder's own offset, which the prefilter applies as the reference does).
+            let t: [Vec3; 3] = std::array::from_fn(|k| {
+                let h = if k == 0 { top } else { top - rnd().abs() * 0.5 };
+                x + u * rnd() + v * rnd() + n * h
+            });
+            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
+            if Prefilter::new(&t, &params).may_contribute(x, n, &params, f32::INFINITY, 0.0) {
+                kept_nonzero += (ao > 0.0) as usize;
+            } else {
+                skipped += 1;
+                assert_eq!(ao, 0.0, "skipped a contributing pair: x {x} n {n} t {t:?}");
+            }
+        }
         assert!(
             skipped > 5_000 && kept_nonzero > 2_000,
             "skipped {skipped}, kept {kept_nonzero}"
