@@ -28,7 +28,7 @@ fn main() {
             let all = bake::scene_occluders(&scene);
             let delta = bake::resolve_max_distance(distance, &scene.bounds);
             for o in &scene.objects {
-                let inputs = bake::object_inputs(&scene, o, &config, delta, &all).unwrap();
+                let inputs = bake::object_inputs(&scene, o, &config, delta, &all, || {}).unwrap();
                 let mut on = |_: Stage, _: u64| {};
                 let texels = aobake::texel_raster::rasterize(
                     size as usize,

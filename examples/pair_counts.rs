@@ -16,7 +16,7 @@ fn main() {
     let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
     let (mut culled, mut exhaustive) = (0u64, 0u64);
     for o in &scene.objects {
-        let inputs = bake::object_inputs(&scene, o, &config, delta, &[]).unwrap();
+        let inputs = bake::object_inputs(&scene, o, &config, delta, &[], || {}).unwrap();
         culled += inputs.plan.texel_pairs();
         let covered: u64 = inputs.plan.covered_per_tile.iter().map(|&c| c as u64).sum();
         exhaustive += covered * inputs.occluders.len() as u64;

@@ -110,7 +110,7 @@ fn bake_scene(scene: &Scene, size: u32, delta: f32) -> Aort {
     let mut objects = Vec::new();
     for o in &scene.objects {
         let t = std::time::Instant::now();
-        let inputs = bake::object_inputs(scene, o, &config, Some(delta), &[]).unwrap();
+        let inputs = bake::object_inputs(scene, o, &config, Some(delta), &[], || {}).unwrap();
         let result = evaluator.evaluate_inputs(size, &inputs).unwrap();
         let mut map = result.accessibility;
         aobake::padding::push_pull(&mut map, &result.covered, size as usize, size as usize);

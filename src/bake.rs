@@ -262,13 +262,15 @@ pub fn scene_occluders(scene: &Scene) -> Vec<[Vec3; 3]> {
 }
 
 /// Builds the UVs, receivers, occluders and parameters of `object`.
-/// `scene_occluders` is only read for `OccluderScope::Scene`.
+/// `scene_occluders` is only read for `OccluderScope::Scene`; `before_cull`
+/// is called when the UVs are done and the cull plan starts.
 pub fn object_inputs(
     scene: &Scene,
     object: &scene::Object,
     config: &BakeConfig,
     delta: Option<f32>,
     scene_occluders: &[[Vec3; 3]],
+    before_cull: impl FnOnce(),
 ) -> Result<ObjectInputs, BakeError> {
     let uvs = uv::bake_uvs(object, &config.uv, config.size).map_err(|source| BakeError::Uv {
         path: scene.path.clone(),
@@ -286,6 +288,7 @@ pub fn object_inputs(
         OccluderScope::Scene => scene_occluders.to_vec(),
     };
     let params = AoParams::for_scene(extent, delta);
+    before_cull();
     let plan = cull::plan(config.size, &receivers, &occluders, &params, config.cull);
     Ok(ObjectInputs {
         uvs,
@@ -384,7 +387,10 @@ pub fn bake_with(
         let before: Vec<Duration> = clock.times.iter().map(|t| t.1).collect();
         progress.stage(&object.name, Stage::Unwrap, 0);
         clock.start(Stage::Unwrap);
-        let inputs = object_inputs(&scene, object, config, delta, &scene_occluders)?;
+        let inputs = object_inputs(&scene, object, config, delta, &scene_occluders, || {
+            progress.stage(&object.name, Stage::Cull, 0);
+            clock.start(Stage::Cull);
+        })?;
         let (uvs, receivers, occluders, params) = (
             &inputs.uvs,
             &inputs.receivers,

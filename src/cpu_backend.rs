@@ -14,11 +14,13 @@ use rayon::prelude::*;
 use crate::cull::CullPlan;
 
 /// Per-occluder data for a conservative early out, computed once instead of per
-/// texel. It only skips a pair when the reference would certainly return 0.0:
-/// behind the (offset) plane, or farther than δ (with a 1e-4·δ margin, far above
-/// rounding) from the plane or outside an edge's side face, where g_P = 0, or
-/// wholly below the receiver's tangent plane (`max_i s_i < eps_clip`, with a
-/// rounding margin), where the clipped form factor is 0.
+/// texel: the per-texel half of culling (the tile plan is the per-tile half;
+/// `--cull none` skips both). It only skips a pair when the reference would
+/// certainly return 0.0: behind the (offset) plane, farther than δ from the
+/// plane or outside an edge's side face, where g_P = 0, or wholly below the
+/// receiver's tangent plane (`max_i s_i < eps_clip`), where the clipped form
+/// factor is 0; each with a margin of 1e-5 of the largest coordinate involved
+/// (plus 1e-4·δ for the distance rules), far above the rounding of either side.
 /// The reference is still what evaluates every pair it lets through, so sums
 /// are unchanged bit for bit.
 struct Prefilter {
@@ -54,31 +56,33 @@ impl Prefilter {
         if !self.valid {
             return true; // let the reference decide (it returns 0 for degenerate input)
         }
+        // Slack for rounding: the reference computes its own q_i and n_P, whose
+        // errors scale with the coordinates (a unit of the last place of the
+        // largest), not with the distances between them (Sponza 1024²: a pair
+        // 1.7e-7 below eps_front at |x| = 6.6 contributed 6e-7).
+        let mut scale = x.abs().max_element();
+        for c in &self.corners {
+            scale = scale.max(c.abs().max_element()).max((*c - x).abs().max_element());
+        }
+        let slack = 1e-5 * scale + f32::MIN_POSITIVE;
         let h = (x - self.q0).dot(self.n);
-        // The reference needs h > eps_front; allow rounding slack below it.
-        if h < params.eps_front - 1e-6 * (x - self.q0).length() - f32::MIN_POSITIVE {
+        // The reference needs h > eps_front.
+        if h < params.eps_front - slack {
             return false;
         }
         if delta.is_finite() {
-            if h > delta + margin {
+            if h > delta + margin + slack {
                 return false;
             }
             for i in 0..3 {
-                if (self.corners[i] - x).dot(self.edge_normals[i]) > delta + margin {
+                if (self.corners[i] - x).dot(self.edge_normals[i]) > delta + margin + slack {
                     return false;
                 }
             }
         }
-        // Horizon: the reference computes s_i = (q_i - x)·n from its own q_i;
-        // the slack covers the rounding of both (orders of magnitude above it).
-        let mut s_max = f32::MIN;
-        let mut scale = x.abs().max_element();
-        for c in &self.corners {
-            let a = *c - x;
-            s_max = s_max.max(a.dot(nr));
-            scale = scale.max(a.abs().max_element()).max(c.abs().max_element());
-        }
-        !(s_max < params.eps_clip - 1e-5 * scale)
+        // Horizon: every offset vertex below the receiver's tangent plane.
+        let s_max = self.corners.iter().map(|c| (*c - x).dot(nr)).fold(f32::MIN, f32::max);
+        !(s_max < params.eps_clip - slack)
     }
 }
 use crate::gpu::TexelSums;
@@ -96,6 +100,7 @@ pub fn occlusion_sum(
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> TexelSums {
     let per_tile = plan.per_tile();
+    let exhaustive = plan.exhaustive;
     let pre: Vec<Prefilter> = occluders
         .iter()
         .map(|t| Prefilter::new(t, &params))
@@ -138,7 +143,7 @@ pub fn occlusion_sum(
                     while bits != 0 {
                         let ti = (first + bits.trailing_zeros()) as usize;
                         bits &= bits - 1;
-                        if !pre[ti].may_contribute(x, n, &params, delta, margin) {
+                        if !exhaustive && !pre[ti].may_contribute(x, n, &params, delta, margin) {
                             continue;
                         }
                         row_evaluated += 1;
@@ -164,6 +169,68 @@ pub fn occlusion_sum(
         useful_pairs: Some(useful.into_inner()),
         evaluated_pairs: Some(evaluated.into_inner()),
     }
+}
+
+/// A pair the culled bake skips although its term is not exactly 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkippedPair {
+    /// Texel index (row-major).
+    pub texel: usize,
+    /// Occluder index.
+    pub occluder: usize,
+    /// The term the exhaustive bake adds for it.
+    pub value: f32,
+    /// Whether the tile plan dropped it (else the per-texel prefilter did).
+    pub by_plan: bool,
+}
+
+/// Audit of culling on a real input: evaluates every (covered texel,
+/// occluder) pair and lists those the plan or the prefilter skips whose
+/// term is not 0.0 (none, if culling is exact). Costs an exhaustive bake.
+pub fn skipped_contributions(
+    gbuffer: &TexelBuffer,
+    occluders: &[[Vec3; 3]],
+    params: AoParams,
+    plan: &CullPlan,
+) -> Vec<SkippedPair> {
+    let per_tile = plan.per_tile();
+    let pre: Vec<Prefilter> = occluders.iter().map(|t| Prefilter::new(t, &params)).collect();
+    let delta = if params.inv_max_distance > 0.0 {
+        1.0 / params.inv_max_distance
+    } else {
+        f32::INFINITY
+    };
+    let (tile, per_row, w) = (plan.tile as usize, plan.tiles_per_row as usize, gbuffer.width);
+    (0..gbuffer.covered.len())
+        .into_par_iter()
+        .filter(|&k| gbuffer.covered[k])
+        .flat_map_iter(|k| {
+            let (i, j) = (k % w, k / w);
+            let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);
+            let mut planned = vec![false; occluders.len()];
+            for &(first, mask) in &per_tile[(j / tile) * per_row + i / tile] {
+                let mut bits = mask;
+                while bits != 0 {
+                    planned[(first + bits.trailing_zeros()) as usize] = true;
+                    bits &= bits - 1;
+                }
+            }
+            let pre = &pre;
+            let params = &params;
+            occluders.iter().enumerate().filter_map(move |(ti, t)| {
+                let value = aov_occlusion(x, n, t[0], t[1], t[2], *params);
+                let by_plan = !planned[ti];
+                let skipped =
+                    by_plan || !pre[ti].may_contribute(x, n, params, delta, 1e-4 * delta);
+                (skipped && value != 0.0).then_some(SkippedPair {
+                    texel: k,
+                    occluder: ti,
+                    value,
+                    by_plan,
+                })
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -248,6 +315,55 @@ mod tests {
         }
         assert!(
             skipped > 5_000 && kept_nonzero > 2_000,
+            "skipped {skipped}, kept {kept_nonzero}"
+        );
+    }
+
+    /// Receivers a hair above or below eps_front in front of small occluders
+    /// far from the origin, where the rounding of the reference's own offset
+    /// plane is larger than the distances involved: the front rule must allow
+    /// for it.
+    #[test]
+    fn front_prefilter_is_exact_far_from_the_origin() {
+        let mut seed = 0xFA2u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let params = AoParams::for_scene(1.0, Some(0.5));
+        let (mut skipped, mut kept_nonzero) = (0, 0);
+        for k in 0..400_000 {
+            let c = Vec3::new(rnd(), rnd(), rnd()) * 40.0;
+            let t: [Vec3; 3] =
+                std::array::from_fn(|_| c + Vec3::new(rnd(), rnd(), rnd()) * 0.1);
+            let np = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+            if np == Vec3::ZERO {
+                continue;
+            }
+            let centroid = (t[0] + t[1] + t[2]) / 3.0;
+            let q = centroid - params.offset * np;
+            // Height above the offset plane: mostly eps_front ± about one unit
+            // in the last place of c; one in four well below it (skipped).
+            let scale = c.abs().max_element();
+            let h = if k % 4 == 0 {
+                params.eps_front - (2.0 + rnd()) * 1e-5 * scale
+            } else {
+                params.eps_front + rnd() * 3e-7 * scale
+            };
+            let x = q + np * h;
+            let n = (np + Vec3::new(rnd(), rnd(), rnd()) * 0.5).normalize_or(np);
+            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
+            if Prefilter::new(&t, &params).may_contribute(x, n, &params, 0.5, 1e-4 * 0.5) {
+                kept_nonzero += (ao > 0.0) as usize;
+            } else {
+                skipped += 1;
+                assert_eq!(ao, 0.0, "skipped a contributing pair: x {x} n {n} t {t:?}");
+            }
+        }
+        assert!(
+            skipped > 1_000 && kept_nonzero > 1_000,
             "skipped {skipped}, kept {kept_nonzero}"
         );
     }

@@ -44,6 +44,9 @@ pub struct CullPlan {
     pub groups: Vec<u32>,
     /// Covered texels per tile (CPU rasterisation), for pair statistics.
     pub covered_per_tile: Vec<u32>,
+    /// `CullMode::None`: backends skip their own per-pair early outs as well,
+    /// so the bake is the seed's method (every pair through the full function).
+    pub exhaustive: bool,
 }
 
 impl CullPlan {
@@ -348,6 +351,7 @@ pub fn plan(
         pairs: group_pairs(&pairs, &groups),
         groups,
         covered_per_tile,
+        exhaustive: mode == CullMode::None,
     }
 }
 

@@ -11,6 +11,8 @@ pub enum Stage {
     Load,
     /// Computing or checking the bake UVs.
     Unwrap,
+    /// Planning which occluders each map tile evaluates (`--cull`).
+    Cull,
     /// Rasterising the texel G-buffer.
     Raster,
     /// Evaluating the occlusion sum (the long one).
@@ -27,6 +29,7 @@ impl Stage {
         match self {
             Stage::Load => "load",
             Stage::Unwrap => "unwrap",
+            Stage::Cull => "cull",
             Stage::Raster => "raster",
             Stage::Occlusion => "occlusion",
             Stage::Padding => "padding",
@@ -35,9 +38,10 @@ impl Stage {
     }
 
     /// Every stage in pipeline order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Load,
         Stage::Unwrap,
+        Stage::Cull,
         Stage::Raster,
         Stage::Occlusion,
         Stage::Padding,

@@ -1,5 +1,6 @@
 //! Tile culling keeps the answer: `--cull tiles` and `--cull none` agree within
-//! 1e-6 on every texel, on both backends, while evaluating far fewer pairs.
+//! 1e-6 on every texel, on both backends, while evaluating far fewer pairs,
+//! and no pair that either skips would have contributed.
 
 mod common;
 
@@ -97,4 +98,59 @@ fn cpu_culling_is_exact() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn gpu_culling_is_exact() {
     cases(common::test_gpu());
+}
+
+/// Stricter than the map comparison: every pair the tile plan or the CPU
+/// prefilter skips has a term of exactly 0.0 in the exhaustive bake (Sponza's
+/// object3_1 sits 6 m from the origin, where the reference's own rounding of
+/// the offset plane once let a skipped pair contribute 6e-7).
+#[test]
+fn no_skipped_pair_contributes() {
+    let audit = |name: &str, input: &Path, config: BakeConfig, only: Option<&str>| {
+        let mut pairs = 0u64;
+        for (object, inputs) in common::scene_inputs(input, &config) {
+            if only.is_some_and(|o| o != object) {
+                continue;
+            }
+            let gbuffer = common::texel_positions(config.size, &inputs.receivers);
+            let skipped = aobake::cpu_backend::skipped_contributions(
+                &gbuffer,
+                &inputs.occluders,
+                inputs.params,
+                &inputs.plan,
+            );
+            assert!(
+                skipped.is_empty(),
+                "{name}/{object}: {} skipped pairs contribute, first {:?}",
+                skipped.len(),
+                skipped[0]
+            );
+            pairs += gbuffer.covered.iter().filter(|c| **c).count() as u64
+                * inputs.occluders.len() as u64;
+        }
+        eprintln!("{name}: {pairs} pairs audited");
+        assert!(pairs > 0, "{name}: nothing audited");
+    };
+    let room = BakeConfig {
+        size: 64,
+        occluders: OccluderScope::Scene,
+        ..Default::default()
+    };
+    let sample_room = shared("sample-room/sample-room.glb");
+    audit("sample-room scene 10%", &sample_room, room.clone(), None);
+    let inf = BakeConfig {
+        max_distance: MaxDistance::Infinite,
+        ..room
+    };
+    audit("sample-room scene inf", &sample_room, inf, None);
+    let sponza = BakeConfig {
+        size: 256,
+        ..Default::default()
+    };
+    audit(
+        "sponza object3_1 self 10%",
+        &shared("dabrovic-sponza/dabrovic-sponza.glb"),
+        sponza,
+        Some("object3_1"),
+    );
 }

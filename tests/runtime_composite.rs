@@ -81,7 +81,7 @@ fn bake_scene(path: &Path, delta: f32) -> Vec<Baked> {
         .objects
         .iter()
         .map(|o| {
-            let inputs = bake::object_inputs(&scene, o, &config, Some(delta), &[]).unwrap();
+            let inputs = bake::object_inputs(&scene, o, &config, Some(delta), &[], || {}).unwrap();
             let result = Evaluator::Cpu.evaluate_inputs(MAP_SIZE, &inputs).unwrap();
             let mut map = result.accessibility;
             let n = MAP_SIZE as usize;

@@ -201,7 +201,7 @@ pub fn scene_inputs(
         .map(|o| {
             (
                 o.name.clone(),
-                aobake::bake::object_inputs(&scene, o, config, delta, &all).unwrap(),
+                aobake::bake::object_inputs(&scene, o, config, delta, &all, || {}).unwrap(),
             )
         })
         .collect()

@@ -1,0 +1,62 @@
+//! Checks on a real model that culling is exact: evaluates every (texel,
+//! occluder) pair of the named objects (all when none are named) and prints
+//! every pair the tile plan or the CPU prefilter skips although its term is
+//! not 0.0. Costs an exhaustive bake of those objects.
+//!
+//! `cargo run --release --example cull_audit -- MODEL SIZE [OBJECT...]`
+
+use aobake::bake;
+use aobake::BakeConfig;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 3 {
+        eprintln!("usage: cull_audit MODEL SIZE [OBJECT...]");
+        std::process::exit(2);
+    }
+    let path = std::path::Path::new(&args[1]);
+    let config = BakeConfig {
+        size: args[2].parse().expect("SIZE: a number"),
+        ..Default::default()
+    };
+    let names = &args[3..];
+    let scene = aobake::scene::load(path).expect("load");
+    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
+    let mut total = 0usize;
+    for o in &scene.objects {
+        if !names.is_empty() && !names.contains(&o.name) {
+            continue;
+        }
+        let inputs = bake::object_inputs(&scene, o, &config, delta, &[], || {}).expect("inputs");
+        let (gbuffer, _) = aobake::texel_raster::rasterize(
+            config.size as usize,
+            config.size as usize,
+            inputs.receivers.iter().copied(),
+        );
+        let skipped = aobake::cpu_backend::skipped_contributions(
+            &gbuffer,
+            &inputs.occluders,
+            inputs.params,
+            &inputs.plan,
+        );
+        println!("{}: {} skipped pairs with a non-zero term", o.name, skipped.len());
+        for s in &skipped {
+            let t = inputs.occluders[s.occluder];
+            println!(
+                "  texel {} ({}, {}) x {} n {} occluder {} {:?} value {:e} by {}",
+                s.texel,
+                s.texel % config.size as usize,
+                s.texel / config.size as usize,
+                gbuffer.position[s.texel],
+                gbuffer.normal[s.texel],
+                s.occluder,
+                t,
+                s.value,
+                if s.by_plan { "plan" } else { "prefilter" }
+            );
+        }
+        total += skipped.len();
+    }
+    println!("total {total}");
+    std::process::exit((total > 0) as i32);
+}
