@@ -39,7 +39,11 @@ fn main() {
             inputs.params,
             &inputs.plan,
         );
-        println!("{}: {} skipped pairs with a non-zero term", o.name, skipped.len());
+        println!(
+            "{}: {} skipped pairs with a non-zero term",
+            o.name,
+            skipped.len()
+        );
         for s in &skipped {
             let t = inputs.occluders[s.occluder];
             println!(

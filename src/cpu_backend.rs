@@ -52,7 +52,14 @@ impl Prefilter {
 
     /// False when the pair certainly contributes nothing.
     #[inline]
-    fn may_contribute(&self, x: Vec3, nr: Vec3, params: &AoParams, delta: f32, margin: f32) -> bool {
+    fn may_contribute(
+        &self,
+        x: Vec3,
+        nr: Vec3,
+        params: &AoParams,
+        delta: f32,
+        margin: f32,
+    ) -> bool {
         if !self.valid {
             return true; // let the reference decide (it returns 0 for degenerate input)
         }
@@ -62,7 +69,9 @@ impl Prefilter {
         // 1.7e-7 below eps_front at |x| = 6.6 contributed 6e-7).
         let mut scale = x.abs().max_element();
         for c in &self.corners {
-            scale = scale.max(c.abs().max_element()).max((*c - x).abs().max_element());
+            scale = scale
+                .max(c.abs().max_element())
+                .max((*c - x).abs().max_element());
         }
         let slack = 1e-5 * scale + f32::MIN_POSITIVE;
         let h = (x - self.q0).dot(self.n);
@@ -81,7 +90,11 @@ impl Prefilter {
             }
         }
         // Horizon: every offset vertex below the receiver's tangent plane.
-        let s_max = self.corners.iter().map(|c| (*c - x).dot(nr)).fold(f32::MIN, f32::max);
+        let s_max = self
+            .corners
+            .iter()
+            .map(|c| (*c - x).dot(nr))
+            .fold(f32::MIN, f32::max);
         !(s_max < params.eps_clip - slack)
     }
 }
@@ -194,13 +207,20 @@ pub fn skipped_contributions(
     plan: &CullPlan,
 ) -> Vec<SkippedPair> {
     let per_tile = plan.per_tile();
-    let pre: Vec<Prefilter> = occluders.iter().map(|t| Prefilter::new(t, &params)).collect();
+    let pre: Vec<Prefilter> = occluders
+        .iter()
+        .map(|t| Prefilter::new(t, &params))
+        .collect();
     let delta = if params.inv_max_distance > 0.0 {
         1.0 / params.inv_max_distance
     } else {
         f32::INFINITY
     };
-    let (tile, per_row, w) = (plan.tile as usize, plan.tiles_per_row as usize, gbuffer.width);
+    let (tile, per_row, w) = (
+        plan.tile as usize,
+        plan.tiles_per_row as usize,
+        gbuffer.width,
+    );
     (0..gbuffer.covered.len())
         .into_par_iter()
         .filter(|&k| gbuffer.covered[k])
@@ -220,8 +240,7 @@ pub fn skipped_contributions(
             occluders.iter().enumerate().filter_map(move |(ti, t)| {
                 let value = aov_occlusion(x, n, t[0], t[1], t[2], *params);
                 let by_plan = !planned[ti];
-                let skipped =
-                    by_plan || !pre[ti].may_contribute(x, n, params, delta, 1e-4 * delta);
+                let skipped = by_plan || !pre[ti].may_contribute(x, n, params, delta, 1e-4 * delta);
                 (skipped && value != 0.0).then_some(SkippedPair {
                     texel: k,
                     occluder: ti,
@@ -239,13 +258,7 @@ mod tests {
 
     #[test]
     fn prefilter_only_skips_pairs_that_contribute_nothing() {
-        let mut seed = 0x5EEDu64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(0x5EEDu64);
         let (mut skipped, mut kept_nonzero) = (0, 0);
         for k in 0..40_000 {
             let delta = if k % 3 == 0 {
@@ -285,13 +298,7 @@ mod tests {
     /// reference clips to 0, and it does skip some of them.
     #[test]
     fn horizon_prefilter_is_exact_at_the_clip_threshold() {
-        let mut seed = 0xC11Fu64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(0xC11Fu64);
         let params = AoParams::for_scene(3.0, None);
         let (mut skipped, mut kept_nonzero) = (0, 0);
         for _ in 0..40_000 {
@@ -325,19 +332,12 @@ mod tests {
     /// for it.
     #[test]
     fn front_prefilter_is_exact_far_from_the_origin() {
-        let mut seed = 0xFA2u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(0xFA2u64);
         let params = AoParams::for_scene(1.0, Some(0.5));
         let (mut skipped, mut kept_nonzero) = (0, 0);
         for k in 0..400_000 {
             let c = Vec3::new(rnd(), rnd(), rnd()) * 40.0;
-            let t: [Vec3; 3] =
-                std::array::from_fn(|_| c + Vec3::new(rnd(), rnd(), rnd()) * 0.1);
+            let t: [Vec3; 3] = std::array::from_fn(|_| c + Vec3::new(rnd(), rnd(), rnd()) * 0.1);
             let np = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
             if np == Vec3::ZERO {
                 continue;

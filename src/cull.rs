@@ -477,13 +477,7 @@ mod tests {
             [Vec3::ZERO, Vec3::X, Vec3::Y],
             [Vec3::ZERO, Vec3::X, Vec3::new(0.5, 0.05, 0.0)],
         ];
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(12345u64);
         for t in &tris {
             let b = volume_bounds(t, &params).unwrap();
             let mut hits = 0;
@@ -504,13 +498,7 @@ mod tests {
         // Random tiles of receivers (a small patch with jittered normals) and
         // random occluders: whenever the test culls, every receiver gets 0.
         let params = AoParams::for_scene(2.0, None);
-        let mut seed = 987654321u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(987654321u64);
         let (mut culled, mut cases) = (0, 0);
         for _ in 0..4000 {
             let centre = Vec3::new(rnd(), rnd(), rnd());
@@ -548,13 +536,7 @@ mod tests {
 
     #[test]
     fn outside_falloff_never_culls_a_contributing_pair() {
-        let mut seed = 4242u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
-        };
+        let mut rnd = crate::test_rng::signed(4242u64);
         let (mut culled, mut hits) = (0, 0);
         for k in 0..3000 {
             let delta = 0.1 + 0.5 * rnd().abs();

@@ -40,6 +40,8 @@ pub mod project;
 pub mod raytrace;
 pub mod scene;
 pub mod stamp;
+#[cfg(test)]
+pub(crate) mod test_rng;
 pub mod texel_raster;
 pub mod uv;
 

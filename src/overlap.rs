@@ -233,8 +233,14 @@ mod tests {
         let v = c.occlusion(0.7936, 0.5546);
         assert!((v - (0.5546 + 0.239 * (1.0 - 0.5546))).abs() < 1e-6, "{v}");
         // k = 0 is the seed's sum; a large k never goes below the lower bound.
-        assert_eq!(OverlapMode::Compensate { hiding: 0.0 }.occlusion(0.7, 0.5), 0.7);
-        assert_eq!(OverlapMode::Compensate { hiding: 9.0 }.occlusion(0.7, 0.5), 0.5);
+        assert_eq!(
+            OverlapMode::Compensate { hiding: 0.0 }.occlusion(0.7, 0.5),
+            0.7
+        );
+        assert_eq!(
+            OverlapMode::Compensate { hiding: 9.0 }.occlusion(0.7, 0.5),
+            0.5
+        );
         assert_eq!(OverlapMode::None.occlusion(0.7936, 0.5546), 0.7936);
         // Sums above 1 are bounded by 1, and the lower bound by the upper.
         assert_eq!(c.occlusion(3.0, 2.0), 1.0);

@@ -112,9 +112,21 @@ fn overlap_compensate_lightens_hidden_occluders() {
     let none = bake("none");
     let comp = bake("compensate");
     assert_eq!(none.len(), comp.len());
-    let lighter = none.iter().zip(&comp).filter(|(a, b)| **b > **a + 0.01).count();
-    let darker = none.iter().zip(&comp).filter(|(a, b)| **b < **a - 1e-5).count();
-    assert!(lighter > none.len() / 50, "only {lighter} of {} texels lighter", none.len());
+    let lighter = none
+        .iter()
+        .zip(&comp)
+        .filter(|(a, b)| **b > **a + 0.01)
+        .count();
+    let darker = none
+        .iter()
+        .zip(&comp)
+        .filter(|(a, b)| **b < **a - 1e-5)
+        .count();
+    assert!(
+        lighter > none.len() / 50,
+        "only {lighter} of {} texels lighter",
+        none.len()
+    );
     assert_eq!(darker, 0, "compensation darkened {darker} texels");
 }
 

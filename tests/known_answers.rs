@@ -245,7 +245,11 @@ fn stacked_squares_case(evaluator: &Evaluator) {
     );
     let compensated = overlap::accessibility(OverlapMode::compensate(), &b.bake.sum, &b.bake.max);
     let texels = interior_texels(&b.bake, &b.positions);
-    assert!(texels.len() > 500, "too few interior texels: {}", texels.len());
+    assert!(
+        texels.len() > 500,
+        "too few interior texels: {}",
+        texels.len()
+    );
     let (mut err_none, mut err_comp) = (0.0f64, 0.0f64);
     for &k in &texels {
         let (x, n) = (b.positions.position[k], b.positions.normal[k]);
@@ -256,7 +260,10 @@ fn stacked_squares_case(evaluator: &Evaluator) {
                 .sum::<f32>();
         let (none, comp) = (b.bake.accessibility[k], compensated[k]);
         // The seed over-occludes; the compensation stays between it and the truth.
-        assert!(none < truth - 0.05, "sum should over-occlude: {none} vs {truth}");
+        assert!(
+            none < truth - 0.05,
+            "sum should over-occlude: {none} vs {truth}"
+        );
         assert!(
             comp > none + 0.05 && comp <= truth + 1e-5,
             "compensated {comp} outside ({none}, {truth}] at {x}"
@@ -270,7 +277,10 @@ fn stacked_squares_case(evaluator: &Evaluator) {
         err_none / n,
         err_comp / n
     );
-    assert!(err_comp < 0.6 * err_none, "compensation must cut the T14 error");
+    assert!(
+        err_comp < 0.6 * err_none,
+        "compensation must cut the T14 error"
+    );
 }
 
 /// A cube resting on a ground plane: the ground under it and its bottom face are fully
