@@ -256,10 +256,32 @@ pub fn skipped_contributions(
 mod tests {
     use super::*;
 
+    /// One pair through the prefilter and the reference: a skipped pair must
+    /// give exactly 0. Counts (skipped, kept with a non-zero term).
+    fn check_pair(
+        t: &[Vec3; 3],
+        x: Vec3,
+        n: Vec3,
+        params: &AoParams,
+        delta: f32,
+        counts: &mut (usize, usize),
+    ) {
+        let ao = aov_occlusion(x, n, t[0], t[1], t[2], *params);
+        if Prefilter::new(t, params).may_contribute(x, n, params, delta, 1e-4 * delta) {
+            counts.1 += (ao > 0.0) as usize;
+        } else {
+            counts.0 += 1;
+            assert_eq!(
+                ao, 0.0,
+                "skipped a contributing pair: x {x} n {n} t {t:?} δ {delta}"
+            );
+        }
+    }
+
     #[test]
     fn prefilter_only_skips_pairs_that_contribute_nothing() {
         let mut rnd = crate::test_rng::signed(0x5EEDu64);
-        let (mut skipped, mut kept_nonzero) = (0, 0);
+        let mut counts = (0, 0);
         for k in 0..40_000 {
             let delta = if k % 3 == 0 {
                 None
@@ -275,21 +297,12 @@ mod tests {
             let x = Vec3::new(rnd(), rnd(), rnd()) * 1.5;
             let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
             let d = delta.unwrap_or(f32::INFINITY);
-            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
-            if Prefilter::new(&t, &params).may_contribute(x, n, &params, d, 1e-4 * d) {
-                kept_nonzero += (ao > 0.0) as usize;
-            } else {
-                skipped += 1;
-                assert_eq!(
-                    ao, 0.0,
-                    "skipped a contributing pair: x {x} t {t:?} δ {delta:?}"
-                );
-            }
+            check_pair(&t, x, n, &params, d, &mut counts);
         }
         // Both branches are exercised.
         assert!(
-            skipped > 5_000 && kept_nonzero > 2_000,
-            "skipped {skipped}, kept {kept_nonzero}"
+            counts.0 > 5_000 && counts.1 > 2_000,
+            "skipped, kept: {counts:?}"
         );
     }
 
@@ -300,7 +313,7 @@ mod tests {
     fn horizon_prefilter_is_exact_at_the_clip_threshold() {
         let mut rnd = crate::test_rng::signed(0xC11Fu64);
         let params = AoParams::for_scene(3.0, None);
-        let (mut skipped, mut kept_nonzero) = (0, 0);
+        let mut counts = (0, 0);
         for _ in 0..40_000 {
             let x = Vec3::new(rnd(), rnd(), rnd()) * 20.0;
             let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
@@ -312,17 +325,11 @@ mod tests {
                 let h = if k == 0 { top } else { top - rnd().abs() * 0.5 };
                 x + u * rnd() + v * rnd() + n * h
             });
-            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
-            if Prefilter::new(&t, &params).may_contribute(x, n, &params, f32::INFINITY, 0.0) {
-                kept_nonzero += (ao > 0.0) as usize;
-            } else {
-                skipped += 1;
-                assert_eq!(ao, 0.0, "skipped a contributing pair: x {x} n {n} t {t:?}");
-            }
+            check_pair(&t, x, n, &params, f32::INFINITY, &mut counts);
         }
         assert!(
-            skipped > 5_000 && kept_nonzero > 2_000,
-            "skipped {skipped}, kept {kept_nonzero}"
+            counts.0 > 5_000 && counts.1 > 2_000,
+            "skipped, kept: {counts:?}"
         );
     }
 
@@ -334,7 +341,7 @@ mod tests {
     fn front_prefilter_is_exact_far_from_the_origin() {
         let mut rnd = crate::test_rng::signed(0xFA2u64);
         let params = AoParams::for_scene(1.0, Some(0.5));
-        let (mut skipped, mut kept_nonzero) = (0, 0);
+        let mut counts = (0, 0);
         for k in 0..400_000 {
             let c = Vec3::new(rnd(), rnd(), rnd()) * 40.0;
             let t: [Vec3; 3] = std::array::from_fn(|_| c + Vec3::new(rnd(), rnd(), rnd()) * 0.1);
@@ -354,17 +361,11 @@ mod tests {
             };
             let x = q + np * h;
             let n = (np + Vec3::new(rnd(), rnd(), rnd()) * 0.5).normalize_or(np);
-            let ao = aov_occlusion(x, n, t[0], t[1], t[2], params);
-            if Prefilter::new(&t, &params).may_contribute(x, n, &params, 0.5, 1e-4 * 0.5) {
-                kept_nonzero += (ao > 0.0) as usize;
-            } else {
-                skipped += 1;
-                assert_eq!(ao, 0.0, "skipped a contributing pair: x {x} n {n} t {t:?}");
-            }
+            check_pair(&t, x, n, &params, 0.5, &mut counts);
         }
         assert!(
-            skipped > 1_000 && kept_nonzero > 1_000,
-            "skipped {skipped}, kept {kept_nonzero}"
+            counts.0 > 1_000 && counts.1 > 1_000,
+            "skipped, kept: {counts:?}"
         );
     }
 }
