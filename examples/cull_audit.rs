@@ -1,7 +1,8 @@
 //! Checks on a real model that culling is exact: evaluates every (texel,
 //! occluder) pair of the named objects (all when none are named) and prints
-//! every pair the tile plan or the CPU prefilter skips although its term is
-//! not 0.0. Costs an exhaustive bake of those objects.
+//! every pair the tile plan skips although its term is not 0.0 (the CPU
+//! backend's per-pair early outs are the reference's own, bit-identical).
+//! Costs an exhaustive bake of those objects.
 //!
 //! `cargo run --release --example cull_audit -- MODEL SIZE [OBJECT...]`
 
@@ -47,7 +48,7 @@ fn main() {
         for s in &skipped {
             let t = inputs.occluders[s.occluder];
             println!(
-                "  texel {} ({}, {}) x {} n {} occluder {} {:?} value {:e} by {}",
+                "  texel {} ({}, {}) x {} n {} occluder {} {:?} value {:e}",
                 s.texel,
                 s.texel % config.size as usize,
                 s.texel / config.size as usize,
@@ -56,7 +57,6 @@ fn main() {
                 s.occluder,
                 t,
                 s.value,
-                if s.by_plan { "plan" } else { "prefilter" }
             );
         }
         total += skipped.len();

@@ -179,8 +179,9 @@ pub struct ObjectReport {
     pub pairs_exhaustive: u64,
     /// Evaluated pairs whose term was non-zero (CPU backend only).
     pub useful_pairs: Option<u64>,
-    /// Planned pairs that passed the CPU backend's per-texel early out (front,
-    /// distance and horizon rules) and were evaluated in full (CPU backend only).
+    /// Planned pairs that got past the occlusion function's early outs (front
+    /// test, falloff, tangent-plane clip) to the clipped Lambert sum, the
+    /// expensive part (CPU backend only; with `--cull none`, every pair).
     pub evaluated_pairs: Option<u64>,
     /// UV charts (0 when an existing set was used).
     pub charts: u32,

@@ -44,8 +44,9 @@ pub struct CullPlan {
     pub groups: Vec<u32>,
     /// Covered texels per tile (CPU rasterisation), for pair statistics.
     pub covered_per_tile: Vec<u32>,
-    /// `CullMode::None`: backends skip their own per-pair early outs as well,
-    /// so the bake is the seed's method (every pair through the full function).
+    /// `CullMode::None`: every pair goes through the reference function as
+    /// written (the CPU backend does not use its prepared fast path), so the
+    /// bake is the seed's method.
     pub exhaustive: bool,
 }
 

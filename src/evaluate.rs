@@ -30,7 +30,7 @@ pub struct ObjectBake {
     pub covered: Vec<bool>,
     /// (texel, occluder) pairs whose term was non-zero, where the backend counts them (CPU).
     pub useful_pairs: Option<u64>,
-    /// Pairs evaluated in full after the CPU backend's per-texel early out.
+    /// Pairs that reached the clipped Lambert sum (CPU backend only; every pair with `--cull none`).
     pub evaluated_pairs: Option<u64>,
     /// Map size.
     pub size: u32,

@@ -266,7 +266,7 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
     let evaluated: Option<u64> = report.objects.iter().map(|o| o.evaluated_pairs).sum();
     let useful = match evaluated {
         Some(e) => format!(
-            "{useful}, {e} past the per-texel early out ({:.2}% of exhaustive)",
+            "{useful}, {e} reached the Lambert sum ({:.2}% of exhaustive)",
             100.0 * e as f64 / exhaustive.max(1) as f64
         ),
         None => useful,

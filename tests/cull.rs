@@ -100,10 +100,10 @@ fn gpu_culling_is_exact() {
     cases(common::test_gpu());
 }
 
-/// Stricter than the map comparison: every pair the tile plan or the CPU
-/// prefilter skips has a term of exactly 0.0 in the exhaustive bake (Sponza's
-/// object3_1 sits 6 m from the origin, where the reference's own rounding of
-/// the offset plane once let a skipped pair contribute 6e-7).
+/// Stricter than the map comparison: every pair the tile plan skips has a
+/// term of exactly 0.0 in the exhaustive bake (Sponza's object3_1 sits 6 m
+/// from the origin, where the reference's own rounding of the offset plane
+/// once let a pair skipped by the old per-texel prefilter contribute 6e-7).
 #[test]
 fn no_skipped_pair_contributes() {
     let audit = |name: &str, input: &Path, config: BakeConfig, only: Option<&str>| {

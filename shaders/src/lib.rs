@@ -8,6 +8,7 @@
 //! line by line in Rust so that tests can hold the two together. This crate has
 //! no wgpu dependency (the vello_shaders split).
 
+pub mod prepared;
 pub mod reference;
 
 pub use reference::AoParams;
