@@ -215,18 +215,35 @@ fn normal_bin(n: Vec3) -> usize {
 /// Whether every point of the box `b` lies where g_P = 0 for the (offset)
 /// occluder `q` with unit normal `n`: at least δ above its plane, or at least δ
 /// outside one of its edges (d_i = (q_i − x)·m_i ≥ δ, spec §3.1). Tighter than
-/// comparing boxes for triangles that are not axis-aligned.
-pub fn outside_falloff(q: &[Vec3; 3], n: Vec3, b: &Aabb, delta: f32) -> bool {
+/// comparing boxes for triangles that are not axis-aligned. `m` are the
+/// occluder's [`edge_normals`], computed once per occluder.
+pub fn outside_falloff(q: &[Vec3; 3], n: Vec3, m: &[Vec3; 3], b: &Aabb, delta: f32) -> bool {
     let margin = 1e-4 * delta + 1e-5 * b.max.abs().max(b.min.abs()).max_element();
     let min_dot = |a: Vec3| (a * b.min).min(a * b.max).element_sum();
     let max_dot = |a: Vec3| (a * b.min).max(a * b.max).element_sum();
     if min_dot(n) - q[0].dot(n) >= delta + margin {
         return true;
     }
-    (0..3).any(|i| {
-        let m = n.cross(q[(i + 1) % 3] - q[i]).normalize_or_zero();
-        m != Vec3::ZERO && q[i].dot(m) - max_dot(m) >= delta + margin
-    })
+    (0..3).any(|i| m[i] != Vec3::ZERO && q[i].dot(m[i]) - max_dot(m[i]) >= delta + margin)
+}
+
+/// The inward edge normals `normalize(n × (q_{i+1} − q_i))` (zero for a
+/// zero-length edge) that [`outside_falloff`] tests against.
+pub fn edge_normals(q: &[Vec3; 3], n: Vec3) -> [Vec3; 3] {
+    std::array::from_fn(|i| n.cross(q[(i + 1) % 3] - q[i]).normalize_or_zero())
+}
+
+/// The largest distance from `p` to a corner of `b`: per axis the farther
+/// face, which is the farthest corner (rounded addition and `sqrt` are
+/// monotone, so this is bit for bit the maximum over the eight corners).
+fn farthest_corner(p: Vec3, b: &Aabb) -> f32 {
+    (p - b.min).abs().max((p - b.max).abs()).length()
+}
+
+/// The largest `(c − p0)·n` over the corners c of `b`, the same way: per axis
+/// the larger product, summed in dot-product order.
+fn max_height(b: &Aabb, p0: Vec3, n: Vec3) -> f32 {
+    ((b.min - p0) * n).max((b.max - p0) * n).element_sum()
 }
 
 /// Whether the (offset) occluder `q` lies wholly below the tangent plane of
@@ -236,9 +253,8 @@ pub fn outside_falloff(q: &[Vec3; 3], n: Vec3, b: &Aabb, delta: f32) -> bool {
 pub fn below_horizon(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32) -> bool {
     let a = cone.axis;
     let min_xa = (a * b.min).min(a * b.max).element_sum();
-    let cs = corners(b);
     q.iter().all(|&p| {
-        let far = cs.iter().map(|c| (p - *c).length()).fold(0.0, f32::max);
+        let far = farthest_corner(p, b);
         let bound = p.dot(a) - min_xa + cone.spread * far;
         // Margin for the f32 rounding of s_i on the GPU and of the bounds here.
         let margin =
@@ -313,6 +329,7 @@ pub fn plan(
             let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
             let p0 = t[0];
             let q = t.map(|p| p - params.offset * n);
+            let m = edge_normals(&q, n);
             let delta = (params.inv_max_distance > 0.0).then(|| 1.0 / params.inv_max_distance);
             live.iter()
                 .filter(move |(_, b, parts)| {
@@ -325,13 +342,8 @@ pub fn plan(
                         }
                     }
                     // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-                    let in_front = |b: &Aabb| {
-                        let h_max = corners(b)
-                            .map(|c| (c - p0).dot(n))
-                            .into_iter()
-                            .fold(f32::MIN, f32::max);
-                        h_max + params.offset > params.eps_front * 0.5
-                    };
+                    let in_front =
+                        |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
                     // Some part of the tile's receivers must be above the
                     // occluder's horizon test and inside its falloff region.
                     n != Vec3::ZERO
@@ -339,7 +351,7 @@ pub fn plan(
                         && parts.iter().any(|(pb, cone)| {
                             in_front(pb)
                                 && !below_horizon(&q, pb, cone, params.eps_clip)
-                                && !delta.is_some_and(|d| outside_falloff(&q, n, pb, d))
+                                && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
                         })
                 })
                 .map(move |(k, _, _)| [ti as u32, *k])
@@ -383,16 +395,6 @@ fn group_pairs(pairs: &[[u32; 2]], groups: &[u32]) -> Vec<[u32; 3]> {
 
 fn overlaps(a: &Aabb, b: &Aabb) -> bool {
     a.min.cmple(b.max).all() && b.min.cmple(a.max).all()
-}
-
-fn corners(b: &Aabb) -> [Vec3; 8] {
-    std::array::from_fn(|k| {
-        Vec3::new(
-            if k & 1 == 0 { b.min.x } else { b.max.x },
-            if k & 2 == 0 { b.min.y } else { b.max.y },
-            if k & 4 == 0 { b.min.z } else { b.max.z },
-        )
-    })
 }
 
 /// The affine map from a receiver's UV plane to world space.
@@ -467,6 +469,45 @@ fn clip_to_rect(tri: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Vec<DVec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn corners(b: &Aabb) -> [Vec3; 8] {
+        std::array::from_fn(|k| {
+            Vec3::new(
+                if k & 1 == 0 { b.min.x } else { b.max.x },
+                if k & 2 == 0 { b.min.y } else { b.max.y },
+                if k & 4 == 0 { b.min.z } else { b.max.z },
+            )
+        })
+    }
+
+    /// The per-axis shortcuts give bit for bit the maxima over the corners.
+    #[test]
+    fn per_axis_maxima_equal_the_corner_maxima() {
+        let mut rnd = crate::test_rng::signed(0xB0C5u64);
+        for _ in 0..100_000 {
+            let s = 10f32.powf(rnd() * 3.0);
+            let (u, v) = (
+                Vec3::new(rnd(), rnd(), rnd()) * s,
+                Vec3::new(rnd(), rnd(), rnd()) * s,
+            );
+            let b = Aabb {
+                min: u.min(v),
+                max: u.max(v),
+            };
+            let p = Vec3::new(rnd(), rnd(), rnd()) * s * 2.0;
+            let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
+            let far = corners(&b)
+                .iter()
+                .map(|c| (p - *c).length())
+                .fold(0.0, f32::max);
+            assert_eq!(farthest_corner(p, &b).to_bits(), far.to_bits(), "{p} {b:?}");
+            let h = corners(&b)
+                .map(|c| (c - p).dot(n))
+                .into_iter()
+                .fold(f32::MIN, f32::max);
+            assert_eq!(max_height(&b, p, n).to_bits(), h.to_bits(), "{p} {n} {b:?}");
+        }
+    }
     use aobake_shaders::reference::aov_occlusion;
 
     #[test]
@@ -551,7 +592,7 @@ mod tests {
                 min: c - half,
                 max: c + half,
             };
-            if outside_falloff(&q, n, &b, delta) {
+            if outside_falloff(&q, n, &edge_normals(&q, n), &b, delta) {
                 culled += 1;
                 for _ in 0..64 {
                     let x = c + half * Vec3::new(rnd(), rnd(), rnd());
