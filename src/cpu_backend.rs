@@ -2,7 +2,8 @@
 //!
 //! Why it exists: asset pipelines often run on CI servers without a GPU, and the
 //! tests need an independent evaluation to hold the WGSL to. It evaluates the
-//! f32 mirror of `occlusion.wgsl` (`aobake_shaders::reference`) for every
+//! f32 mirror of `occlusion.wgsl` (`aobake_shaders::reference`, or its
+//! bit-identical prepared form `aobake_shaders::prepared`) for every planned
 //! (covered texel, occluder) pair, rayon-parallel over rows, summing in the
 //! same order as the GPU's blend (occluder order) so the two agree closely.
 

@@ -24,7 +24,7 @@
     reason = "as the reference: `!(a > b)` is NaN-aware on purpose"
 )]
 
-use crate::reference::{aov_clip_polygon, aov_lambert, AoParams};
+use crate::reference::{aov_clip_polygon, aov_lambert, AoParams, AOV_EDGE_EPS, AOV_INV_TWO_PI};
 use glam::Vec3;
 
 /// The receiver-independent half of the reference's `aov_occlusion` for one
@@ -132,9 +132,32 @@ impl PreparedOccluder {
                 return (0.0, false);
             }
         }
-        let poly = aov_clip_polygon(a0, a1, a2, s0, s1, s2);
-        let ff = aov_lambert(poly, n);
+        // Wholly above the tangent plane, the clip returns (a0, a1, a2)
+        // unchanged: the same three-edge Lambert sum, without the polygon.
+        let ff = if s0 >= 0.0 && s1 >= 0.0 && s2 >= 0.0 {
+            let sum = lambert_edge(0.0, a0, a1, n);
+            let sum = lambert_edge(sum, a1, a2, n);
+            lambert_edge(sum, a2, a0, n) * AOV_INV_TWO_PI
+        } else {
+            aov_lambert(aov_clip_polygon(a0, a1, a2, s0, s1, s2), n)
+        };
         ((g * ff).max(0.0).min(1.0), true)
+    }
+}
+
+/// One edge (a, b) of the reference's `aov_lambert` loop, added to `sum`: the
+/// same guard and the same operations in the same order.
+#[inline(always)]
+fn lambert_edge(sum: f32, a: Vec3, b: Vec3, n: Vec3) -> f32 {
+    let c = b.cross(a);
+    let c2 = c.dot(c);
+    let ab = a.dot(b);
+    if c2 > 0.0 && (ab < 0.0 || c2 > AOV_EDGE_EPS * AOV_EDGE_EPS * a.dot(a) * b.dot(b)) {
+        let cl = c2.sqrt();
+        let theta = cl.atan2(ab);
+        sum + theta * n.dot(c) / cl
+    } else {
+        sum
     }
 }
 
