@@ -21,7 +21,9 @@
 
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
-    reason = "as the reference: `!(a > b)` is NaN-aware on purpose"
+    clippy::manual_clamp,
+    clippy::needless_range_loop,
+    reason = "as the reference: `!(a > b)` is NaN-aware on purpose, `max(lo).min(hi)` drops a NaN where `clamp` keeps it, and index loops read like the WGSL"
 )]
 
 use crate::reference::{aov_clip_polygon, aov_lambert, AoParams, AOV_EDGE_EPS, AOV_INV_TWO_PI};
