@@ -177,6 +177,12 @@ pub struct ObjectReport {
     pub pairs: u64,
     /// (covered texel, triangle) pairs of the exhaustive method.
     pub pairs_exhaustive: u64,
+    /// Texel-occluder pairs of the tile quads the GPU backend rasterises, every
+    /// texel of a planned tile counted, covered or not.
+    pub pairs_quads: u64,
+    /// `size² × occluders`: the texels of the seed's one fullscreen quad per
+    /// occluder (the "triangles × texels").
+    pub pairs_seed_quads: u64,
     /// Evaluated pairs whose term was non-zero (CPU backend only).
     pub useful_pairs: Option<u64>,
     /// Planned pairs that got past the occlusion function's early outs (front
@@ -474,6 +480,8 @@ pub fn bake_with(
             useful_pairs: result.useful_pairs,
             evaluated_pairs: result.evaluated_pairs,
             pairs_exhaustive: texels_covered as u64 * occluders.len() as u64,
+            pairs_quads: plan.quad_pairs(config.size),
+            pairs_seed_quads: (config.size as u64).pow(2) * occluders.len() as u64,
             charts: uvs.charts,
             exr,
             png,

@@ -199,6 +199,8 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "charts": ob.charts,
                                 "pairs": ob.pairs,
                                 "pairs_exhaustive": ob.pairs_exhaustive,
+                                "pairs_quads": ob.pairs_quads,
+                                "pairs_seed_quads": ob.pairs_seed_quads,
                                 "useful_pairs": ob.useful_pairs,
                                 "evaluated_pairs": ob.evaluated_pairs,
                                 "exr": ob.exr,

@@ -59,6 +59,20 @@ impl CullPlan {
             .sum()
     }
 
+    /// Texel-occluder pairs the GPU rasterises for the plan on a `size × size`
+    /// map: every texel of each tile quad (covered or not) times the occluders
+    /// its mask holds. The seed's fullscreen quads give `size² × occluders`.
+    pub fn quad_pairs(&self, size: u32) -> u64 {
+        let edge = |t: u32| (size.min((t + 1) * self.tile) - (t * self.tile).min(size)) as u64;
+        self.pairs
+            .iter()
+            .map(|p| {
+                let (tx, ty) = (p[1] % self.tiles_per_row, p[1] / self.tiles_per_row);
+                edge(tx) * edge(ty) * p[2].count_ones() as u64
+            })
+            .sum()
+    }
+
     /// (group's first occluder, mask) of each tile, ascending (the order the
     /// exhaustive sum uses).
     pub fn per_tile(&self) -> Vec<Vec<(u32, u32)>> {
@@ -509,6 +523,25 @@ mod tests {
         }
     }
     use aobake_shaders::reference::aov_occlusion;
+
+    /// Quad pairs count every texel of each tile, edge tiles clipped to the map.
+    #[test]
+    fn quad_pairs_count_tile_texels_times_mask_bits() {
+        let plan = |tile, tiles_per_row, pairs| CullPlan {
+            tile,
+            tiles_per_row,
+            pairs,
+            groups: vec![0, 3],
+            covered_per_tile: vec![1; (tiles_per_row * tiles_per_row) as usize],
+            exhaustive: false,
+        };
+        // 20² map, 8-texel tiles: 3 per row, the last row and column 4 wide.
+        let p = plan(8, 3, vec![[0, 0, 0b11], [0, 2, 0b1], [0, 8, 0b111]]);
+        assert_eq!(p.quad_pairs(20), 64 * 2 + 4 * 8 + 4 * 4 * 3);
+        assert_eq!(p.texel_pairs(), 2 + 1 + 3);
+        // One tile over the map with every occluder: the seed's quads.
+        assert_eq!(plan(20, 1, vec![[0, 0, 0b111]]).quad_pairs(20), 400 * 3);
+    }
 
     #[test]
     fn volume_bounds_contain_the_support_of_g() {

@@ -277,6 +277,12 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         pairs as f64 / occ.max(1e-9),
         wall.as_secs_f64()
     );
+    let quads: u64 = report.objects.iter().map(|o| o.pairs_quads).sum();
+    let seed: u64 = report.objects.iter().map(|o| o.pairs_seed_quads).sum();
+    eprintln!(
+        "tile quads cover {quads} texel-triangle pairs, {:.2}% of the {seed} of one fullscreen quad per occluder",
+        100.0 * quads as f64 / seed.max(1) as f64
+    );
     if let Some(g) = &report.glb {
         eprintln!(
             "wrote {} maps and {}",

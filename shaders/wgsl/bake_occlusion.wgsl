@@ -14,11 +14,14 @@
 // hide each other, so the union of the occluders covers at least that much and
 // [max, min(1, sum)] bounds the true occlusion (the overlap compensation). `fs_resolve` then packs (sum, max) into
 // an Rg32Float target with sum = -1 on uncovered texels, for one readback.
+// `fs_coverage` first marks the covered texels in a Stencil8 target; the
+// occlusion pipeline tests stencil Equal 1, so uncovered texels of a tile quad
+// cost no fragment invocation (its discard stays for drivers without early tests).
 //
 // Bindings:
 // | group | binding | resource                                      | entry points |
 // |-------|---------|-----------------------------------------------|--------------|
-// | 0     | 0       | texture_2d<f32> G-buffer position (w = cover) | fs_occlusion, fs_resolve |
+// | 0     | 0       | texture_2d<f32> G-buffer position (w = cover) | fs_coverage, fs_occlusion, fs_resolve |
 // | 0     | 1       | texture_2d<f32> G-buffer normal               | fs_occlusion |
 // | 0     | 2       | storage array<vec4<f32>>: 3 corners per tri   | fs_occlusion |
 // | 0     | 3       | uniform AoParams                              | fs_occlusion |
@@ -77,6 +80,16 @@ fn vs_tile(@builtin(vertex_index) vi: u32, @location(0) pair: vec3<u32>) -> Full
     out.triangle = pair.x;
     out.mask = pair.z;
     return out;
+}
+
+// Coverage prepass: keeps the covered texels (stencil Replace 1), so that the
+// occlusion pipeline's stencil test (Equal 1) rejects the uncovered texels of a
+// tile quad before its fragment shader runs.
+@fragment
+fn fs_coverage(f: FullscreenOut) {
+    if (textureLoad(gbuf_position, vec2<i32>(f.clip.xy), 0).w == 0.0) {
+        discard;
+    }
 }
 
 @fragment

@@ -3,6 +3,10 @@
 //! R32Float. With `CullMode::None` the plan has one tile, the whole map: one
 //! fullscreen quad per occluder, exactly the seed's method.
 //!
+//! A coverage prepass writes stencil 1 on covered texels and the occlusion
+//! pipeline tests stencil Equal 1, so the uncovered texels of a tile quad are
+//! rejected before the fragment shader: the shader runs on covered texels only.
+//!
 //! Work is submitted in batches of instances so that no single submission
 //! runs for long (desktop drivers reset a GPU that is busy for seconds), which
 //! also gives the progress bar its steps.
@@ -45,6 +49,7 @@ struct TileGrid {
 /// Pipelines and layouts of the occlusion and resolve passes, built once per device.
 #[derive(Debug)]
 pub struct OcclusionPass {
+    coverage: wgpu::RenderPipeline,
     occlusion: wgpu::RenderPipeline,
     resolve: wgpu::RenderPipeline,
     group0: wgpu::BindGroupLayout,
@@ -55,6 +60,34 @@ pub struct OcclusionPass {
 
 const ACCUM_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const RESOLVED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float;
+/// Coverage mask of the occlusion pass: 1 on covered texels.
+const COVERAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Stencil8;
+
+/// Stencil state: `compare` and `pass` on both faces, full masks for `write`.
+fn coverage_stencil(
+    compare: wgpu::CompareFunction,
+    pass_op: wgpu::StencilOperation,
+    write: bool,
+) -> wgpu::DepthStencilState {
+    let face = wgpu::StencilFaceState {
+        compare,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op,
+    };
+    wgpu::DepthStencilState {
+        format: COVERAGE_FORMAT,
+        depth_write_enabled: None,
+        depth_compare: None,
+        stencil: wgpu::StencilState {
+            front: face,
+            back: face,
+            read_mask: 0xff,
+            write_mask: if write { 0xff } else { 0 },
+        },
+        bias: Default::default(),
+    }
+}
 
 /// Per-texel results of the occlusion pass.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,7 +171,8 @@ impl OcclusionPass {
                     vs: &str,
                     buffers: &[Option<wgpu::VertexBufferLayout>],
                     fs: &str,
-                    targets: &[Option<wgpu::ColorTargetState>]| {
+                    targets: &[Option<wgpu::ColorTargetState>],
+                    depth_stencil: Option<wgpu::DepthStencilState>| {
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
                 bind_group_layouts: layouts,
@@ -154,7 +188,7 @@ impl OcclusionPass {
                     buffers,
                 },
                 primitive: Default::default(),
-                depth_stencil: None,
+                depth_stencil,
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
@@ -192,6 +226,24 @@ impl OcclusionPass {
                 target(ACCUM_FORMAT, Some(add)),
                 target(ACCUM_FORMAT, Some(largest)),
             ],
+            Some(coverage_stencil(
+                wgpu::CompareFunction::Equal,
+                wgpu::StencilOperation::Keep,
+                false,
+            )),
+        );
+        let coverage = make(
+            "OcclusionPass::coverage",
+            &[Some(&group0)],
+            "vs_fullscreen",
+            &[],
+            "fs_coverage",
+            &[],
+            Some(coverage_stencil(
+                wgpu::CompareFunction::Always,
+                wgpu::StencilOperation::Replace,
+                true,
+            )),
         );
         let resolve = make(
             "OcclusionPass::resolve",
@@ -200,8 +252,10 @@ impl OcclusionPass {
             &[],
             "fs_resolve",
             &[target(RESOLVED_FORMAT, None)],
+            None,
         );
         OcclusionPass {
+            coverage,
             occlusion,
             resolve,
             group0,
@@ -244,6 +298,17 @@ impl OcclusionPass {
         let accum = make_target(device, "OcclusionPass::accum", w, h, ACCUM_FORMAT);
         let accum_max = make_target(device, "OcclusionPass::accum_max", w, h, ACCUM_FORMAT);
         let resolved = make_target(device, "OcclusionPass::resolved", w, h, RESOLVED_FORMAT);
+        let stencil = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("OcclusionPass::coverage"),
+            size: accum.size(),
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COVERAGE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let stencil_view = stencil.create_view(&Default::default());
         let pos_view = inputs.gbuffer.position.create_view(&Default::default());
         let nrm_view = inputs.gbuffer.normal.create_view(&Default::default());
         let uniform = |label, bytes: &[u8]| {
@@ -344,15 +409,30 @@ impl OcclusionPass {
                     label: Some("OcclusionPass::encoder"),
                 });
                 encoder.push_debug_group("OcclusionPass");
+                if first {
+                    let mut pass = begin(
+                        &mut encoder,
+                        &[],
+                        true,
+                        Some(&stencil_view),
+                        "OcclusionPass::coverage",
+                    );
+                    pass.set_pipeline(&self.coverage);
+                    pass.set_bind_group(0, &bind, &[]);
+                    pass.set_stencil_reference(1);
+                    pass.draw(0..3, 0..1);
+                }
                 {
                     let mut pass = begin(
                         &mut encoder,
                         &[&accum_view, &max_view],
                         first,
+                        Some(&stencil_view),
                         "OcclusionPass::pass",
                     );
                     if end > start {
                         pass.set_pipeline(&self.occlusion);
+                        pass.set_stencil_reference(1);
                         pass.set_bind_group(0, &bind, &[]);
                         pass.set_vertex_buffer(0, pair_buf.slice(..));
                         pass.draw(0..6, 0..(end - start) as u32);
@@ -409,6 +489,7 @@ impl OcclusionPass {
                 &mut encoder,
                 &[&resolved_view],
                 true,
+                None,
                 "OcclusionPass::resolve",
             );
             pass.set_pipeline(&self.resolve);
@@ -473,10 +554,14 @@ fn make_target(
     })
 }
 
+/// A render pass over `views` (cleared to 0 when `clear`, else loaded) and,
+/// when given, the coverage stencil (cleared to 0 when there are no colour
+/// views, the coverage prepass; else loaded and kept read-only).
 fn begin<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     views: &[&wgpu::TextureView],
     clear: bool,
+    stencil: Option<&wgpu::TextureView>,
     label: &'static str,
 ) -> wgpu::RenderPass<'e> {
     let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
@@ -500,7 +585,18 @@ fn begin<'e>(
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &attachments,
-        depth_stencil_attachment: None,
+        depth_stencil_attachment: stencil.map(|view| wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: None,
+            stencil_ops: Some(wgpu::Operations {
+                load: if views.is_empty() {
+                    wgpu::LoadOp::Clear(0)
+                } else {
+                    wgpu::LoadOp::Load
+                },
+                store: wgpu::StoreOp::Store,
+            }),
+        }),
         timestamp_writes: None,
         occlusion_query_set: None,
         multiview_mask: None,
