@@ -296,7 +296,13 @@ pub fn object_inputs(
     };
     let params = AoParams::for_scene(extent, delta);
     before_cull();
-    let plan = cull::plan(config.size, &receivers, &occluders, &params, config.cull);
+    // The ray tracer reads no plan: the one-tile plan of `--cull none` costs a
+    // pass over the occluders instead of occluders × tiles.
+    let cull = match config.method {
+        Method::Aov => config.cull,
+        Method::Raytrace(_) => CullMode::None,
+    };
+    let plan = cull::plan(config.size, &receivers, &occluders, &params, cull);
     Ok(ObjectInputs {
         uvs,
         receivers,
