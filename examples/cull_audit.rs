@@ -6,8 +6,7 @@
 //!
 //! `cargo run --release --example cull_audit -- MODEL SIZE [OBJECT...]`
 
-use aobake::bake;
-use aobake::BakeConfig;
+use aobake::{BakeConfig, MapSize};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -17,28 +16,28 @@ fn main() {
     }
     let path = std::path::Path::new(&args[1]);
     let config = BakeConfig {
-        size: args[2].parse().expect("SIZE: a number"),
+        size: MapSize::new(args[2].parse().expect("SIZE: a number")).expect("SIZE: 16..=8192"),
         ..Default::default()
     };
     let names = &args[3..];
-    let scene = aobake::scene::load(path).expect("load");
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
+    let scene = aobake::stages::load::load(path).expect("load");
+    let delta = config
+        .max_distance
+        .resolve(scene.bounds.diagonal())
+        .expect("max distance");
     let mut total = 0usize;
     for o in &scene.objects {
         if !names.is_empty() && !names.contains(&o.name) {
             continue;
         }
-        let inputs = bake::object_inputs(&scene, o, &config, delta, &[], || {}).expect("inputs");
-        let (gbuffer, _) = aobake::texel_raster::rasterize(
-            config.size as usize,
-            config.size as usize,
-            inputs.receivers.iter().copied(),
-        );
-        let skipped = aobake::cpu_backend::skipped_contributions(
+        let inputs = aobake::pipeline::object_inputs(&scene, o, &config, delta, &[]).expect("inputs");
+        let plan = inputs.plan(&config);
+        let gbuffer = aobake::stages::gbuffer::rasterize_map(config.size, &inputs.receivers);
+        let skipped = aobake::stages::evaluate::analytic::skipped_contributions(
             &gbuffer,
             &inputs.occluders,
             inputs.params,
-            &inputs.plan,
+            &plan,
         );
         println!(
             "{}: {} skipped pairs with a non-zero term",
@@ -50,8 +49,8 @@ fn main() {
             println!(
                 "  texel {} ({}, {}) x {} n {} occluder {} {:?} value {:e}",
                 s.texel,
-                s.texel % config.size as usize,
-                s.texel / config.size as usize,
+                s.texel % config.size.edge(),
+                s.texel / config.size.edge(),
                 gbuffer.position[s.texel],
                 gbuffer.normal[s.texel],
                 s.occluder,

@@ -5,19 +5,24 @@
 //! texels, so the only difference is AOV's neglect of occlusion between
 //! occluders; at a finite δ the falloff g_P against a hard cut adds to it.
 
-use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
-use aobake::raytrace::{Backfaces, RayOptions};
-use aobake::{BakeConfig, Stage};
+use aobake::stages::evaluate::analytic_sums;
+use aobake::stages::evaluate::raytrace::{occlusion_fraction, Backfaces, RayOptions};
+use aobake::stages::gbuffer::{rasterize_map, TexelGBuffer};
+use aobake::{BakeConfig, Evaluator, MapSize, MaxDistance, OccluderScope};
 use std::io::Write;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let (out, size, rays) = (&args[1], args[2].parse().unwrap(), args[3].parse().unwrap());
+    let (out, size, rays) = (
+        &args[1],
+        MapSize::new(args[2].parse().unwrap()).unwrap(),
+        args[3].parse().unwrap(),
+    );
     let distance: MaxDistance = args[4].parse().unwrap();
     let mut f = std::io::BufWriter::new(std::fs::File::create(out).unwrap());
     writeln!(f, "model,scope,object,sum,max,truth").unwrap();
     for model in &args[5..] {
-        let scene = aobake::scene::load(std::path::Path::new(model)).unwrap();
+        let scene = aobake::stages::load::load(std::path::Path::new(model)).unwrap();
         for scope in [OccluderScope::Scene, OccluderScope::SelfOnly] {
             let config = BakeConfig {
                 size,
@@ -25,33 +30,41 @@ fn main() {
                 max_distance: distance,
                 ..Default::default()
             };
-            let all = bake::scene_occluders(&scene);
-            let delta = bake::resolve_max_distance(distance, &scene.bounds);
+            let all = aobake::pipeline::scene_occluders(&scene);
+            let delta = distance.resolve(scene.bounds.diagonal()).unwrap();
             for o in &scene.objects {
-                let inputs = bake::object_inputs(&scene, o, &config, delta, &all, || {}).unwrap();
-                let mut on = |_: Stage, _: u64| {};
-                let texels = aobake::texel_raster::rasterize(
-                    size as usize,
-                    size as usize,
-                    inputs.receivers.iter().copied(),
+                let inputs =
+                    aobake::pipeline::object_inputs(&scene, o, &config, delta, &all).unwrap();
+                let plan = inputs.plan(&config);
+                let texels = rasterize_map(size, &inputs.receivers);
+                let gbuffer = TexelGBuffer::Cpu(texels.clone());
+                let aov = analytic_sums(
+                    &Evaluator::Cpu,
+                    &gbuffer,
+                    &inputs.eval_inputs(&plan),
+                    &mut |_| {},
+                    &|_, _| {},
                 )
-                .0;
-                let aov = Evaluator::Cpu
-                    .evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan)
-                    .unwrap();
+                .unwrap();
                 let opts = RayOptions {
                     rays,
-                    max_distance: None,
                     backfaces: Backfaces::Ignore,
                     seed: 1,
                 };
-                let rt = bake::raytrace_object(size, &inputs, &opts, delta, &mut on, &|_, _| {});
-                for k in 0..aov.covered.len() {
-                    if aov.covered[k] && rt.covered[k] {
+                let rt = occlusion_fraction(
+                    &texels,
+                    &inputs.occluders,
+                    &opts,
+                    delta,
+                    inputs.object_size,
+                    &|_, _| {},
+                );
+                for k in 0..aov.sum.len() {
+                    if aov.sum[k] >= 0.0 && rt[k] >= 0.0 {
                         writeln!(
                             f,
                             "{model},{scope:?},{},{},{},{}",
-                            o.name, aov.sum[k], aov.max[k], rt.sum[k]
+                            o.name, aov.sum[k], aov.max[k], rt[k]
                         )
                         .unwrap();
                     }

@@ -2,23 +2,23 @@
 //! bake evaluates with tile culling and how many the exhaustive method would:
 //! `cargo run --release --example pair_counts -- MODEL SIZE`.
 
-use aobake::bake;
-use aobake::BakeConfig;
+use aobake::{BakeConfig, MapSize};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = std::path::Path::new(&args[1]);
     let config = BakeConfig {
-        size: args[2].parse().unwrap(),
+        size: MapSize::new(args[2].parse().unwrap()).unwrap(),
         ..Default::default()
     };
-    let scene = aobake::scene::load(path).unwrap();
-    let delta = bake::resolve_max_distance(config.max_distance, &scene.bounds);
+    let scene = aobake::stages::load::load(path).unwrap();
+    let delta = config.max_distance.resolve(scene.bounds.diagonal()).unwrap();
     let (mut culled, mut exhaustive) = (0u64, 0u64);
     for o in &scene.objects {
-        let inputs = bake::object_inputs(&scene, o, &config, delta, &[], || {}).unwrap();
-        culled += inputs.plan.texel_pairs();
-        let covered: u64 = inputs.plan.covered_per_tile.iter().map(|&c| c as u64).sum();
+        let inputs = aobake::pipeline::object_inputs(&scene, o, &config, delta, &[]).unwrap();
+        let plan = inputs.plan(&config);
+        culled += plan.texel_pairs();
+        let covered: u64 = plan.covered_per_tile.iter().map(|&c| c as u64).sum();
         exhaustive += covered * inputs.occluders.len() as u64;
     }
     println!(

@@ -12,8 +12,8 @@
 
 use std::path::{Path, PathBuf};
 
-use aobake::bake::{self, Evaluator, MaxDistance};
-use aobake::scene::{Aabb, LoadWarnings, Object, Primitive, Scene};
+use aobake::{AnalyticOptions, Backend, Delta, Evaluator, MapSize, MaxDistance, Occlusion};
+use aobake::stages::load::{Aabb, LoadWarnings, Object, Primitive, Scene};
 use aobake::BakeConfig;
 use glam::{Mat4, Vec3};
 
@@ -101,19 +101,31 @@ fn write_aort(path: &Path, a: &Aort) {
 fn bake_scene(scene: &Scene, size: u32, delta: f32) -> Aort {
     let config = BakeConfig {
         input: scene.path.clone(),
-        size,
+        size: MapSize::new(size).expect("map size"),
         max_distance: MaxDistance::World(delta),
-        backend: aobake::Backend::Cpu,
+        occlusion: Occlusion::Analytic(AnalyticOptions {
+            backend: Backend::Cpu,
+            ..Default::default()
+        }),
         ..Default::default()
     };
     let evaluator = Evaluator::Cpu;
     let mut objects = Vec::new();
     for o in &scene.objects {
         let t = std::time::Instant::now();
-        let inputs = bake::object_inputs(scene, o, &config, Some(delta), &[], || {}).unwrap();
-        let result = evaluator.evaluate_inputs(size, &inputs).unwrap();
-        let mut map = result.accessibility;
-        aobake::padding::push_pull(&mut map, &result.covered, size as usize, size as usize);
+        let delta = Delta::world(delta).expect("a positive distance");
+        let baked = aobake::pipeline::bake_object(
+            scene,
+            o,
+            &config,
+            &evaluator,
+            delta,
+            &[],
+            &mut |_, _| {},
+            &|_| {},
+        )
+        .unwrap();
+        let (inputs, map) = (baked.inputs, baked.map.texels);
         let (mut positions, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new());
         for p in &inputs.uvs.primitives {
             let base = positions.len() as u32;
@@ -207,7 +219,7 @@ fn main() {
         write_aort(&path, &baked);
     }
     for input in inputs {
-        let scene = aobake::scene::load(&input).unwrap();
+        let scene = aobake::stages::load::load(&input).unwrap();
         let d = delta.unwrap_or(1.0);
         eprintln!(
             "{}: baking {} objects at {size}², δ = {d}",

@@ -3,8 +3,8 @@
 //! `--fast-pack`'s row packer, and prints charts and map coverage:
 //! `cargo run --release --example unwrap_times -- MODEL SIZE`.
 
-use aobake::texel_raster::coverage_stats;
-use aobake::uv::{bake_uvs, UnwrapOptions, UvSource};
+use aobake::stages::gbuffer::coverage_stats;
+use aobake::stages::unwrap::{bake_uvs, UnwrapOptions, UvSource};
 use std::time::Instant;
 
 fn main() {
@@ -15,7 +15,7 @@ fn main() {
     }
     let path = std::path::Path::new(&args[1]);
     let size: u32 = args[2].parse().expect("SIZE: a number");
-    let scene = aobake::scene::load(path).expect("load");
+    let scene = aobake::stages::load::load(path).expect("load");
     let triangles: usize = scene.objects.iter().map(|o| o.triangle_count()).sum();
     for fast in [false, true] {
         let source = UvSource::Unwrap(UnwrapOptions {
@@ -25,7 +25,7 @@ fn main() {
         let (mut charts, mut covered, mut texels, mut secs) = (0u64, 0f64, 0f64, 0f64);
         for o in &scene.objects {
             let start = Instant::now();
-            let uvs = bake_uvs(o, &source, size).expect("unwrap");
+            let uvs = bake_uvs(o, &source, aobake::MapSize::new(size).expect("map size")).expect("unwrap");
             secs += start.elapsed().as_secs_f64();
             charts += uvs.charts as u64;
             let stats = coverage_stats(

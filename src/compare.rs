@@ -12,21 +12,21 @@
 //! to its maps.
 //!
 //! All buffers are row-major, `width x height`, row 0 = top of the image, as
-//! in [`crate::maps_out`]. Statistics are accumulated in `f64`; the PNGs are
+//! in [`crate::io::maps`]. Statistics are accumulated in `f64`; the PNGs are
 //! written atomically through [`write_atomic`].
 
 use std::fmt;
 use std::io::{self, BufReader};
 use std::path::{Path, PathBuf};
 
-use crate::maps_out::{read_exr, write_atomic, MapWriteError};
+use crate::io::maps::{read_exr, write_atomic, MapWriteError};
 
 /// Errors of reading, comparing or writing maps. Messages are lowercase and
 /// end with the file concerned, where there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
     /// Reading an EXR map failed (the message, from
-    /// [`crate::maps_out::read_exr`], ends with the file).
+    /// [`crate::io::maps::read_exr`], ends with the file).
     #[error(transparent)]
     Exr(#[from] MapWriteError),
     /// Opening or decoding a PNG map or mask failed.

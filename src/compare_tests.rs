@@ -1,7 +1,7 @@
 //! Tests of [`super`]: statistics, map and mask reading, difference images.
 
 use super::*;
-use crate::maps_out::{write_exr, write_png, PngDepth};
+use crate::io::maps::{write_exr, write_png, PngDepth};
 
 /// File names in `dir`, sorted.
 fn entries(dir: &Path) -> Vec<String> {

@@ -4,22 +4,22 @@
 //! (xatlas' `ProgressFunc` idea), and the binary turns them into progress bars
 //! on a terminal or plain log lines in CI logs.
 
-/// A stage of the bake of one object.
+/// A stage of the bake of one object, named as its module in [`crate::stages`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Stage {
     /// Reading and validating the glTF.
     Load,
     /// Computing or checking the bake UVs.
     Unwrap,
-    /// Planning which occluders each map tile evaluates (`--cull`).
-    Cull,
     /// Rasterising the texel G-buffer.
-    Raster,
-    /// Evaluating the occlusion sum (the long one).
-    Occlusion,
+    GBuffer,
+    /// Planning which occluders each map tile evaluates.
+    Plan,
+    /// Evaluating the occlusion (the long one).
+    Evaluate,
     /// Push-pull padding.
-    Padding,
-    /// Writing EXR/PNG maps and the baked GLB.
+    Pad,
+    /// Writing EXR/PNG maps and the baked glTF.
     Write,
 }
 
@@ -29,10 +29,10 @@ impl Stage {
         match self {
             Stage::Load => "load",
             Stage::Unwrap => "unwrap",
-            Stage::Cull => "cull",
-            Stage::Raster => "raster",
-            Stage::Occlusion => "occlusion",
-            Stage::Padding => "padding",
+            Stage::GBuffer => "gbuffer",
+            Stage::Plan => "plan",
+            Stage::Evaluate => "evaluate",
+            Stage::Pad => "pad",
             Stage::Write => "write",
         }
     }
@@ -41,10 +41,10 @@ impl Stage {
     pub const ALL: [Stage; 7] = [
         Stage::Load,
         Stage::Unwrap,
-        Stage::Cull,
-        Stage::Raster,
-        Stage::Occlusion,
-        Stage::Padding,
+        Stage::GBuffer,
+        Stage::Plan,
+        Stage::Evaluate,
+        Stage::Pad,
         Stage::Write,
     ];
 }

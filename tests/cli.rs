@@ -106,7 +106,7 @@ fn overlap_compensate_lightens_hidden_occluders() {
         maps.sort();
         assert!(!maps.is_empty());
         maps.iter()
-            .flat_map(|p| aobake::maps_out::read_exr(p).unwrap().0)
+            .flat_map(|p| aobake::io::maps::read_exr(p).unwrap().0)
             .collect::<Vec<f32>>()
     };
     let none = bake("none");
@@ -346,7 +346,7 @@ fn check_maps(files: &[PathBuf], min_maps: usize) {
     assert!(exrs.len() >= min_maps, "{files:?}");
     let mut occluded = false;
     for f in &exrs {
-        let (v, w, h) = aobake::maps_out::read_exr(f).unwrap();
+        let (v, w, h) = aobake::io::maps::read_exr(f).unwrap();
         assert_eq!(v.len(), w * h);
         assert!(
             v.iter().all(|x| (0.0..=1.0).contains(x)),

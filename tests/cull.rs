@@ -4,26 +4,25 @@
 
 mod common;
 
-use aobake::bake::{Evaluator, MaxDistance, OccluderScope};
-use aobake::{BakeConfig, CullMode};
-use common::shared;
+use aobake::{AnalyticOptions, BakeConfig, CullMode, Evaluator, MaxDistance, Occlusion, OccluderScope};
+use common::{map_size, shared};
 use std::path::Path;
 
 fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, min_saving: f64) {
     let (mut culled_pairs, mut full_pairs, mut texels, mut occluded) = (0u64, 0u64, 0usize, 0usize);
-    let tiles_cfg = BakeConfig {
-        cull: CullMode::Tiles,
+    let with_cull = |cull| BakeConfig {
+        occlusion: Occlusion::Analytic(AnalyticOptions {
+            cull,
+            ..Default::default()
+        }),
         ..config.clone()
     };
-    let none_cfg = BakeConfig {
-        cull: CullMode::None,
-        ..config.clone()
-    };
+    let (tiles_cfg, none_cfg) = (with_cull(CullMode::Tiles), with_cull(CullMode::None));
     let with_tiles = common::scene_inputs(input, &tiles_cfg);
     let with_none = common::scene_inputs(input, &none_cfg);
     for ((object, ti), (_, ni)) in with_tiles.iter().zip(&with_none) {
-        let tiles = evaluator.evaluate_inputs(config.size, ti).unwrap();
-        let none = evaluator.evaluate_inputs(config.size, ni).unwrap();
+        let tiles = common::evaluate(evaluator, &tiles_cfg, ti);
+        let none = common::evaluate(evaluator, &none_cfg, ni);
         culled_pairs += ti.plan.texel_pairs();
         full_pairs += ni.plan.texel_pairs();
         assert_eq!(
@@ -53,7 +52,7 @@ fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, 
 
 fn cases(evaluator: &Evaluator) {
     let room = BakeConfig {
-        size: 64,
+        size: map_size(64),
         occluders: OccluderScope::Scene,
         ..Default::default()
     };
@@ -65,7 +64,7 @@ fn cases(evaluator: &Evaluator) {
         3.0,
     );
     let bunny = BakeConfig {
-        size: 128,
+        size: map_size(128),
         ..Default::default()
     };
     compare(
@@ -113,7 +112,7 @@ fn no_skipped_pair_contributes() {
                 continue;
             }
             let gbuffer = common::texel_positions(config.size, &inputs.receivers);
-            let skipped = aobake::cpu_backend::skipped_contributions(
+            let skipped = aobake::stages::evaluate::analytic::skipped_contributions(
                 &gbuffer,
                 &inputs.occluders,
                 inputs.params,
@@ -132,7 +131,7 @@ fn no_skipped_pair_contributes() {
         assert!(pairs > 0, "{name}: nothing audited");
     };
     let room = BakeConfig {
-        size: 64,
+        size: map_size(64),
         occluders: OccluderScope::Scene,
         ..Default::default()
     };
@@ -144,7 +143,7 @@ fn no_skipped_pair_contributes() {
     };
     audit("sample-room scene inf", &sample_room, inf, None);
     let sponza = BakeConfig {
-        size: 256,
+        size: map_size(256),
         ..Default::default()
     };
     audit(

@@ -6,9 +6,8 @@
 
 mod common;
 
-use aobake::bake::{self, Evaluator, OccluderScope};
-use aobake::BakeConfig;
-use common::shared;
+use aobake::{BakeConfig, Evaluator, MaxDistance, OccluderScope};
+use common::{map_size, shared};
 use std::path::Path;
 
 /// Same receivers for both: the CPU G-buffer is uploaded for the GPU pass.
@@ -16,10 +15,7 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
         let texels = common::texel_positions(config.size, &inputs.receivers);
-        let run = |e: &Evaluator| {
-            e.evaluate_texels(&texels, &inputs.occluders, inputs.params, &inputs.plan)
-                .unwrap()
-        };
+        let run = |e: &Evaluator| common::evaluate_texels(e, &texels, &inputs);
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
         assert_eq!(g.covered, c.covered);
         for k in 0..g.covered.len() {
@@ -43,12 +39,8 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
 fn bake_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
-        let g = common::test_gpu()
-            .evaluate_inputs(config.size, &inputs)
-            .unwrap();
-        let c = Evaluator::Cpu
-            .evaluate_inputs(config.size, &inputs)
-            .unwrap();
+        let g = common::evaluate(common::test_gpu(), config, &inputs);
+        let c = common::evaluate(&Evaluator::Cpu, config, &inputs);
         for k in 0..g.covered.len() {
             if g.covered[k] && c.covered[k] {
                 pairs.push((g.accessibility[k], c.accessibility[k]));
@@ -82,7 +74,7 @@ fn check(name: &str, pairs: &[(f32, f32)], p99_limit: f32, max_limit: f32) {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn occlusion_pass_matches_cpu_on_identical_texels() {
     let config = BakeConfig {
-        size: 96,
+        size: map_size(96),
         ..Default::default()
     };
     let pairs = occlusion_both(
@@ -91,7 +83,7 @@ fn occlusion_pass_matches_cpu_on_identical_texels() {
     );
     check("bunny, shared g-buffer", &pairs, 1e-4, 1e-4);
     let config = BakeConfig {
-        size: 64,
+        size: map_size(64),
         occluders: OccluderScope::Scene,
         ..Default::default()
     };
@@ -110,7 +102,7 @@ fn occlusion_pass_matches_cpu_on_identical_texels() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn bunny_self_occlusion_agrees() {
     let config = BakeConfig {
-        size: 128,
+        size: map_size(128),
         ..Default::default()
     };
     check(
@@ -128,9 +120,9 @@ fn bunny_self_occlusion_agrees() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn cornell_box_scene_occlusion_agrees() {
     let config = BakeConfig {
-        size: 64,
+        size: map_size(64),
         occluders: OccluderScope::Scene,
-        max_distance: bake::MaxDistance::Infinite,
+        max_distance: MaxDistance::Infinite,
         ..Default::default()
     };
     check(
@@ -153,7 +145,7 @@ fn chunked_occluders_give_identical_sums() {
     let whole = aobake::gpu::OcclusionPass::new(&ctx.device);
     let chunked = aobake::gpu::OcclusionPass::new(&ctx.device).with_chunk_limit(37);
     let config = BakeConfig {
-        size: 64,
+        size: map_size(64),
         occluders: OccluderScope::Scene,
         ..Default::default()
     };

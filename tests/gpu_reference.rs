@@ -3,7 +3,7 @@
 
 mod common;
 
-use aobake::bake::Evaluator;
+use aobake::Evaluator;
 use aobake_shaders::reference::aov_occlusion;
 use aobake_shaders::{AoParams, TEST_OCCLUSION};
 use glam::Vec3;

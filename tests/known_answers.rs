@@ -6,16 +6,18 @@
 
 mod common;
 
-use aobake::bake::{self, Evaluator, MaxDistance, OccluderScope};
-use aobake::overlap::{self, OverlapMode};
-use aobake::BakeConfig;
-use common::{boxed, interior_texels, quad, test_gpu, texel_positions, write_glb, MeshSpec};
+use aobake::stages::evaluate::overlap::{self, OverlapMode};
+use aobake::{BakeConfig, Evaluator, MaxDistance, OccluderScope};
+use common::{
+    boxed, interior_texels, map_size, quad, test_gpu, texel_positions, write_glb, MeshSpec,
+    ObjectBake,
+};
 use glam::Vec3;
 
 struct Baked {
     name: String,
-    bake: bake::ObjectBake,
-    positions: aobake::texel_raster::TexelBuffer,
+    bake: ObjectBake,
+    positions: aobake::stages::gbuffer::TexelBuffer,
 }
 
 fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) -> Vec<Baked> {
@@ -27,14 +29,14 @@ fn bake_scene(meshes: &[MeshSpec], config: BakeConfig, evaluator: &Evaluator) ->
         .map(|(name, inputs)| Baked {
             name,
             positions: texel_positions(config.size, &inputs.receivers),
-            bake: evaluator.evaluate_inputs(config.size, &inputs).unwrap(),
+            bake: common::evaluate(evaluator, &config, &inputs),
         })
         .collect()
 }
 
 fn scene_config(size: u32, max_distance: MaxDistance) -> BakeConfig {
     BakeConfig {
-        size,
+        size: map_size(size),
         max_distance,
         occluders: OccluderScope::Scene,
         ..Default::default()
@@ -173,7 +175,7 @@ fn closed_box_case(evaluator: &Evaluator) {
         indices: i,
     }];
     let config = BakeConfig {
-        size: 128,
+        size: map_size(128),
         max_distance: MaxDistance::Infinite,
         ..Default::default()
     };

@@ -13,8 +13,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use aobake::bake::{self, Evaluator, MaxDistance};
-use aobake::BakeConfig;
+use aobake::{AnalyticOptions, Backend, BakeConfig, Delta, Evaluator, MaxDistance, Occlusion};
 use aobake_runtime as rt;
 use common::{quad, write_glb, MeshSpec};
 use glam::{Mat4, Vec3};
@@ -70,22 +69,33 @@ struct Baked {
 fn bake_scene(path: &Path, delta: f32) -> Vec<Baked> {
     let config = BakeConfig {
         input: path.to_path_buf(),
-        size: MAP_SIZE,
+        size: common::map_size(MAP_SIZE),
         max_distance: MaxDistance::World(delta),
-        backend: aobake::Backend::Cpu,
+        occlusion: Occlusion::Analytic(AnalyticOptions {
+            backend: Backend::Cpu,
+            ..Default::default()
+        }),
         ..Default::default()
     };
-    let scene = aobake::scene::load(path).unwrap();
+    let scene = aobake::stages::load::load(path).unwrap();
     let t = std::time::Instant::now();
     let out: Vec<Baked> = scene
         .objects
         .iter()
         .map(|o| {
-            let inputs = bake::object_inputs(&scene, o, &config, Some(delta), &[], || {}).unwrap();
-            let result = Evaluator::Cpu.evaluate_inputs(MAP_SIZE, &inputs).unwrap();
-            let mut map = result.accessibility;
-            let n = MAP_SIZE as usize;
-            aobake::padding::push_pull(&mut map, &result.covered, n, n);
+            let delta = Delta::world(delta).unwrap();
+            let baked = aobake::pipeline::bake_object(
+                &scene,
+                o,
+                &config,
+                &Evaluator::Cpu,
+                delta,
+                &[],
+                &mut |_, _| {},
+                &|_| {},
+            )
+            .unwrap();
+            let (inputs, map) = (baked.inputs, baked.map.texels);
             let (mut positions, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new());
             for p in &inputs.uvs.primitives {
                 let base = positions.len() as u32;
@@ -500,7 +510,7 @@ fn staircase_composite_matches_live_reference() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn cornell_box_composite_matches_live_reference() {
     let path = common::shared("cornell-box/cornell-box-original.glb");
-    let scene = aobake::scene::load(&path).unwrap();
+    let scene = aobake::stages::load::load(&path).unwrap();
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);
     eprintln!(
         "cornell box bounds {lo:?} .. {hi:?}, {} objects",
@@ -523,7 +533,7 @@ fn cornell_box_composite_matches_live_reference() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn sample_room_composite_matches_live_reference() {
     let path = common::shared("sample-room/sample-room.glb");
-    let scene = aobake::scene::load(&path).unwrap();
+    let scene = aobake::stages::load::load(&path).unwrap();
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);
     eprintln!(
         "sample room bounds {lo:?} .. {hi:?}, {} objects",

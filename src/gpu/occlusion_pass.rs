@@ -18,7 +18,7 @@ use wgpu::util::DeviceExt;
 use super::context::{finish_scope, GpuError};
 use super::raster_pass::GBuffer;
 use super::readback::read_texture;
-use crate::cull::CullPlan;
+use crate::stages::plan::CullPlan;
 
 /// Fragment invocations per submission (instances × texels).
 const FRAGMENTS_PER_SUBMIT: u64 = 1 << 27;

@@ -3,7 +3,7 @@
 use aobake_shaders::BAKE_RASTER;
 use wgpu::util::DeviceExt;
 
-use crate::texel_raster::{TexelBuffer, UvTriangle};
+use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 
 /// Format of both G-buffer targets.
 pub(super) const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;

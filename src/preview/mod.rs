@@ -357,7 +357,7 @@ pub fn preview_to_png(
             path: output.to_path_buf(),
         },
     )?;
-    crate::maps_out::write_atomic(output, |f| f.write_all(&png)).map_err(|e| {
+    crate::io::maps::write_atomic(output, |f| f.write_all(&png)).map_err(|e| {
         PreviewError::Write {
             reason: e.to_string(),
             path: output.to_path_buf(),

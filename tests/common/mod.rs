@@ -5,9 +5,12 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use aobake::bake::{Evaluator, ObjectBake};
 use aobake::gpu::{AdapterPreference, GpuContext, OcclusionPass, RasterPass};
-use aobake::texel_raster::{self, TexelBuffer, UvTriangle};
+use aobake::pipeline::ObjectInputs;
+use aobake::stages::evaluate::analytic_sums;
+use aobake::stages::gbuffer::{self, TexelBuffer, TexelGBuffer, UvTriangle};
+use aobake::stages::plan::CullPlan;
+use aobake::{BakeConfig, Evaluator, MapSize};
 use glam::Vec3;
 
 /// One mesh of a generated scene: positions, triangle indices, one node at identity.
@@ -187,29 +190,101 @@ pub fn shared(rel: &str) -> std::path::PathBuf {
         .join(rel)
 }
 
-/// Loads `path` and prepares every object's bake inputs as `bake()` would.
-pub fn scene_inputs(
-    path: &Path,
-    config: &aobake::BakeConfig,
-) -> Vec<(String, aobake::bake::ObjectInputs)> {
-    let scene = aobake::scene::load(path).unwrap();
-    let delta = aobake::bake::resolve_max_distance(config.max_distance, &scene.bounds);
-    let all = aobake::bake::scene_occluders(&scene);
+/// One object's stage inputs and its plan, as `bake()` prepares them.
+pub struct Prepared {
+    pub inputs: ObjectInputs,
+    pub plan: CullPlan,
+}
+
+impl std::ops::Deref for Prepared {
+    type Target = ObjectInputs;
+    fn deref(&self) -> &ObjectInputs {
+        &self.inputs
+    }
+}
+
+/// Loads `path` and prepares every object's bake inputs and plan as `bake()` would.
+pub fn scene_inputs(path: &Path, config: &BakeConfig) -> Vec<(String, Prepared)> {
+    let scene = aobake::stages::load::load(path).unwrap();
+    let delta = config.max_distance.resolve(scene.bounds.diagonal()).unwrap();
+    let all = aobake::pipeline::scene_occluders(&scene);
     scene
         .objects
         .iter()
         .map(|o| {
-            (
-                o.name.clone(),
-                aobake::bake::object_inputs(&scene, o, config, delta, &all, || {}).unwrap(),
-            )
+            let inputs =
+                aobake::pipeline::object_inputs(&scene, o, config, delta, &all).unwrap();
+            let plan = inputs.plan(config);
+            (o.name.clone(), Prepared { inputs, plan })
         })
         .collect()
 }
 
+/// The analytic result of one object before padding: raw sums and the seed's
+/// accessibility 1 − sat(sum).
+pub struct ObjectBake {
+    pub accessibility: Vec<f32>,
+    pub sum: Vec<f32>,
+    pub max: Vec<f32>,
+    pub covered: Vec<bool>,
+    pub size: u32,
+}
+
+impl ObjectBake {
+    fn from_sums(sums: aobake::gpu::TexelSums, size: u32) -> Self {
+        ObjectBake {
+            accessibility: sums.sum.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect(),
+            covered: sums.sum.iter().map(|&s| s >= 0.0).collect(),
+            sum: sums.sum,
+            max: sums.max,
+            size,
+        }
+    }
+}
+
+/// The analytic sums of `prepared` on `evaluator`, with its own G-buffer pass.
+pub fn evaluate(evaluator: &Evaluator, config: &BakeConfig, prepared: &Prepared) -> ObjectBake {
+    let gbuffer = config
+        .occlusion
+        .gbuffer(evaluator, config.size, &prepared.receivers);
+    let sums = analytic_sums(
+        evaluator,
+        &gbuffer,
+        &prepared.eval_inputs(&prepared.plan),
+        &mut |_| {},
+        &|_, _| {},
+    )
+    .unwrap();
+    ObjectBake::from_sums(sums, config.size.get())
+}
+
+/// The analytic sums over a given CPU texel G-buffer (both backends then see
+/// identical receivers: the GPU-vs-CPU test of the occlusion pass alone).
+pub fn evaluate_texels(
+    evaluator: &Evaluator,
+    texels: &TexelBuffer,
+    prepared: &Prepared,
+) -> ObjectBake {
+    let gbuffer = TexelGBuffer::try_from(texels.clone()).unwrap();
+    let sums = analytic_sums(
+        evaluator,
+        &gbuffer,
+        &prepared.eval_inputs(&prepared.plan),
+        &mut |_| {},
+        &|_, _| {},
+    )
+    .unwrap();
+    ObjectBake::from_sums(sums, texels.width as u32)
+}
+
 /// CPU texel G-buffer of a bake's receivers (for texel world positions in tests).
-pub fn texel_positions(size: u32, receivers: &[UvTriangle]) -> TexelBuffer {
-    texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied()).0
+pub fn texel_positions(size: MapSize, receivers: &[UvTriangle]) -> TexelBuffer {
+    gbuffer::rasterize_map(size, receivers)
+}
+
+/// A map size for tests.
+pub fn map_size(edge: u32) -> MapSize {
+    MapSize::new(edge).unwrap()
 }
 
 /// Texels whose 3×3 neighbourhood is covered in both the bake and the CPU G-buffer

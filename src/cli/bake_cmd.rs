@@ -10,22 +10,13 @@ use clap::parser::ValueSource;
 use clap::ArgMatches;
 use serde_json::{json, Value};
 
-use aobake::batch::{self, BatchItem, BatchOptions, FileOutcome, FileStatus};
-use aobake::uv::UvSource;
-use aobake::{project, BakeConfig, Evaluator, Method};
+use aobake::batch::project::{self, ProjectError, Setting};
+use aobake::batch::{self, BatchItem, BatchOptions, FileError, FileOutcome, FileStatus};
+use aobake::stages::unwrap::{UvError, UvSource};
+use aobake::{BakeConfig, BakeError, Evaluator};
 
-use crate::cli::BakeArgs;
-use crate::report;
-
-/// What the bake command ended with.
-pub(crate) enum Ending {
-    /// Every file baked or up to date.
-    Ok,
-    /// At least one file failed (exit 1).
-    Failed,
-    /// Ctrl-C (exit 130).
-    Cancelled,
-}
+use super::args::BakeArgs;
+use super::{chain, report, Ending};
 
 pub(crate) fn run(
     args: &BakeArgs,
@@ -47,31 +38,23 @@ pub(crate) fn run(
         }
     }
     let base = args.to_config();
-    let backend = match base.method {
-        Method::Aov => base.backend,
-        Method::Raytrace(_) => aobake::Backend::Cpu,
+    let evaluator = Evaluator::new(&base.occlusion).context("no backend to bake with")?;
+    // Settings given on the command line win over aobake.toml.
+    let on_command_line = |setting: Setting| {
+        let id = match setting {
+            Setting::Size => "size",
+            Setting::MaxDistance => "max_distance",
+            Setting::Occluders => "occluders",
+            Setting::Texcoord => "texcoord",
+        };
+        matches.is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
     };
-    let evaluator = Evaluator::new(backend).context("no backend to bake with")?;
-    let explicit =
-        |id: &str| matches.is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine));
-    let configure = |item: &BatchItem| -> Result<BakeConfig, String> {
+    let configure = |item: &BatchItem| -> Result<BakeConfig, ProjectError> {
         let mut c = base.clone();
         c.input = item.input.clone();
         c.output_dir = item.output_dir.clone();
-        let o = project::overrides_for(&item.input, &item.root).map_err(|e| e.to_string())?;
-        if let Some(o) = o {
-            if let (Some(s), false) = (o.size, explicit("size")) {
-                c.size = s;
-            }
-            if let (Some(d), false) = (o.max_distance(), explicit("max_distance")) {
-                c.max_distance = d?;
-            }
-            if let (Some(s), false) = (o.occluders, explicit("occluders")) {
-                c.occluders = s.into();
-            }
-            if let (Some(t), false) = (o.texcoord, explicit("texcoord")) {
-                c.uv = UvSource::Existing(t);
-            }
+        if let Some(o) = project::overrides_for(&item.input, &item.root)? {
+            o.apply(&mut c, on_command_line);
         }
         Ok(c)
     };
@@ -109,7 +92,7 @@ pub(crate) fn run(
             std::fs::create_dir_all(d)
                 .with_context(|| format!("cannot create the report's folder: {}", d.display()))?;
         }
-        aobake::maps_out::write_atomic(path, |w| w.write_all(text.as_bytes()))
+        aobake::io::maps::write_atomic(path, |w| w.write_all(text.as_bytes()))
             .with_context(|| format!("cannot write the report: {}", path.display()))?;
     }
     let failed: Vec<&FileOutcome> = outcomes
@@ -118,7 +101,7 @@ pub(crate) fn run(
         .collect();
     for o in &failed {
         if let FileStatus::Failed(e) = &o.status {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", failure(e));
         }
     }
     if aobake::cancel::requested()
@@ -143,26 +126,40 @@ pub(crate) fn run(
     }
 }
 
+/// A failed file's error with its causes, and the flag to change where the
+/// library's message names a value the command line gave.
+pub(super) fn failure(e: &FileError) -> String {
+    let hint = match e {
+        FileError::Bake(BakeError::Distance { .. }) => Some("check --max-distance"),
+        FileError::Bake(BakeError::Uv { reason, .. }) => match reason {
+            UvError::TooManyPages { .. } => Some("lower --texels-per-unit or raise --size"),
+            UvError::Unwrap { .. } => None,
+            _ => Some("omit --texcoord to unwrap new bake uvs"),
+        },
+        _ => None,
+    };
+    match hint {
+        Some(h) => format!("{} ({h})", chain(e)),
+        None => chain(e),
+    }
+}
+
 fn secs(d: std::time::Duration) -> f64 {
     (d.as_secs_f64() * 1e6).round() / 1e6
 }
 
 fn settings_json(c: &BakeConfig) -> Value {
     json!({
-        "size": c.size,
-        "max_distance": format!("{:?}", c.max_distance),
+        "size": c.size.get(),
+        "max_distance": c.max_distance.to_string(),
         "occluders": format!("{:?}", c.occluders),
         "uv": match &c.uv {
             UvSource::Existing(s) => format!("TEXCOORD_{s}"),
             UvSource::Unwrap(o) => format!("unwrap {o:?}"),
         },
-        "method": format!("{:?}", c.method),
-        "backend": format!("{:?}", c.backend),
-        "cull": format!("{:?}", c.cull),
-        "overlap": format!("{:?}", c.overlap),
-        "padding": c.padding.enabled,
-        "png": format!("{:?}", c.png_depth),
-        "glb": c.write_glb,
+        "occlusion": format!("{:?}", c.occlusion),
+        "padding": format!("{:?}", c.padding),
+        "write": format!("{:?}", c.write),
     })
 }
 
@@ -179,7 +176,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                 "settings": o.config.as_ref().map(settings_json),
             });
             match &o.status {
-                FileStatus::Failed(e) => f["error"] = json!(e),
+                FileStatus::Failed(e) => f["error"] = json!(failure(e)),
                 FileStatus::Baked(r) => {
                     f["backend"] = json!(r.backend);
                     f["max_distance_world"] = json!(r.max_distance);
@@ -203,8 +200,9 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "pairs_seed_quads": ob.pairs_seed_quads,
                                 "useful_pairs": ob.useful_pairs,
                                 "evaluated_pairs": ob.evaluated_pairs,
-                                "exr": ob.exr,
-                                "png": ob.png,
+                                "exr": ob.maps.exr,
+                                "png": ob.maps.png,
+                                "coverage": ob.maps.coverage,
                                 "stage_times_s": stage_times(&ob.stage_times),
                             })
                         })

@@ -9,11 +9,13 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use aobake::batch::Shard;
-use aobake::maps_out::PngDepth;
-use aobake::padding::PaddingOptions;
-use aobake::raytrace::{Backfaces, RayOptions};
-use aobake::uv::{UnwrapOptions, UvSource};
-use aobake::{Backend, BakeConfig, CullMode, MaxDistance, Method, OccluderScope, OverlapMode};
+use aobake::io::maps::PngDepth;
+use aobake::stages::unwrap::MAX_TEXCOORD_SET;
+use aobake::{
+    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, GlbOptions, MapSize, MaxDistance,
+    Occlusion, OcclusionStorage, OccluderScope, OverlapMode, Padding, RayOptions, UnwrapOptions,
+    UvSource, VertexAo, WriteOptions,
+};
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
 #[derive(Debug, Parser)]
@@ -29,6 +31,14 @@ pub(crate) struct Cli {
     #[arg(short, long, global = true)]
     pub(crate) quiet: bool,
 }
+
+/// `aobake bake --help`'s examples, one per line as written (clap reflows doc
+/// comments into paragraphs, but not this).
+const BAKE_EXAMPLES: &str = "\
+Examples:
+  aobake bake assets/cornell-box/cornell-box.glb -o out/ --occluders scene
+  aobake bake assets/ -o baked/ --jobs 2 --report baked/report.json
+  aobake bake assets/ -o baked/ --shard 2/4   (CI matrix job 2 of 4)";
 
 /// Commands.
 #[derive(Debug, Subcommand)]
@@ -49,11 +59,7 @@ pub(crate) enum Command {
     /// outputs records a hash of the input bytes, settings and tool version;
     /// unchanged files are skipped unless --force. One failing file never
     /// stops the others; the exit code is 1 if any failed.
-    ///
-    /// Examples:
-    ///   aobake bake assets/cornell-box/cornell-box.glb -o out/ --occluders scene
-    ///   aobake bake assets/ -o baked/ --jobs 2 --report baked/report.json
-    ///   aobake bake assets/ -o baked/ --shard 2/4   (CI matrix job 2 of 4)
+    #[command(after_help = BAKE_EXAMPLES)]
     Bake(BakeArgs),
     /// Compare two accessibility maps (EXR or PNG) over covered texels.
     ///
@@ -214,14 +220,26 @@ pub(crate) struct BakeArgs {
     /// Output folder (created if missing).
     #[arg(short, long, default_value = "out")]
     pub(crate) output: PathBuf,
-    /// Map width and height in texels [range: 16..=8192].
-    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    #[arg(
+        long,
+        default_value_t = MapSize::DEFAULT.get(),
+        value_parser = clap::value_parser!(u32).range(MapSize::MIN as i64..=MapSize::MAX as i64),
+        help = format!("Map width and height in texels [range: {}..={}]", MapSize::MIN, MapSize::MAX),
+    )]
     pub(crate) size: u32,
-    /// Use the existing TEXCOORD_N set as bake UVs (must lie in [0,1] and not overlap) instead of unwrapping [range: 0..=7].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=7))]
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = clap::value_parser!(u32).range(0..=MAX_TEXCOORD_SET as i64),
+        help = format!("Use the existing TEXCOORD_N set as bake UVs (must lie in [0,1] and not overlap) instead of unwrapping [range: 0..={MAX_TEXCOORD_SET}]"),
+    )]
     pub(crate) texcoord: Option<u32>,
-    /// Unwrap: empty texels around each chart (charts are twice this apart) [range: 0..=64].
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(0..=64))]
+    #[arg(
+        long,
+        default_value_t = UnwrapOptions::default().padding_texels,
+        value_parser = clap::value_parser!(u32).range(0..=UnwrapOptions::MAX_PADDING as i64),
+        help = format!("Unwrap: empty texels around each chart (charts are twice this apart) [range: 0..={}]", UnwrapOptions::MAX_PADDING),
+    )]
     pub(crate) padding: u32,
     /// Unwrap: fixed texel density in texels per world unit [default: the largest that fits one map].
     #[arg(long, value_name = "TEXELS")]
@@ -230,7 +248,7 @@ pub(crate) struct BakeArgs {
     #[arg(long)]
     pub(crate) fast_pack: bool,
     /// Falloff distance δ: world units (e.g. 0.5), a percentage of the scene's bounding-box diagonal (e.g. 10%), or inf (no falloff).
-    #[arg(long, default_value = "10%", value_parser = parse_max_distance)]
+    #[arg(long, default_value = MaxDistance::DEFAULT_TEXT, value_parser = parse_max_distance)]
     pub(crate) max_distance: MaxDistance,
     /// Which triangles occlude each mesh.
     #[arg(long, value_enum, default_value_t = OccludersArg::SelfOnly)]
@@ -263,10 +281,10 @@ pub(crate) struct BakeArgs {
     #[arg(long, value_enum, default_value_t = MethodArg::Aov)]
     pub(crate) method: MethodArg,
     /// Raytrace: rays per texel; the standard error of a texel is at most 0.5/sqrt(N) (0.031 at 256; stratified sampling keeps it near a quarter of that) [range: 1..=65536].
-    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    #[arg(long, default_value_t = RayOptions::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) rays: u32,
     /// Raytrace: seed of the deterministic per-texel sample sequences.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = RayOptions::default().seed)]
     pub(crate) seed: u64,
     /// Raytrace: whether hits on a triangle's back side block.
     #[arg(long, value_enum, default_value_t = BackfacesArg::Count)]
@@ -343,7 +361,7 @@ fn parse_png_bits(s: &str) -> Result<u8, String> {
 }
 
 /// Parses `0.5`, `10%` or `inf`.
-pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, String> {
+pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, aobake::distance::DistanceError> {
     s.parse()
 }
 
@@ -351,10 +369,36 @@ impl BakeArgs {
     /// Resolves the arguments into the library's configuration (input and
     /// output folder are set per file by the batch).
     pub(crate) fn to_config(&self) -> BakeConfig {
+        let occlusion = match self.method {
+            MethodArg::Aov => Occlusion::Analytic(AnalyticOptions {
+                overlap: match self.overlap {
+                    OverlapArg::Compensate => OverlapMode::compensate(),
+                    OverlapArg::None => OverlapMode::None,
+                },
+                backend: match self.backend {
+                    BackendArg::Auto => Backend::Auto,
+                    BackendArg::Gpu => Backend::Gpu,
+                    BackendArg::Cpu => Backend::Cpu,
+                },
+                cull: match self.cull {
+                    CullArg::Tiles => CullMode::Tiles,
+                    CullArg::None => CullMode::None,
+                },
+            }),
+            MethodArg::Raytrace => Occlusion::Raytrace(RayOptions {
+                rays: self.rays,
+                backfaces: match self.backfaces {
+                    BackfacesArg::Count => Backfaces::Count,
+                    BackfacesArg::Ignore => Backfaces::Ignore,
+                },
+                seed: self.seed,
+            }),
+        };
         BakeConfig {
             input: PathBuf::new(),
             output_dir: self.output.clone(),
-            size: self.size,
+            // clap checked the range.
+            size: MapSize::new(self.size).unwrap_or_default(),
             uv: match self.texcoord {
                 Some(set) => UvSource::Existing(set),
                 None => UvSource::Unwrap(UnwrapOptions {
@@ -368,41 +412,29 @@ impl BakeArgs {
                 OccludersArg::SelfOnly => OccluderScope::SelfOnly,
                 OccludersArg::Scene => OccluderScope::Scene,
             },
-            backend: match self.backend {
-                BackendArg::Auto => Backend::Auto,
-                BackendArg::Gpu => Backend::Gpu,
-                BackendArg::Cpu => Backend::Cpu,
-            },
-            png_depth: if self.png_bits == 16 {
-                PngDepth::Sixteen
+            occlusion,
+            padding: if self.no_padding {
+                Padding::Off
             } else {
-                PngDepth::Eight
+                Padding::PushPull
             },
-            padding: PaddingOptions {
-                enabled: !self.no_padding,
-            },
-            write_glb: !self.no_glb,
-            vertex_ao: self.vertex_ao,
-            pack_orm: self.pack == PackArg::Orm,
-            method: match self.method {
-                MethodArg::Aov => Method::Aov,
-                MethodArg::Raytrace => Method::Raytrace(RayOptions {
-                    rays: self.rays,
-                    max_distance: None,
-                    backfaces: match self.backfaces {
-                        BackfacesArg::Count => Backfaces::Count,
-                        BackfacesArg::Ignore => Backfaces::Ignore,
+            write: WriteOptions {
+                png_depth: if self.png_bits == 16 {
+                    PngDepth::Sixteen
+                } else {
+                    PngDepth::Eight
+                },
+                glb: (!self.no_glb).then_some(GlbOptions {
+                    storage: match self.pack {
+                        PackArg::Separate => OcclusionStorage::Separate,
+                        PackArg::Orm => OcclusionStorage::Orm,
                     },
-                    seed: self.seed,
+                    vertex_ao: if self.vertex_ao {
+                        VertexAo::Attribute
+                    } else {
+                        VertexAo::Off
+                    },
                 }),
-            },
-            overlap: match self.overlap {
-                OverlapArg::Compensate => OverlapMode::compensate(),
-                OverlapArg::None => OverlapMode::None,
-            },
-            cull: match self.cull {
-                CullArg::Tiles => CullMode::Tiles,
-                CullArg::None => CullMode::None,
             },
         }
     }
@@ -415,14 +447,42 @@ mod tests {
     #[test]
     fn max_distance_forms() {
         assert_eq!(
-            parse_max_distance("10%"),
-            Ok(MaxDistance::SceneFraction(0.1))
+            parse_max_distance(MaxDistance::DEFAULT_TEXT),
+            Ok(MaxDistance::DEFAULT)
         );
         assert_eq!(parse_max_distance("0.5"), Ok(MaxDistance::World(0.5)));
-        assert_eq!(parse_max_distance("inf"), Ok(MaxDistance::Infinite));
         assert!(parse_max_distance("-1").is_err());
-        assert!(parse_max_distance("0%").is_err());
-        assert!(parse_max_distance("abc").is_err());
+    }
+
+    #[test]
+    fn defaults_are_the_librarys() {
+        use clap::Parser;
+        let cli = Cli::try_parse_from(["aobake", "bake", "x.glb"]).unwrap();
+        let Command::Bake(args) = cli.command else {
+            panic!("not a bake")
+        };
+        let config = args.to_config();
+        assert_eq!(
+            config,
+            BakeConfig {
+                output_dir: config.output_dir.clone(),
+                ..BakeConfig::default()
+            }
+        );
+    }
+
+    #[test]
+    fn bake_help_keeps_example_lines() {
+        use clap::CommandFactory;
+        let mut cmd = Cli::command();
+        let help = cmd
+            .find_subcommand_mut("bake")
+            .unwrap()
+            .render_long_help()
+            .to_string();
+        for line in BAKE_EXAMPLES.lines() {
+            assert!(help.contains(line), "{line:?} not verbatim in:\n{help}");
+        }
     }
 
     #[test]

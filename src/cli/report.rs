@@ -49,7 +49,7 @@ impl Progress for TerminalProgress {
             }
             None if !self.lines => {}
             None => {
-                if stage == Stage::Occlusion {
+                if stage == Stage::Evaluate {
                     let file = self.file.lock().map(|f| f.clone()).unwrap_or_default();
                     let sep = if file.is_empty() { "" } else { ": " };
                     eprintln!("{file}{sep}{} {object} ({total} steps)", stage.name());
@@ -153,7 +153,7 @@ impl BatchProgress for BatchBars {
             b.set_position(n as u64);
         }
         let line = match &o.status {
-            FileStatus::Failed(e) => format!("[{n}/{}] {}: failed: {e}", self.total, o.item.name),
+            FileStatus::Failed(e) => format!("[{n}/{}] {}: failed: {}", self.total, o.item.name, super::bake_cmd::failure(e)),
             s => format!(
                 "[{n}/{}] {}: {} in {:.1}s",
                 self.total,
@@ -204,7 +204,7 @@ pub(crate) fn print_table(outcomes: &[FileOutcome], wall: Duration) {
         };
         let size = o.config.as_ref().map_or("-".into(), |c| c.size.to_string());
         let status = match &o.status {
-            FileStatus::Failed(e) => format!("failed: {e}"),
+            FileStatus::Failed(e) => format!("failed: {}", super::bake_cmd::failure(e)),
             s => s.name().to_string(),
         };
         eprintln!(
@@ -247,7 +247,7 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
     let occ = report
         .stage_times
         .iter()
-        .find(|(s, _)| *s == Stage::Occlusion)
+        .find(|(s, _)| *s == Stage::Evaluate)
         .map(|(_, d)| d.as_secs_f64())
         .unwrap_or(0.0);
     let times: Vec<String> = report

@@ -16,8 +16,10 @@ use aobake_shaders::AoParams;
 use glam::{DVec2, Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::scene::Aabb;
-use crate::texel_raster::UvTriangle;
+use crate::distance::Delta;
+use crate::map::MapSize;
+use crate::stages::load::Aabb;
+use crate::stages::gbuffer::UvTriangle;
 
 /// Whether to cull (texel, occluder) pairs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -38,7 +40,7 @@ pub struct CullPlan {
     pub tiles_per_row: u32,
     /// (group's first occluder, tile, mask) triples, sorted by group then tile:
     /// bit b of the mask means occluder first + b is evaluated over the tile.
-    /// Groups are the disjoint runs of [`crate::overlap::disjoint_groups`].
+    /// Groups are the disjoint runs of [`crate::stages::evaluate::overlap::disjoint_groups`].
     pub pairs: Vec<[u32; 3]>,
     /// Start of every disjoint group, plus the occluder count at the end.
     pub groups: Vec<u32>,
@@ -170,7 +172,7 @@ pub fn tile_bounds(size: u32, tile: u32, receivers: &[UvTriangle]) -> TileBounds
     }
     let mut covered = vec![0u32; bounds.len()];
     let (buf, _) =
-        crate::texel_raster::rasterize(size as usize, size as usize, receivers.iter().copied());
+        crate::stages::gbuffer::rasterize(size as usize, size as usize, receivers.iter().copied());
     for (k, c) in buf.covered.iter().enumerate() {
         if *c {
             let (i, j) = ((k % size as usize) as u32, (k / size as usize) as u32);
@@ -279,11 +281,8 @@ pub fn below_horizon(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32) 
 
 /// Bounds of the region where an occluder can contribute: its occlusion volume
 /// (unclamped miter, spec §4.2/§4.4) after the m_k offset, or `None` for δ = ∞.
-pub fn volume_bounds(t: &[Vec3; 3], params: &AoParams) -> Option<Aabb> {
-    if params.inv_max_distance <= 0.0 {
-        return None;
-    }
-    let delta = 1.0 / params.inv_max_distance;
+pub fn volume_bounds(t: &[Vec3; 3], params: &AoParams, delta: Delta) -> Option<Aabb> {
+    let delta = delta.finite()?;
     let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
     let mut b = Aabb::EMPTY;
     if n == Vec3::ZERO {
@@ -312,12 +311,14 @@ pub fn volume_bounds(t: &[Vec3; 3], params: &AoParams) -> Option<Aabb> {
 
 /// Plans which occluders each tile evaluates.
 pub fn plan(
-    size: u32,
+    size: MapSize,
     receivers: &[UvTriangle],
     occluders: &[[Vec3; 3]],
     params: &AoParams,
+    delta: Delta,
     mode: CullMode,
 ) -> CullPlan {
+    let size = size.get();
     let tile = match mode {
         CullMode::Tiles => tile_size(size),
         CullMode::None => size,
@@ -337,14 +338,14 @@ pub fn plan(
         .enumerate()
         .flat_map_iter(|(ti, t)| {
             let vol = match mode {
-                CullMode::Tiles => volume_bounds(t, params),
+                CullMode::Tiles => volume_bounds(t, params, delta),
                 CullMode::None => None,
             };
             let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
             let p0 = t[0];
             let q = t.map(|p| p - params.offset * n);
             let m = edge_normals(&q, n);
-            let delta = (params.inv_max_distance > 0.0).then(|| 1.0 / params.inv_max_distance);
+            let delta = delta.finite();
             live.iter()
                 .filter(move |(_, b, parts)| {
                     if mode == CullMode::None {
@@ -371,7 +372,7 @@ pub fn plan(
                 .map(move |(k, _, _)| [ti as u32, *k])
         })
         .collect();
-    let groups = crate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
+    let groups = crate::stages::evaluate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
     CullPlan {
         tile,
         tiles_per_row: per_row,
@@ -554,7 +555,7 @@ mod tests {
         ];
         let mut rnd = crate::test_rng::signed(12345u64);
         for t in &tris {
-            let b = volume_bounds(t, &params).unwrap();
+            let b = volume_bounds(t, &params, Delta::world(0.5).unwrap()).unwrap();
             let mut hits = 0;
             for _ in 0..40000 {
                 let x = Vec3::new(rnd() * 3.0, rnd() * 3.0, 0.3 + 0.5 * rnd());

@@ -7,14 +7,15 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::scene::Object;
-use crate::texel_raster::{coverage_stats, UvTriangle};
+use crate::map::MapSize;
+use crate::stages::load::Object;
+use crate::stages::gbuffer::{coverage_stats, UvTriangle};
 
 /// Options of the unwrap stage.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UnwrapOptions {
     /// Empty texels around each chart (charts are at least twice this apart),
-    /// in texels at the bake size. Default 4.
+    /// in texels at the bake size, up to [`UnwrapOptions::MAX_PADDING`]. Default 4.
     pub padding_texels: u32,
     /// Fixed texel density in texels per world unit; `None` (default) picks the
     /// highest density at which every chart fits one map.
@@ -22,6 +23,11 @@ pub struct UnwrapOptions {
     /// Use uvunwrap's faster row packer instead of shape packing (less dense).
     /// Default false.
     pub fast_packing: bool,
+}
+
+impl UnwrapOptions {
+    /// The widest chart padding, texels.
+    pub const MAX_PADDING: u32 = 64;
 }
 
 impl Default for UnwrapOptions {
@@ -33,6 +39,9 @@ impl Default for UnwrapOptions {
         }
     }
 }
+
+/// The highest TEXCOORD_n set an existing-UV bake may name (glTF loaders read 0..=7).
+pub const MAX_TEXCOORD_SET: u32 = 7;
 
 /// Where the bake UVs come from.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,7 +62,7 @@ impl Default for UvSource {
 #[derive(Debug, thiserror::Error)]
 pub enum UvError {
     /// A primitive lacks the requested set.
-    #[error("mesh {mesh:?} has no TEXCOORD_{set}; omit --texcoord to unwrap new bake uvs")]
+    #[error("mesh {mesh:?} has no TEXCOORD_{set}")]
     MissingSet {
         /// Object name.
         mesh: String,
@@ -61,7 +70,7 @@ pub enum UvError {
         set: u32,
     },
     /// The set leaves [0,1].
-    #[error("TEXCOORD_{set} of mesh {mesh:?} leaves [0,1] (found ({u}, {v})); omit --texcoord to unwrap new bake uvs")]
+    #[error("TEXCOORD_{set} of mesh {mesh:?} leaves [0,1] (found ({u}, {v}))")]
     OutOfRange {
         /// Object name.
         mesh: String,
@@ -73,7 +82,7 @@ pub enum UvError {
         v: f32,
     },
     /// Two triangles share texels.
-    #[error("TEXCOORD_{set} of mesh {mesh:?} overlaps: {overlapping} of {covered} texels at {size}x{size} are claimed by more than one triangle; omit --texcoord to unwrap new bake uvs")]
+    #[error("TEXCOORD_{set} of mesh {mesh:?} overlaps: {overlapping} of {covered} texels at {size}x{size} are claimed by more than one triangle")]
     Overlap {
         /// Object name.
         mesh: String,
@@ -84,6 +93,16 @@ pub enum UvError {
         /// Texels covered.
         covered: usize,
         /// Map size.
+        size: u32,
+    },
+    /// At a fixed texel density the charts do not fit one map.
+    #[error("the charts of mesh {mesh:?} need {pages} maps of {size}x{size}; use a lower texel density or a larger map")]
+    TooManyPages {
+        /// Object name.
+        mesh: String,
+        /// Maps the charts need.
+        pages: u32,
+        /// Map edge, texels.
         size: u32,
     },
     /// uvunwrap failed.
@@ -136,7 +155,8 @@ impl ObjectUvs {
 }
 
 /// Computes the bake UVs of `object` for a `size × size` map.
-pub fn bake_uvs(object: &Object, source: &UvSource, size: u32) -> Result<ObjectUvs, UvError> {
+pub fn bake_uvs(object: &Object, source: &UvSource, size: MapSize) -> Result<ObjectUvs, UvError> {
+    let size = size.get();
     match source {
         UvSource::Existing(set) => existing(object, *set, size),
         UvSource::Unwrap(opts) => unwrap(object, opts, size),
@@ -258,10 +278,11 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
     }
     if atlas.page_count > 1 {
-        return Err(fail(format!(
-            "the charts need {} maps of {size}x{size}; lower --texels-per-unit or raise --size",
-            atlas.page_count
-        )));
+        return Err(UvError::TooManyPages {
+            mesh: object.name.clone(),
+            pages: atlas.page_count,
+            size,
+        });
     }
     // A single auto page is cropped to the rows it uses; its uvs are normalised
     // to (width, height). Rescale v so the layout sits, with square texels, in

@@ -11,7 +11,7 @@
 //! [`RayOptions::rays`] cosine-weighted rays over the hemisphere around n and
 //! returns the fraction that hit an occluder triangle: a Monte-Carlo estimate of
 //! AO(x) = (1/π) ∫ V(x,ω) (n·ω) dω with binary visibility V (spec §1). Hits
-//! count within [`RayOptions::max_distance`] of the ray origin, on either
+//! count within δ (the [`Delta`] passed in) of the ray origin, on either
 //! triangle side or only on front sides ([`Backfaces`]). Traversal is any-hit
 //! (a ray stops at its first hit) through a compressed wide BVH (`obvhs`)
 //! built once per call; triangles are tested with Möller–Trumbore in f32.
@@ -40,7 +40,8 @@
 //! squares, walls, creases and a sphere). Use the binomial value as a
 //! conservative bound.
 
-use crate::texel_raster::TexelBuffer;
+use crate::distance::Delta;
+use crate::stages::gbuffer::TexelBuffer;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -57,7 +58,7 @@ pub enum Backfaces {
     Ignore,
 }
 
-/// Options of the ray-traced method. Default: 256 rays, infinite distance,
+/// Options of the ray-traced method (δ is the bake's, passed separately). Default: 256 rays,
 /// [`Backfaces::Count`], seed 0.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RayOptions {
@@ -65,9 +66,6 @@ pub struct RayOptions {
     /// 0.5/sqrt(256) = 0.031, typically ~0.02 with independent rays, lower with
     /// the stratified set used here). 0 is treated as 1.
     pub rays: u32,
-    /// Hit distance limit, world units, from the (offset) ray origin; None =
-    /// any hit. A limit <= 0 (or NaN) blocks nothing.
-    pub max_distance: Option<f32>,
     /// Which sides block.
     pub backfaces: Backfaces,
     /// Seed of the deterministic per-texel sequences.
@@ -78,7 +76,6 @@ impl Default for RayOptions {
     fn default() -> Self {
         Self {
             rays: 256,
-            max_distance: None,
             backfaces: Backfaces::Count,
             seed: 0,
         }
@@ -109,6 +106,7 @@ pub fn occlusion_fraction(
     gbuffer: &TexelBuffer,
     occluders: &[[glam::Vec3; 3]],
     options: &RayOptions,
+    delta: Delta,
     object_size: f32,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Vec<f32> {
@@ -123,11 +121,8 @@ pub fn occlusion_fraction(
     }
     let scene = Scene::new(occluders);
     let rays = options.rays.max(1);
-    let t_max = match options.max_distance {
-        None => f32::INFINITY,
-        Some(d) if d > 0.0 => d,
-        Some(_) => 0.0, // blocks nothing; also catches NaN
-    };
+    // A Delta is finite and > 0, or infinite.
+    let t_max = delta.finite().unwrap_or(f32::INFINITY);
     let offset = if object_size.is_finite() && object_size > 0.0 {
         1e-4 * object_size
     } else {

@@ -20,9 +20,55 @@ use glam::{Mat3, Vec2, Vec3};
 use serde_json::{json, Value};
 
 use super::{BakedMesh, Doc, GlbError, PrimitiveUv};
-use crate::bake::sample_bilinear;
-use crate::padding;
-use crate::texel_raster::{self, UvTriangle};
+use crate::map::AoMap;
+use crate::stages::pad;
+use crate::stages::gbuffer::{self, UvTriangle};
+
+/// Whether a material's occlusion went into its metallicRoughness texture.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) enum Packing {
+    /// It did.
+    Packed,
+    /// It could not; the material keeps a separate occlusion texture.
+    Refused(PackRefusal),
+}
+
+/// Why a material's occlusion could not be packed into its metallicRoughness texture.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PackRefusal {
+    /// The texture has no image.
+    #[error("its metallicRoughness texture has no PNG/JPEG source")]
+    NoImageSource,
+    /// The image does not decode.
+    #[error("its metallicRoughness image cannot be decoded ({reason})")]
+    Undecodable {
+        /// The decoder's message.
+        reason: String,
+    },
+    /// The bake did not prepare the UV data (a bug).
+    #[error("internal: no pack data")]
+    NoPackData,
+    /// A primitive lacks the texture's UV set.
+    #[error("a primitive lacks TEXCOORD_{set}, which its metallicRoughness texture uses")]
+    MissingSet {
+        /// The texture's set.
+        set: u32,
+    },
+    /// Repeating or clamped UVs: one texel cannot hold one value.
+    #[error("its metallicRoughness UVs cross texture tiles or leave [0, 1] with clamping (one texel cannot hold one occlusion value)")]
+    CrossesTiles,
+    /// The mesh covers no texel of the texture.
+    #[error("no metallicRoughness texel is covered by the mesh")]
+    NotCovered,
+    /// Shared or mirrored texture space.
+    #[error("its metallicRoughness UVs overlap ({overlapping} of {covered} texels claimed twice)")]
+    Overlap {
+        /// Texels claimed twice.
+        overlapping: usize,
+        /// Texels covered.
+        covered: usize,
+    },
+}
 
 /// What [`Doc::pack_orm`] needs of one primitive: its bake vertices' UVs
 /// (bake set and every original set) and triangles.
@@ -36,14 +82,6 @@ pub struct PackData {
     pub texcoords: Vec<Option<Vec<[f32; 2]>>>,
 }
 
-/// The accessibility map of a mesh as floats, for the transfer.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FloatMap {
-    /// `size × size` texels, row 0 = v 0.
-    pub texels: Vec<f32>,
-    /// Edge in texels.
-    pub size: usize,
-}
 
 /// Texels written by two triangles, as a share of the covered ones, above which packing is refused.
 const MAX_OVERLAP: f64 = 0.005;
@@ -118,7 +156,7 @@ fn uv_transform(info: &Value) -> (Mat3, u32) {
 impl Doc<'_> {
     /// Packs the occlusion of mesh `bm` into material `mat`, used by the
     /// primitives `prims` (indices into `bm.primitives`) with bake set `set`.
-    /// Returns `Ok(Err(reason))` when this material cannot be packed (the
+    /// Returns [`Packing::Refused`] when this material cannot be packed (the
     /// caller falls back to a separate occlusion texture).
     pub(super) fn pack_orm(
         &mut self,
@@ -126,9 +164,9 @@ impl Doc<'_> {
         prims: &[usize],
         mat: usize,
         set: u32,
-        map: &FloatMap,
+        map: &AoMap,
         ao_sampler: &mut dyn FnMut(&mut Self) -> usize,
-    ) -> Result<Result<(), String>, GlbError> {
+    ) -> Result<Packing, GlbError> {
         let pbr = self
             .obj("materials", mat)?
             .get("pbrMetallicRoughness")
@@ -136,7 +174,7 @@ impl Doc<'_> {
             .unwrap_or(json!({}));
         let Some(mr) = pbr.get("metallicRoughnessTexture").cloned() else {
             // No texture: a new ORM image in the bake UVs, G = B = 1.
-            let n = map.size;
+            let n = map.size.edge();
             let mut rgba = Vec::with_capacity(n * n * 4);
             for &a in &map.texels {
                 rgba.extend_from_slice(&[(a.clamp(0.0, 1.0) * 255.0).round() as u8, 255, 255, 255]);
@@ -145,7 +183,7 @@ impl Doc<'_> {
                 self.add_png_texture(&rgba, n as u32, n as u32, &bm.map_name, None, ao_sampler)?;
             let info = json!({"index": texture, "texCoord": set});
             self.set_orm(mat, info)?;
-            return Ok(Ok(()));
+            return Ok(Packing::Packed);
         };
         let tex = mr.get("index").and_then(Value::as_u64);
         let tex = tex.ok_or_else(|| {
@@ -155,9 +193,7 @@ impl Doc<'_> {
         })? as usize;
         let texture = self.obj("textures", tex)?.clone();
         let Some(source) = texture.get("source").and_then(Value::as_u64) else {
-            return Ok(Err(
-                "its metallicRoughness texture has no PNG/JPEG source".into()
-            ));
+            return Ok(Packing::Refused(PackRefusal::NoImageSource));
         };
         let (bytes, _) = {
             let img = self.obj("images", source as usize)?;
@@ -169,9 +205,9 @@ impl Doc<'_> {
         let decoded = match image::load_from_memory(bytes) {
             Ok(i) => i.to_rgba8(),
             Err(e) => {
-                return Ok(Err(format!(
-                    "its metallicRoughness image cannot be decoded ({e})"
-                )))
+                return Ok(Packing::Refused(PackRefusal::Undecodable {
+                    reason: e.to_string(),
+                }))
             }
         };
         let (w, h) = decoded.dimensions();
@@ -193,46 +229,38 @@ impl Doc<'_> {
         for &k in prims {
             let bp = &bm.primitives[k];
             let Some(pd) = &bp.pack else {
-                return Ok(Err("internal: no pack data".into()));
+                return Ok(Packing::Refused(PackRefusal::NoPackData));
             };
             let Some(Some(mr_uvs)) = pd.texcoords.get(mr_set as usize) else {
-                return Ok(Err(format!(
-                    "a primitive lacks TEXCOORD_{mr_set}, which its metallicRoughness texture uses"
-                )));
+                return Ok(Packing::Refused(PackRefusal::MissingSet { set: mr_set }));
             };
             for t in &pd.triangles {
                 let c = t.map(|i| i as usize);
                 let uv = c.map(|i| xf.transform_point2(Vec2::from(mr_uvs[i])));
                 let Some(uv) = into_unit_tile(uv, wrap) else {
-                    return Ok(Err("its metallicRoughness UVs cross texture tiles or leave [0, 1] with clamping (one texel cannot hold one occlusion value)".into()));
+                    return Ok(Packing::Refused(PackRefusal::CrossesTiles));
                 };
                 let b = c.map(|i| Vec2::from(pd.bake_uvs[i]).extend(0.0));
                 tris.push(UvTriangle { uv, world: b });
             }
         }
-        let (texels, stats) = texel_raster::rasterize(w as usize, h as usize, tris);
+        let (texels, stats) = gbuffer::rasterize(w as usize, h as usize, tris);
         if stats.covered == 0 {
-            return Ok(Err(
-                "no metallicRoughness texel is covered by the mesh".into()
-            ));
+            return Ok(Packing::Refused(PackRefusal::NotCovered));
         }
         if stats.overlapping as f64 > MAX_OVERLAP * stats.covered as f64 {
-            return Ok(Err(format!(
-                "its metallicRoughness UVs overlap ({} of {} texels claimed twice)",
-                stats.overlapping, stats.covered
-            )));
+            return Ok(Packing::Refused(PackRefusal::Overlap {
+                overlapping: stats.overlapping,
+                covered: stats.covered,
+            }));
         }
         let mut values: Vec<f32> = (0..texels.covered.len())
             .map(|k| match texels.covered[k] {
-                true => sample_bilinear(
-                    &map.texels,
-                    map.size,
-                    [texels.position[k].x, texels.position[k].y],
-                ),
+                true => map.sample_bilinear([texels.position[k].x, texels.position[k].y]),
                 false => 1.0,
             })
             .collect();
-        padding::push_pull(&mut values, &texels.covered, w as usize, h as usize);
+        pad::push_pull(&mut values, &texels.covered, w as usize, h as usize);
         let mut rgba = decoded.into_raw();
         for (px, v) in rgba.chunks_exact_mut(4).zip(&values) {
             px[0] = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
@@ -246,7 +274,7 @@ impl Doc<'_> {
         let mut info = mr.clone();
         info["index"] = json!(new_tex);
         self.set_orm(mat, info)?;
-        Ok(Ok(()))
+        Ok(Packing::Packed)
     }
 
     /// Points both the metallicRoughness and the occlusion texture of `mat` at `info`.

@@ -22,7 +22,8 @@ mod container;
 use access::*;
 mod orm;
 mod vertices;
-pub use orm::{pack_data, FloatMap, PackData};
+pub use orm::{pack_data, PackData, PackRefusal};
+use orm::Packing;
 use serde_json::{json, Map, Value};
 
 /// Where a baked primitive's bake UVs come from.
@@ -72,7 +73,7 @@ pub struct BakedMesh {
     pub primitives: Vec<BakedPrimitive>,
     /// `--pack orm`: the float map to transfer into each material's
     /// metallicRoughness texture (None: a separate occlusion texture).
-    pub orm: Option<FloatMap>,
+    pub orm: Option<crate::map::AoMap>,
 }
 
 /// What [`write_baked_glb`] wrote.
@@ -539,11 +540,11 @@ impl<'a> Doc<'a> {
                 if let Some(map) = &bm.orm {
                     let mut sampler_for = |doc: &mut Self| doc.ao_sampler(&mut sampler);
                     match self.pack_orm(bm, prims, target, set, map, &mut sampler_for)? {
-                        Ok(()) => {
+                        Packing::Packed => {
                             summary.packed_materials += 1;
                             continue;
                         }
-                        Err(why) => summary.warnings.push(format!(
+                        Packing::Refused(why) => summary.warnings.push(format!(
                             "material {target} of mesh {:?} kept a separate occlusion texture: {why}",
                             bm.map_name
                         )),

@@ -42,7 +42,7 @@ fn square(a: f32, h: f32, eye: Vec3) -> Vec<[Vec3; 3]> {
 
 /// Runs the default options but `rays`, at `object_size` 1.
 fn run(buf: &TexelBuffer, occ: &[[Vec3; 3]], opts: &RayOptions) -> Vec<f32> {
-    occlusion_fraction(buf, occ, opts, 1.0, &|_, _| {})
+    occlusion_fraction(buf, occ, opts, Delta::INFINITE, 1.0, &|_, _| {})
 }
 
 fn opts(rays: u32) -> RayOptions {
@@ -304,22 +304,22 @@ fn backfaces_ignore() {
 fn max_distance() {
     let buf = uniform_buffer(16, 16, Vec3::ZERO, Vec3::Z);
     let sq = square(1.0, 1.0, Vec3::ZERO);
-    let with = |d: f32| RayOptions {
-        max_distance: Some(d),
-        ..opts(256)
+    let within = |d: f32| {
+        let delta = Delta::world(d).unwrap();
+        occlusion_fraction(&buf, &sq, &opts(256), delta, 1.0, &|_, _| {})
     };
-    let got = run(&buf, &sq, &with(0.5));
+    let got = within(0.5);
     eprintln!(
         "max_distance 0.5: max {}",
         got.iter().cloned().fold(0.0, f32::max)
     );
     assert!(got.iter().all(|&v| v == 0.0));
     for d in [0.0, -1.0, f32::NAN] {
-        assert!(run(&buf, &sq, &with(d)).iter().all(|&v| v == 0.0), "{d}");
+        assert!(Delta::world(d).is_err(), "{d}");
     }
     check(
         "max_distance 2.0",
-        &run(&buf, &sq, &with(2.0)),
+        &within(2.0),
         0.554126,
         256,
         0.0,
@@ -327,7 +327,7 @@ fn max_distance() {
     // The offset origin is 1e-4 above x; the disk radius moves by ~1e-4 with it.
     check(
         "max_distance 1.2",
-        &run(&buf, &sq, &with(1.2)),
+        &within(1.2),
         0.44 / 1.44,
         256,
         2e-4,
@@ -355,7 +355,7 @@ fn own_surface_is_not_an_occluder() {
                 _ => c[0],
             };
         }
-        let got = occlusion_fraction(&buf, &occ, &opts(256), 8.5, &|_, _| {});
+        let got = occlusion_fraction(&buf, &occ, &opts(256), Delta::INFINITE, 8.5, &|_, _| {});
         eprintln!(
             "own {name} surface: max {}",
             got.iter().cloned().fold(0.0, f32::max)
@@ -432,7 +432,7 @@ fn deterministic_and_uncovered() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| occlusion_fraction(&buf, &occ, o, 5.0, &|_, _| {}))
+        pool.install(|| occlusion_fraction(&buf, &occ, o, Delta::INFINITE, 5.0, &|_, _| {}))
     };
     let one = in_pool(1, &o);
     let two = in_pool(2, &o);
@@ -465,7 +465,7 @@ fn deterministic_and_uncovered() {
         }
     }
     let rows = std::sync::Mutex::new(Vec::new());
-    occlusion_fraction(&buf, &occ, &opts(4), 5.0, &|d, t| {
+    occlusion_fraction(&buf, &occ, &opts(4), Delta::INFINITE, 5.0, &|d, t| {
         rows.lock().unwrap().push((d, t))
     });
     let mut rows = rows.into_inner().unwrap();

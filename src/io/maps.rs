@@ -16,6 +16,8 @@ use std::ffi::OsString;
 use std::io::{self, Cursor, Write};
 use std::path::{Path, PathBuf};
 
+use crate::map::AoMap;
+
 /// Bit depth of a greyscale PNG map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum PngDepth {
@@ -100,6 +102,34 @@ fn check_size(len: usize, width: usize, height: usize) -> Result<(), MapWriteErr
         return Err(MapWriteError::InvalidSize { width, height, len });
     }
     Ok(())
+}
+
+impl AoMap {
+    /// [`write_exr`] of this map.
+    pub fn write_exr(&self, path: &Path) -> Result<(), MapWriteError> {
+        write_exr(path, &self.texels, self.size.edge(), self.size.edge())
+    }
+
+    /// [`write_png`] of this map.
+    pub fn write_png(&self, path: &Path, depth: PngDepth) -> Result<(), MapWriteError> {
+        write_png(path, &self.texels, self.size.edge(), self.size.edge(), depth)
+    }
+
+    /// [`encode_png`] of this map (embedded in the baked glTF).
+    pub fn encode_png(&self, depth: PngDepth) -> Result<Vec<u8>, MapWriteError> {
+        encode_png(&self.texels, self.size.edge(), self.size.edge(), depth)
+    }
+
+    /// The coverage mask as an L8 PNG (255 covered, 0 not), for `aobake compare --mask`.
+    pub fn write_coverage_png(&self, path: &Path) -> Result<(), MapWriteError> {
+        let grey: Vec<u8> = self.covered.iter().map(|&c| if c { 255 } else { 0 }).collect();
+        let n = self.size.get();
+        let bytes = encode_grey(&grey, n, n)?;
+        write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| MapWriteError::WritePng {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
 }
 
 /// Single-channel float32 EXR (channel "Y", ZIP compression in blocks of 16
@@ -213,6 +243,18 @@ pub fn encode_png(
     let mut bytes = Vec::new();
     PngEncoder::new(&mut bytes)
         .write_image(&texels, w, h, color)
+        .map_err(|source| MapWriteError::EncodePng { source })?;
+    Ok(bytes)
+}
+
+/// An 8-bit greyscale PNG of `width × height` bytes, in memory.
+fn encode_grey(texels: &[u8], width: u32, height: u32) -> Result<Vec<u8>, MapWriteError> {
+    use image::codecs::png::PngEncoder;
+    use image::{ExtendedColorType, ImageEncoder};
+
+    let mut bytes = Vec::new();
+    PngEncoder::new(&mut bytes)
+        .write_image(texels, width, height, ExtendedColorType::L8)
         .map_err(|source| MapWriteError::EncodePng { source })?;
     Ok(bytes)
 }

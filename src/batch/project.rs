@@ -25,7 +25,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::bake::{MaxDistance, OccluderScope};
+use crate::config::{BakeConfig, OccluderScope};
+use crate::distance::{DistanceError, MaxDistance};
+use crate::map::{MapSize, MapSizeError};
+use crate::stages::unwrap::{UvSource, MAX_TEXCOORD_SET};
 
 /// The name looked for.
 pub const FILE_NAME: &str = "aobake.toml";
@@ -34,13 +37,13 @@ pub const FILE_NAME: &str = "aobake.toml";
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct Overrides {
-    /// Map size in texels, 16..=8192.
+    /// Map edge in texels, within [`MapSize::MIN`]..=[`MapSize::MAX`].
     pub size: Option<u32>,
     /// δ: a number (world units) or a string ("0.5", "10%", "inf").
     pub max_distance: Option<DistanceValue>,
     /// "self" or "scene".
     pub occluders: Option<ScopeValue>,
-    /// Use the existing TEXCOORD_N instead of unwrapping, 0..=7.
+    /// Use the existing TEXCOORD_N instead of unwrapping, 0..=[`MAX_TEXCOORD_SET`].
     pub texcoord: Option<u32>,
 }
 
@@ -74,33 +77,75 @@ impl From<ScopeValue> for OccluderScope {
     }
 }
 
+/// A setting that `aobake.toml` can give.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setting {
+    /// `size`.
+    Size,
+    /// `max-distance`.
+    MaxDistance,
+    /// `occluders`.
+    Occluders,
+    /// `texcoord`.
+    Texcoord,
+}
+
 impl Overrides {
-    /// The max distance, parsed.
-    pub fn max_distance(&self) -> Option<Result<MaxDistance, String>> {
+    /// The map size.
+    pub fn size(&self) -> Option<Result<MapSize, MapSizeError>> {
+        self.size.map(MapSize::new)
+    }
+
+    /// The max distance.
+    pub fn max_distance(&self) -> Option<Result<MaxDistance, DistanceError>> {
         self.max_distance.as_ref().map(|d| match d {
-            DistanceValue::Number(v) if *v > 0.0 && v.is_finite() => {
-                Ok(MaxDistance::World(*v as f32))
-            }
-            DistanceValue::Number(v) => Err(format!("distance must be > 0, got {v}")),
+            DistanceValue::Number(v) => match *v as f32 {
+                w if w > 0.0 && w.is_finite() => Ok(MaxDistance::World(w)),
+                _ => Err(DistanceError::NotPositive {
+                    text: v.to_string(),
+                }),
+            },
             DistanceValue::Text(t) => t.parse(),
         })
     }
 
     fn check(&self) -> Result<(), String> {
-        if let Some(s) = self.size {
-            if !(16..=8192).contains(&s) {
-                return Err(format!("size must be within 16..=8192, got {s}"));
-            }
+        if let Some(Err(e)) = self.size() {
+            return Err(format!(
+                "size must be within {}..={}, got {}",
+                MapSize::MIN,
+                MapSize::MAX,
+                e.edge
+            ));
         }
         if let Some(t) = self.texcoord {
-            if t > 7 {
-                return Err(format!("texcoord must be within 0..=7, got {t}"));
+            if t > MAX_TEXCOORD_SET {
+                return Err(format!(
+                    "texcoord must be within 0..={MAX_TEXCOORD_SET}, got {t}"
+                ));
             }
         }
         if let Some(Err(e)) = self.max_distance() {
             return Err(format!("max-distance: {e}"));
         }
         Ok(())
+    }
+
+    /// Sets in `config` every setting given here, except those `fixed` keeps
+    /// (the command line's). Values were checked when the file was parsed.
+    pub fn apply(&self, config: &mut BakeConfig, fixed: impl Fn(Setting) -> bool) {
+        if let (Some(Ok(s)), false) = (self.size(), fixed(Setting::Size)) {
+            config.size = s;
+        }
+        if let (Some(Ok(d)), false) = (self.max_distance(), fixed(Setting::MaxDistance)) {
+            config.max_distance = d;
+        }
+        if let (Some(s), false) = (self.occluders, fixed(Setting::Occluders)) {
+            config.occluders = s.into();
+        }
+        if let (Some(t), false) = (self.texcoord, fixed(Setting::Texcoord)) {
+            config.uv = UvSource::Existing(t);
+        }
     }
 
     /// `self` with the unset fields taken from `base`.

@@ -13,10 +13,16 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use crate::bake::{bake_with, BakeConfig, BakeReport, Evaluator};
+pub mod project;
+pub mod stamp;
+
+use crate::config::BakeConfig;
+use crate::error::BakeError;
+use crate::pipeline::{bake_with, BakeReport};
 use crate::progress::Progress;
-use crate::stamp;
-use crate::BakeError;
+use crate::stages::evaluate::Evaluator;
+use project::ProjectError;
+use stamp::StampError;
 
 /// One input file of a batch and where its outputs go.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -213,6 +219,23 @@ impl Shard {
     }
 }
 
+/// Why one file of a batch failed.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// Its `aobake.toml` could not be used.
+    #[error(transparent)]
+    Settings(#[from] ProjectError),
+    /// The bake failed.
+    #[error(transparent)]
+    Bake(#[from] BakeError),
+    /// The bake succeeded but its stamp could not be written (its outputs were kept).
+    #[error(transparent)]
+    Stamp(#[from] StampError),
+    /// The job baking it ended without an outcome (a panic).
+    #[error("internal error: the job stopped")]
+    JobStopped,
+}
+
 /// What happened to one file.
 #[derive(Debug)]
 pub enum FileStatus {
@@ -221,7 +244,7 @@ pub enum FileStatus {
     /// Outputs already up to date for these inputs and settings (the stamp matched).
     UpToDate,
     /// The bake failed; nothing of this file was kept.
-    Failed(String),
+    Failed(FileError),
     /// Not started or stopped by Ctrl-C.
     Cancelled,
 }
@@ -284,7 +307,7 @@ pub trait BatchProgress: Sync {
 /// The outcomes come back in the order of `items`.
 pub fn run(
     items: &[BatchItem],
-    configure: &(dyn Fn(&BatchItem) -> Result<BakeConfig, String> + Sync),
+    configure: &(dyn Fn(&BatchItem) -> Result<BakeConfig, ProjectError> + Sync),
     evaluator: &Evaluator,
     options: BatchOptions,
     progress: &dyn BatchProgress,
@@ -325,7 +348,7 @@ pub fn run(
         .map(|(o, item)| {
             o.unwrap_or_else(|| FileOutcome {
                 item: item.clone(),
-                status: FileStatus::Failed("internal error: the job stopped".into()),
+                status: FileStatus::Failed(FileError::JobStopped),
                 time: Duration::ZERO,
                 config: None,
             })
@@ -335,7 +358,7 @@ pub fn run(
 
 fn bake_one(
     item: &BatchItem,
-    configure: &(dyn Fn(&BatchItem) -> Result<BakeConfig, String> + Sync),
+    configure: &(dyn Fn(&BatchItem) -> Result<BakeConfig, ProjectError> + Sync),
     evaluator: &Evaluator,
     options: BatchOptions,
     progress: &dyn Progress,
@@ -349,7 +372,7 @@ fn bake_one(
     };
     let config = match configure(item) {
         Ok(c) => c,
-        Err(e) => return done(FileStatus::Failed(e), None),
+        Err(e) => return done(FileStatus::Failed(e.into()), None),
     };
     // An unreadable input gets no key: the bake then fails with the loader's message.
     let key = stamp::key(&config, evaluator).ok();
@@ -368,11 +391,11 @@ fn bake_one(
                     report.files.push(path);
                     done(FileStatus::Baked(report), Some(config))
                 }
-                Err(e) => done(FileStatus::Failed(e.to_string()), Some(config)),
+                Err(e) => done(FileStatus::Failed(e.into()), Some(config)),
             }
         }
         Err(BakeError::Cancelled) => done(FileStatus::Cancelled, Some(config)),
-        Err(e) => done(FileStatus::Failed(e.to_string()), Some(config)),
+        Err(e) => done(FileStatus::Failed(e.into()), Some(config)),
     }
 }
 

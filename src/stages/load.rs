@@ -21,12 +21,12 @@ use gltf::mesh::Mode;
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     /// The file could not be read at all.
-    #[error("cannot read file ({source}): {path}")]
+    #[error("cannot read file ({reason}): {}", .path.display())]
     Read {
         /// The input file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The glTF JSON or GLB container is malformed or fails validation.
     #[error("malformed gltf ({reason}): {path}")]
@@ -222,9 +222,9 @@ pub struct Scene {
 
 /// Loads `path` (.gltf or .glb) and returns its default scene's triangle objects.
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Read {
+    let bytes = std::fs::read(path).map_err(|reason| LoadError::Read {
         path: path.to_owned(),
-        source,
+        reason,
     })?;
     let malformed = |reason: String| LoadError::Malformed {
         path: path.to_owned(),

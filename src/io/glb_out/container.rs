@@ -32,7 +32,7 @@ impl Doc<'_> {
                 "buffers".into(),
                 json!([{"byteLength": self.bin.len(), "uri": uri_encode(&name)}]),
             );
-            crate::maps_out::write_atomic(&bin_path, |w| w.write_all(&self.bin))
+            crate::io::maps::write_atomic(&bin_path, |w| w.write_all(&self.bin))
                 .map_err(|e| werr(&bin_path, e))?;
             files.push(bin_path.clone());
         }
@@ -40,7 +40,7 @@ impl Doc<'_> {
         let mut json = serde_json::to_vec_pretty(&self.root)
             .map_err(|e| self.invalid(format!("cannot encode JSON: {e}")))?;
         json.push(b'\n');
-        if let Err(e) = crate::maps_out::write_atomic(output, |w| w.write_all(&json)) {
+        if let Err(e) = crate::io::maps::write_atomic(output, |w| w.write_all(&json)) {
             if let Some(b) = files.first() {
                 let _ = std::fs::remove_file(b);
             }

@@ -27,18 +27,24 @@
 //! take the interpolated coarser value". Sums are accumulated in `f64`, which
 //! makes a constant image stay exactly constant.
 
-/// Options of the padding stage.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PaddingOptions {
-    /// Whether empty texels are filled by push-pull (a switch, no unit).
-    /// Default: `true`. When `false` the empty texels keep the bake's clear
-    /// value.
-    pub enabled: bool,
+/// Options of the padding stage: how the gutter (uncovered texels) is filled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Padding {
+    /// Push-pull from the covered texels (the default).
+    #[default]
+    PushPull,
+    /// Leave the gutter as the evaluate stage gave it (1.0, open).
+    Off,
 }
 
-impl Default for PaddingOptions {
-    fn default() -> Self {
-        Self { enabled: true }
+/// The padding stage: fills `map`'s uncovered texels as `padding` says.
+pub fn pad(map: &mut crate::map::AoMap, padding: Padding) {
+    match padding {
+        Padding::PushPull => {
+            let n = map.size.edge();
+            push_pull(&mut map.texels, &map.covered, n, n);
+        }
+        Padding::Off => {}
     }
 }
 
@@ -290,7 +296,7 @@ mod tests {
 
     #[test]
     fn default_options_enable_padding() {
-        assert!(PaddingOptions::default().enabled);
+        assert_eq!(Padding::default(), Padding::PushPull);
     }
 
     #[test]

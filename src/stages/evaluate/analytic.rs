@@ -13,10 +13,10 @@ use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::cull::CullPlan;
+use crate::stages::plan::CullPlan;
 
 use crate::gpu::TexelSums;
-use crate::texel_raster::TexelBuffer;
+use crate::stages::gbuffer::TexelBuffer;
 
 /// Per texel: Σ sat(g_P·AO_P) over the occluders the plan assigns to its tile
 /// (ascending, as the exhaustive sum, summed per disjoint group), or −1 where

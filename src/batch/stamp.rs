@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::bake::{BakeConfig, Evaluator};
-use crate::maps_out;
+use crate::config::BakeConfig;
+use crate::stages::evaluate::{Evaluator, Occlusion};
+use crate::io::maps;
 
 /// Why the stamp could not be computed or written.
 #[derive(Debug, thiserror::Error)]
@@ -63,11 +64,7 @@ pub fn path(config: &BakeConfig) -> PathBuf {
 /// without its paths, plus the kind of backend that evaluates it (the GPU and
 /// CPU sums differ in the last bits).
 pub fn settings(config: &BakeConfig, evaluator: &Evaluator) -> String {
-    let backend = match evaluator {
-        Evaluator::Gpu { .. } => "gpu",
-        Evaluator::Cpu => "cpu",
-    };
-    format!("{} evaluator={backend}", settings_line(config))
+    format!("{} evaluator={}", settings_line(config), evaluator.kind())
 }
 
 /// The hash of everything a bake of `config` reads.
@@ -137,7 +134,7 @@ pub fn write(config: &BakeConfig, key: &str, files: &[PathBuf]) -> Result<PathBu
     };
     let mut text = serde_json::to_string_pretty(&stamp).expect("a stamp serialises");
     text.push('\n');
-    maps_out::write_atomic(&p, |w| w.write_all(text.as_bytes())).map_err(|e| {
+    maps::write_atomic(&p, |w| w.write_all(text.as_bytes())).map_err(|e| {
         StampError::Write {
             reason: e.to_string(),
             path: p.clone(),
@@ -152,7 +149,9 @@ fn settings_line(config: &BakeConfig) -> String {
     c.output_dir = PathBuf::new();
     // `auto` and `cpu` that resolve to the same evaluator bake the same maps;
     // the evaluator kind is hashed instead (see `settings`).
-    c.backend = Default::default();
+    if let Occlusion::Analytic(a) = &mut c.occlusion {
+        a.backend = Default::default();
+    }
     format!("{c:?}")
 }
 
@@ -199,7 +198,7 @@ fn percent_decode(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::BakeConfig;
+    use crate::config::BakeConfig;
 
     #[test]
     fn key_follows_bytes_settings_and_external_files() {
@@ -226,7 +225,7 @@ mod tests {
         };
         assert_eq!(k0, key(&moved, &e).unwrap());
         let bigger = BakeConfig {
-            size: 512,
+            size: crate::MapSize::new(512).unwrap(),
             ..config.clone()
         };
         assert_ne!(k0, key(&bigger, &e).unwrap(), "settings are hashed");

@@ -1,0 +1,66 @@
+//! Everything one bake needs, grouped by the stage that reads it.
+//!
+//! Why grouped: each stage's options struct is documented (units, defaults)
+//! where the stage is; [`BakeConfig`] only says which stage gets which, so the
+//! command line, `aobake.toml` and library callers all start from the same
+//! `Default` and the same declared ranges.
+
+use std::path::PathBuf;
+
+use crate::distance::MaxDistance;
+use crate::map::MapSize;
+use crate::stages::evaluate::Occlusion;
+use crate::stages::pad::Padding;
+use crate::stages::unwrap::UvSource;
+use crate::stages::write::WriteOptions;
+
+/// Which triangles occlude an object's texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OccluderScope {
+    /// Only the object's own triangles: what the runtime compositor expects.
+    #[default]
+    SelfOnly,
+    /// Every triangle of every instance in the scene (fully static assets).
+    Scene,
+}
+
+/// One bake: an input file, where its outputs go, and each stage's options.
+/// Fields are public; start from `Default`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakeConfig {
+    /// The glTF/GLB to bake.
+    pub input: PathBuf,
+    /// Folder for the maps and the baked glTF (created if missing). Default `out`.
+    pub output_dir: PathBuf,
+    /// Map edge in texels. Default 1024.
+    pub size: MapSize,
+    /// Unwrap stage: bake UVs, unwrapped (default) or an existing set.
+    pub uv: UvSource,
+    /// Max distance δ. Default 10% of the scene diagonal.
+    pub max_distance: MaxDistance,
+    /// Occluders of each object. Default: the object itself.
+    pub occluders: OccluderScope,
+    /// Evaluate stage: the method and its options (the plan stage's culling
+    /// is one of them). Default: analytic.
+    pub occlusion: Occlusion,
+    /// Pad stage. Default push-pull.
+    pub padding: Padding,
+    /// Write stage: file formats and the baked glTF.
+    pub write: WriteOptions,
+}
+
+impl Default for BakeConfig {
+    fn default() -> Self {
+        BakeConfig {
+            input: PathBuf::new(),
+            output_dir: PathBuf::from("out"),
+            size: MapSize::default(),
+            uv: UvSource::default(),
+            max_distance: MaxDistance::default(),
+            occluders: OccluderScope::default(),
+            occlusion: Occlusion::default(),
+            padding: Padding::default(),
+            write: WriteOptions::default(),
+        }
+    }
+}

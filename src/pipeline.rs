@@ -1,0 +1,448 @@
+//! The pipeline: runs the stages over one input file.
+//!
+//! ```text
+//! load ─▶ unwrap ─▶ gbuffer ─▶ plan ─▶ evaluate ─▶ pad ─▶ write
+//! Scene   ObjectUvs TexelGBuffer CullPlan  AoMap     AoMap   files
+//! ```
+//!
+//! Load and the baked glTF are once per file; unwrap to write once per object.
+//! This is the only module that knows the order of the stages; it asks the
+//! method ([`Occlusion`]) for every method-dependent choice rather than
+//! deciding any itself. Outputs are written per object as soon as that object
+//! is done (each file atomically), and if anything fails later every file this
+//! run wrote is removed again, so a failed bake leaves the output folder as it
+//! found it.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use aobake_shaders::AoParams;
+use glam::Vec3;
+
+use crate::config::{BakeConfig, OccluderScope};
+use crate::distance::Delta;
+use crate::error::BakeError;
+use crate::map::AoMap;
+use crate::progress::{Progress, Stage};
+use crate::stages::evaluate::{EvalInputs, Evaluated, Evaluator};
+use crate::stages::gbuffer::UvTriangle;
+use crate::stages::load::{self, Aabb, Object, Scene};
+use crate::stages::plan::{self, CullPlan};
+use crate::stages::unwrap::{self, ObjectUvs};
+use crate::stages::{pad, write};
+
+/// What was baked for one object.
+#[derive(Clone, Debug)]
+pub struct ObjectReport {
+    /// Object (mesh) name, as used in file names.
+    pub name: String,
+    /// Valid triangles of the object.
+    pub triangles: usize,
+    /// Occluder triangles evaluated per texel.
+    pub occluders: usize,
+    /// Texels covered by the object's UVs.
+    pub texels_covered: usize,
+    /// (covered texel, triangle) pairs evaluated after culling.
+    pub pairs: u64,
+    /// (covered texel, triangle) pairs of the exhaustive method.
+    pub pairs_exhaustive: u64,
+    /// Texel-occluder pairs of the tile quads the GPU backend rasterises, every
+    /// texel of a planned tile counted, covered or not.
+    pub pairs_quads: u64,
+    /// `size² × occluders`: the texels of the seed's one fullscreen quad per
+    /// occluder (the issue's "triangles × texels").
+    pub pairs_seed_quads: u64,
+    /// Evaluated pairs whose term was non-zero (CPU backend only).
+    pub useful_pairs: Option<u64>,
+    /// Planned pairs that got past the occlusion function's early outs (front
+    /// test, falloff, tangent-plane clip) to the clipped Lambert sum, the
+    /// expensive part (CPU backend only; with exhaustive culling, every pair).
+    pub evaluated_pairs: Option<u64>,
+    /// UV charts (0 when an existing set was used).
+    pub charts: u32,
+    /// The maps written.
+    pub maps: write::MapFiles,
+    /// Wall time per stage for this object (load and the glTF are counted in the bake's totals only).
+    pub stage_times: Vec<(Stage, Duration)>,
+}
+
+/// What a bake did.
+#[derive(Clone, Debug)]
+pub struct BakeReport {
+    /// Per object.
+    pub objects: Vec<ObjectReport>,
+    /// The baked glTF, if written.
+    pub glb: Option<PathBuf>,
+    /// Wall time per stage, summed over objects.
+    pub stage_times: Vec<(Stage, Duration)>,
+    /// The method and its backend, e.g. "gpu: <adapter>" or "cpu (<threads> threads)".
+    pub backend: String,
+    /// δ used, world units (None = infinite).
+    pub max_distance: Option<f32>,
+    /// Repairs made while loading, one line each.
+    pub warnings: Vec<String>,
+    /// Every file this bake wrote, in the order written.
+    pub files: Vec<PathBuf>,
+}
+
+/// One object's inputs to the gbuffer, plan and evaluate stages.
+#[derive(Clone, Debug)]
+pub struct ObjectInputs {
+    /// Bake UVs.
+    pub uvs: ObjectUvs,
+    /// Receiver triangles (UVs + world positions).
+    pub receivers: Vec<UvTriangle>,
+    /// Occluder triangles, world space.
+    pub occluders: Vec<[Vec3; 3]>,
+    /// Epsilons (relative to the object's size), offset and 1/δ.
+    pub params: AoParams,
+    /// δ, world units.
+    pub delta: Delta,
+    /// The size that epsilons and ray offsets are relative to, world units.
+    pub object_size: f32,
+}
+
+impl ObjectInputs {
+    /// What the evaluate stage reads, with `plan`.
+    pub fn eval_inputs<'a>(&'a self, plan: &'a CullPlan) -> EvalInputs<'a> {
+        EvalInputs {
+            occluders: &self.occluders,
+            params: self.params,
+            plan,
+            delta: self.delta,
+            object_size: self.object_size,
+        }
+    }
+
+    /// The plan stage for these inputs, culling as `config`'s method asks.
+    pub fn plan(&self, config: &BakeConfig) -> CullPlan {
+        plan::plan(
+            config.size,
+            &self.receivers,
+            &self.occluders,
+            &self.params,
+            self.delta,
+            config.occlusion.cull(),
+        )
+    }
+}
+
+/// Every triangle of every instance of the scene, for [`OccluderScope::Scene`].
+pub fn scene_occluders(scene: &Scene) -> Vec<[Vec3; 3]> {
+    scene
+        .objects
+        .iter()
+        .flat_map(|o| o.all_instance_triangles())
+        .collect()
+}
+
+/// The unwrap stage for `object`, and the occluders and parameters the later
+/// stages read. `scene_occluders` is only read for [`OccluderScope::Scene`].
+pub fn object_inputs(
+    scene: &Scene,
+    object: &Object,
+    config: &BakeConfig,
+    delta: Delta,
+    scene_occluders: &[[Vec3; 3]],
+) -> Result<ObjectInputs, BakeError> {
+    let uvs = unwrap::bake_uvs(object, &config.uv, config.size).map_err(|reason| BakeError::Uv {
+        path: scene.path.clone(),
+        reason,
+    })?;
+    let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
+    let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
+    // Epsilons follow the receiver object's size (spec §6.6), and its distance from
+    // the origin: f32 positions far from it carry proportionally larger errors.
+    let bounds = Aabb::of_triangles(&own);
+    let far = bounds.min.abs().max(bounds.max.abs()).max_element();
+    let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
+    let occluders = match config.occluders {
+        OccluderScope::SelfOnly => own,
+        OccluderScope::Scene => scene_occluders.to_vec(),
+    };
+    Ok(ObjectInputs {
+        uvs,
+        receivers,
+        occluders,
+        params: AoParams::for_scene(extent, delta.finite()),
+        delta,
+        object_size: extent,
+    })
+}
+
+/// One object through the stages from unwrap to pad.
+#[derive(Clone, Debug)]
+pub struct BakedObject {
+    /// Its unwrap-stage output and the later stages' inputs.
+    pub inputs: ObjectInputs,
+    /// Its plan.
+    pub plan: CullPlan,
+    /// Its padded map.
+    pub map: AoMap,
+    /// Texels the evaluate stage computed (before padding).
+    pub texels_covered: usize,
+    /// Pairs whose term was non-zero, where the backend counts them.
+    pub useful_pairs: Option<u64>,
+    /// Pairs that reached the clipped Lambert sum, where the backend counts them.
+    pub evaluated_pairs: Option<u64>,
+}
+
+/// Runs unwrap → gbuffer → plan → evaluate → pad for one object of `scene`.
+/// `on_stage(stage, total)` is called as each stage starts (the evaluate
+/// stage again once its step count is known), `advance(done)` as its steps
+/// finish (from worker threads).
+#[allow(clippy::too_many_arguments)]
+pub fn bake_object(
+    scene: &Scene,
+    object: &Object,
+    config: &BakeConfig,
+    evaluator: &Evaluator,
+    delta: Delta,
+    scene_occluders: &[[Vec3; 3]],
+    on_stage: &mut dyn FnMut(Stage, u64),
+    advance: &(dyn Fn(u64) + Sync),
+) -> Result<BakedObject, BakeError> {
+    on_stage(Stage::Unwrap, 0);
+    let inputs = object_inputs(scene, object, config, delta, scene_occluders)?;
+    on_stage(Stage::GBuffer, 0);
+    let gbuffer = config
+        .occlusion
+        .gbuffer(evaluator, config.size, &inputs.receivers);
+    on_stage(Stage::Plan, 0);
+    let plan = inputs.plan(config);
+    on_stage(Stage::Evaluate, 0);
+    let Evaluated {
+        mut map,
+        useful_pairs,
+        evaluated_pairs,
+    } = config.occlusion.evaluate(
+        evaluator,
+        &gbuffer,
+        &inputs.eval_inputs(&plan),
+        &mut |total| on_stage(Stage::Evaluate, total),
+        &|done, _| advance(done),
+    )?;
+    drop(gbuffer);
+    cancelled()?;
+    on_stage(Stage::Pad, 0);
+    let texels_covered = map.covered_count();
+    pad::pad(&mut map, config.padding);
+    Ok(BakedObject {
+        inputs,
+        plan,
+        map,
+        texels_covered,
+        useful_pairs,
+        evaluated_pairs,
+    })
+}
+
+/// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
+pub fn bake(config: &BakeConfig, progress: &dyn Progress) -> Result<BakeReport, BakeError> {
+    let evaluator = Evaluator::new(&config.occlusion)?;
+    bake_with(config, &evaluator, progress)
+}
+
+/// [`bake`] with a backend the caller keeps (tests and batch runs reuse one device).
+pub fn bake_with(
+    config: &BakeConfig,
+    evaluator: &Evaluator,
+    progress: &dyn Progress,
+) -> Result<BakeReport, BakeError> {
+    let mut clock = Clock::default();
+    progress.stage("", Stage::Load, 0);
+    clock.start(Stage::Load);
+    let scene: Scene = load::load(&config.input)?;
+    let mut warnings = scene.warnings.lines();
+    for w in &warnings {
+        log::warn!("{w}: {}", config.input.display());
+    }
+    let delta = config
+        .max_distance
+        .resolve(scene.bounds.diagonal())
+        .map_err(|reason| BakeError::Distance {
+            path: config.input.clone(),
+            reason,
+        })?;
+    let glb_path = write::glb_path(&config.input, &config.output_dir);
+    if same_file(&glb_path, &config.input) {
+        return Err(BakeError::OverwritesInput {
+            path: config.input.clone(),
+        });
+    }
+    let mut written = WrittenFiles::create(&config.output_dir)?;
+    let scene_occluders = match config.occluders {
+        OccluderScope::Scene => scene_occluders(&scene),
+        OccluderScope::SelfOnly => Vec::new(),
+    };
+
+    let mut reports = Vec::new();
+    let mut baked_meshes = Vec::new();
+    for object in &scene.objects {
+        cancelled()?;
+        clock.stop();
+        let before = clock.times;
+        let stage = |clock: &mut Clock, stage: Stage, total: u64| {
+            clock.start(stage);
+            progress.stage(&object.name, stage, total);
+        };
+        let baked = bake_object(
+            &scene,
+            object,
+            config,
+            evaluator,
+            delta,
+            &scene_occluders,
+            &mut |s, total| stage(&mut clock, s, total),
+            &|done| progress.advance(done),
+        )?;
+        let BakedObject {
+            inputs,
+            plan,
+            map,
+            texels_covered,
+            useful_pairs,
+            evaluated_pairs,
+        } = baked;
+        stage(&mut clock, Stage::Write, 0);
+        let maps = write::write_maps(
+            &config.output_dir,
+            &object.name,
+            &map,
+            &config.write,
+            &mut |p| written.push(p),
+        )?;
+        baked_meshes.extend(write::baked_mesh(object, &inputs.uvs, &map, &config.write)?);
+        clock.stop();
+        let occluders = inputs.occluders.len() as u64;
+        reports.push(ObjectReport {
+            stage_times: clock.since(&before),
+            name: object.name.clone(),
+            triangles: object.triangle_count(),
+            occluders: inputs.occluders.len(),
+            texels_covered,
+            pairs: plan.texel_pairs(),
+            useful_pairs,
+            evaluated_pairs,
+            pairs_exhaustive: texels_covered as u64 * occluders,
+            pairs_quads: plan.quad_pairs(config.size.get()),
+            pairs_seed_quads: config.size.texels() as u64 * occluders,
+            charts: inputs.uvs.charts,
+            maps,
+        });
+    }
+    cancelled()?;
+    let glb = match config.write.glb {
+        Some(_) => {
+            progress.stage("", Stage::Write, 0);
+            clock.start(Stage::Write);
+            let summary = crate::io::glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
+            written.files.extend(summary.files);
+            for w in &summary.warnings {
+                log::warn!("{w}: {}", config.input.display());
+            }
+            warnings.extend(summary.warnings);
+            Some(glb_path)
+        }
+        None => None,
+    };
+    clock.stop();
+    Ok(BakeReport {
+        stage_times: clock.since(&[Duration::ZERO; Stage::ALL.len()]),
+        files: written.keep(),
+        objects: reports,
+        glb,
+        backend: config.occlusion.describe(evaluator),
+        max_distance: delta.finite(),
+        warnings,
+    })
+}
+
+fn cancelled() -> Result<(), BakeError> {
+    if crate::cancel::requested() {
+        Err(BakeError::Cancelled)
+    } else {
+        Ok(())
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// The files of this run: removed again (and the output folder, if this run
+/// created it and it is empty again) unless [`WrittenFiles::keep`] is called.
+struct WrittenFiles {
+    files: Vec<PathBuf>,
+    created_dir: Option<PathBuf>,
+}
+
+impl WrittenFiles {
+    /// Creates `dir` if missing.
+    fn create(dir: &Path) -> Result<Self, BakeError> {
+        let created_dir = (!dir.exists()).then(|| dir.to_path_buf());
+        std::fs::create_dir_all(dir).map_err(|reason| BakeError::OutputDir {
+            path: dir.to_path_buf(),
+            reason,
+        })?;
+        Ok(WrittenFiles {
+            files: Vec::new(),
+            created_dir,
+        })
+    }
+
+    fn push(&mut self, path: &Path) {
+        self.files.push(path.to_path_buf());
+    }
+
+    /// The bake succeeded: keep everything, and say what it was.
+    fn keep(mut self) -> Vec<PathBuf> {
+        self.created_dir = None;
+        std::mem::take(&mut self.files)
+    }
+}
+
+impl Drop for WrittenFiles {
+    fn drop(&mut self) {
+        for p in &self.files {
+            let _ = std::fs::remove_file(p);
+        }
+        if let Some(dir) = &self.created_dir {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+}
+
+/// Accumulates wall time per stage, in [`Stage::ALL`] order.
+#[derive(Default)]
+struct Clock {
+    times: [Duration; Stage::ALL.len()],
+    current: Option<(Stage, Instant)>,
+}
+
+impl Clock {
+    fn start(&mut self, stage: Stage) {
+        self.stop();
+        self.current = Some((stage, Instant::now()));
+    }
+
+    fn stop(&mut self) {
+        if let Some((s, t)) = self.current.take() {
+            if let Some(k) = Stage::ALL.iter().position(|&x| x == s) {
+                self.times[k] += t.elapsed();
+            }
+        }
+    }
+
+    /// Time per stage since the totals were `before`.
+    fn since(&self, before: &[Duration; Stage::ALL.len()]) -> Vec<(Stage, Duration)> {
+        Stage::ALL
+            .iter()
+            .zip(self.times.iter().zip(before))
+            .map(|(&s, (&t, &b))| (s, t - b))
+            .collect()
+    }
+}

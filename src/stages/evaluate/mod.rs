@@ -1,0 +1,312 @@
+//! The evaluate stage: one object's texel G-buffer and occluders in, its
+//! accessibility map out, by the method [`Occlusion`] names.
+//!
+//! Why one type: the method owns every choice that depends on it (which
+//! backend it runs on, whether it reads a cull plan, how its raw result turns
+//! into accessibility, how it describes itself). The pipeline never asks which
+//! method it runs, so a new method is a new variant here, not a new branch in
+//! every stage. [`Evaluator`] is the other half: a backend made ready once (a
+//! wgpu device with its passes built, or the CPU) and shared by every object
+//! and every file of a batch.
+
+pub mod analytic;
+pub mod overlap;
+pub mod raytrace;
+
+use aobake_shaders::AoParams;
+use glam::Vec3;
+
+use crate::distance::Delta;
+use crate::gpu::{
+    AdapterPreference, GpuContext, GpuError, OcclusionInputs, OcclusionPass, RasterPass, TexelSums,
+};
+use crate::map::{AoMap, MapSize};
+use crate::stages::gbuffer::{self, TexelGBuffer, UvTriangle};
+use crate::stages::plan::{CullMode, CullPlan};
+use overlap::OverlapMode;
+use raytrace::RayOptions;
+
+/// How occlusion is computed: the one quantity every method computes, by one
+/// of two means. Default: [`Occlusion::Analytic`] with its defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Occlusion {
+    /// The analytic Ambient Occlusion Volumes sum (McGuire 2010), noise-free.
+    Analytic(AnalyticOptions),
+    /// Cosine-weighted rays with binary visibility (CPU): the reference.
+    Raytrace(RayOptions),
+}
+
+impl Default for Occlusion {
+    fn default() -> Self {
+        Occlusion::Analytic(AnalyticOptions::default())
+    }
+}
+
+/// Options of the analytic method.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AnalyticOptions {
+    /// How occluders that hide one another combine. Default: the seed's sum.
+    pub overlap: OverlapMode,
+    /// Where the sum is evaluated. Default: [`Backend::Auto`].
+    pub backend: Backend,
+    /// Pair culling. Default: tiles (exact: culled pairs contribute 0).
+    pub cull: CullMode,
+}
+
+/// Where the analytic sum is evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backend {
+    /// The GPU when a hardware adapter exists, else the CPU.
+    #[default]
+    Auto,
+    /// wgpu; any adapter, lavapipe included.
+    Gpu,
+    /// The Rust reference on all cores (rayon).
+    Cpu,
+}
+
+/// What the evaluate stage reads for one object (besides its G-buffer).
+#[derive(Clone, Copy, Debug)]
+pub struct EvalInputs<'a> {
+    /// Occluder triangles, world space.
+    pub occluders: &'a [[Vec3; 3]],
+    /// Epsilons, offset and 1/δ of the occlusion function.
+    pub params: AoParams,
+    /// Which occluders each map tile evaluates (read by the analytic method).
+    pub plan: &'a CullPlan,
+    /// δ in world units (read by the ray tracer).
+    pub delta: Delta,
+    /// The size epsilons and ray offsets are relative to, world units.
+    pub object_size: f32,
+}
+
+/// One object's evaluated map (before padding) and what it cost.
+#[derive(Clone, Debug)]
+pub struct Evaluated {
+    /// Accessibility and coverage; uncovered texels hold 1.
+    pub map: AoMap,
+    /// (texel, occluder) pairs whose term was non-zero, where the backend counts them (CPU).
+    pub useful_pairs: Option<u64>,
+    /// Pairs that reached the clipped Lambert sum (CPU analytic backend only).
+    pub evaluated_pairs: Option<u64>,
+}
+
+/// Why the evaluate stage failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The GPU backend failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// The method reads a CPU G-buffer and was handed one on the GPU.
+    #[error("this method reads the texel g-buffer on the cpu, and it was rasterised on the gpu")]
+    GBufferOnGpu,
+}
+
+/// A backend made ready once: the wgpu device with its passes, or the CPU.
+pub enum Evaluator {
+    /// wgpu device and passes.
+    Gpu {
+        /// Device, queue, adapter.
+        ctx: GpuContext,
+        /// G-buffer pass.
+        raster: RasterPass,
+        /// Occlusion pass.
+        occlusion: OcclusionPass,
+    },
+    /// The Rust reference on all cores.
+    Cpu,
+}
+
+impl Evaluator {
+    /// The backend `occlusion` runs on (Auto: a hardware GPU if present, else
+    /// the CPU; the ray tracer always runs on the CPU).
+    pub fn new(occlusion: &Occlusion) -> Result<Self, EvalError> {
+        let gpu = || -> Result<Evaluator, GpuError> {
+            let ctx = GpuContext::new(AdapterPreference::HardwareFirst)?;
+            let raster = RasterPass::new(&ctx.device);
+            let occlusion = OcclusionPass::new(&ctx.device);
+            Ok(Evaluator::Gpu {
+                ctx,
+                raster,
+                occlusion,
+            })
+        };
+        let backend = match occlusion {
+            Occlusion::Analytic(a) => a.backend,
+            Occlusion::Raytrace(_) => Backend::Cpu,
+        };
+        match backend {
+            Backend::Cpu => Ok(Evaluator::Cpu),
+            Backend::Gpu => Ok(gpu()?),
+            Backend::Auto => match gpu() {
+                Ok(Evaluator::Gpu { ctx, .. })
+                    if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu =>
+                {
+                    log::info!(
+                        "only a software gpu adapter ({}) is present: using the cpu backend",
+                        ctx.adapter_info.name
+                    );
+                    Ok(Evaluator::Cpu)
+                }
+                Ok(e) => Ok(e),
+                Err(e) => {
+                    log::info!("no usable gpu ({e}): using the cpu backend");
+                    Ok(Evaluator::Cpu)
+                }
+            },
+        }
+    }
+
+    /// `"gpu"` or `"cpu"`: what decides the maps (stamps hash it).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Evaluator::Gpu { .. } => "gpu",
+            Evaluator::Cpu => "cpu",
+        }
+    }
+
+    /// Human-readable backend name.
+    pub fn describe(&self) -> String {
+        match self {
+            Evaluator::Gpu { ctx, .. } => format!("gpu: {}", ctx.describe()),
+            Evaluator::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+        }
+    }
+}
+
+impl Occlusion {
+    /// The pair culling of the plan stage: the ray tracer reads no plan, so it
+    /// gets the one-tile plan of [`CullMode::None`], a pass over the occluders
+    /// instead of occluders × tiles.
+    pub fn cull(&self) -> CullMode {
+        match self {
+            Occlusion::Analytic(a) => a.cull,
+            Occlusion::Raytrace(_) => CullMode::None,
+        }
+    }
+
+    /// The method and its backend, for summaries and reports.
+    pub fn describe(&self, evaluator: &Evaluator) -> String {
+        match self {
+            Occlusion::Analytic(_) => evaluator.describe(),
+            Occlusion::Raytrace(o) => format!(
+                "{} raytrace, {} rays, seed {}",
+                evaluator.describe(),
+                o.rays,
+                o.seed
+            ),
+        }
+    }
+
+    /// The texel G-buffer this method reads: on the GPU for the analytic sum
+    /// on a GPU evaluator, else rasterised on the CPU.
+    pub fn gbuffer(&self, evaluator: &Evaluator, size: MapSize, receivers: &[UvTriangle]) -> TexelGBuffer {
+        match (self, evaluator) {
+            (Occlusion::Analytic(_), Evaluator::Gpu { ctx, raster, .. }) => {
+                gbuffer::encode_gpu(ctx, raster, size, receivers)
+            }
+            _ => TexelGBuffer::Cpu(gbuffer::rasterize_map(size, receivers)),
+        }
+    }
+
+    /// Evaluates one object. `on_start(total)` is called when the long part
+    /// starts with its step count; `progress(done, total)` as steps finish
+    /// (from worker threads).
+    pub fn evaluate(
+        &self,
+        evaluator: &Evaluator,
+        gbuffer: &TexelGBuffer,
+        inputs: &EvalInputs<'_>,
+        on_start: &mut dyn FnMut(u64),
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Result<Evaluated, EvalError> {
+        match self {
+            Occlusion::Analytic(a) => {
+                let sums = analytic_sums(evaluator, gbuffer, inputs, on_start, progress)?;
+                let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
+                Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()))
+            }
+            Occlusion::Raytrace(options) => {
+                let texels = gbuffer.cpu_texels()?;
+                on_start(texels.height as u64);
+                let fraction = raytrace::occlusion_fraction(
+                    &texels,
+                    inputs.occluders,
+                    options,
+                    inputs.delta,
+                    inputs.object_size,
+                    progress,
+                );
+                let sums = TexelSums {
+                    max: fraction.iter().map(|&f| f.max(0.0)).collect(),
+                    sum: fraction,
+                    useful_pairs: None,
+                    evaluated_pairs: None,
+                };
+                let texels = sums.sum.iter().map(|&s| 1.0 - s.clamp(0.0, 1.0)).collect();
+                Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()))
+            }
+        }
+    }
+}
+
+/// The analytic method's raw result, the unclamped sums and largest group
+/// sums per texel, on `evaluator` (a CPU G-buffer is uploaded for a GPU
+/// evaluator; the GPU-vs-CPU tests feed both the same receivers that way).
+pub fn analytic_sums(
+    evaluator: &Evaluator,
+    gbuffer: &TexelGBuffer,
+    inputs: &EvalInputs<'_>,
+    on_start: &mut dyn FnMut(u64),
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<TexelSums, EvalError> {
+    match (evaluator, gbuffer) {
+        (Evaluator::Gpu { ctx, occlusion, .. }, _) => {
+            let uploaded;
+            let gpu_gbuffer = match gbuffer {
+                TexelGBuffer::Gpu { textures, .. } => textures,
+                TexelGBuffer::Cpu(t) => {
+                    uploaded = crate::gpu::GBuffer::from_texels(&ctx.device, &ctx.queue, t);
+                    &uploaded
+                }
+            };
+            on_start(inputs.occluders.len() as u64);
+            let pass_inputs = OcclusionInputs {
+                gbuffer: gpu_gbuffer,
+                occluders: inputs.occluders,
+                params: inputs.params,
+                plan: inputs.plan,
+            };
+            Ok(occlusion.run(&ctx.device, &ctx.queue, &pass_inputs, &mut |d, t| {
+                progress(d, t)
+            })?)
+        }
+        (Evaluator::Cpu, _) => {
+            let texels = gbuffer.cpu_texels()?;
+            on_start(texels.height as u64);
+            Ok(analytic::occlusion_sum(
+                &texels,
+                inputs.occluders,
+                inputs.params,
+                inputs.plan,
+                progress,
+            ))
+        }
+    }
+}
+
+impl Evaluated {
+    /// Coverage is where the method computed a value (sum ≥ 0).
+    fn from_sums(texels: Vec<f32>, sums: &TexelSums, size: MapSize) -> Self {
+        Evaluated {
+            map: AoMap {
+                size,
+                texels,
+                covered: sums.sum.iter().map(|&s| s >= 0.0).collect(),
+            },
+            useful_pairs: sums.useful_pairs,
+            evaluated_pairs: sums.evaluated_pairs,
+        }
+    }
+}
+

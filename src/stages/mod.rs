@@ -1,0 +1,20 @@
+//! The bake's stages, in the order the pipeline runs them:
+//!
+//! ```text
+//! load → unwrap → gbuffer → plan → evaluate → pad → write
+//! Scene  ObjectUvs  TexelBuffer  CullPlan  AoMap   AoMap   files
+//! ```
+//!
+//! Why one module per stage: each takes typed values and its own options
+//! struct (units and defaults documented there) and knows nothing of the
+//! command line or of the stages after it, so a tool or a test can run any
+//! stage on its own. [`crate::pipeline`] is the only place that strings them
+//! together.
+
+pub mod evaluate;
+pub mod gbuffer;
+pub mod load;
+pub mod pad;
+pub mod plan;
+pub mod unwrap;
+pub mod write;
