@@ -1,9 +1,10 @@
-//! File formats: the baked glTF/GLB out ([`glb_out`]) and the EXR/PNG maps
-//! ([`maps`]). glTF in is read by the load stage ([`crate::stages::load`]).
+//! File formats: glTF in below the load stage ([`gltf_in`]), the baked
+//! glTF/GLB out ([`glb_out`]) and the EXR/PNG maps ([`maps`]).
 //!
 //! Why apart from the stages: these are the byte-level writers and readers
-//! that the write stage, `compare`, the preview and the stamps all share;
+//! that the load and write stages, `compare`, the preview and the stamps share;
 //! none of them knows what a bake is.
 
 pub mod glb_out;
+pub mod gltf_in;
 pub mod maps;
