@@ -21,16 +21,14 @@ fn main() {
     };
     let names = &args[3..];
     let scene = aobake::stages::load::load(path).expect("load");
-    let delta = config
-        .max_distance
-        .resolve(scene.bounds.diagonal())
+    let prepared = aobake::pipeline::SceneBake::new(&scene, &config, &aobake::Evaluator::Cpu)
         .expect("max distance");
     let mut total = 0usize;
     for o in &scene.objects {
         if !names.is_empty() && !names.contains(&o.name) {
             continue;
         }
-        let inputs = aobake::pipeline::object_inputs(&scene, o, &config, delta, &[]).expect("inputs");
+        let inputs = prepared.inputs(o).expect("inputs");
         let plan = inputs.plan(&config);
         let gbuffer = aobake::stages::gbuffer::rasterize_map(config.size, &inputs.receivers);
         let skipped = aobake::stages::evaluate::analytic::skipped_contributions(

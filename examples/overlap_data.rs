@@ -30,11 +30,11 @@ fn main() {
                 max_distance: distance,
                 ..Default::default()
             };
-            let all = aobake::pipeline::scene_occluders(&scene);
-            let delta = distance.resolve(scene.bounds.diagonal()).unwrap();
+            let prepared =
+                aobake::pipeline::SceneBake::new(&scene, &config, &Evaluator::Cpu).unwrap();
+            let delta = prepared.delta;
             for o in &scene.objects {
-                let inputs =
-                    aobake::pipeline::object_inputs(&scene, o, &config, delta, &all).unwrap();
+                let inputs = prepared.inputs(o).unwrap();
                 let plan = inputs.plan(&config);
                 let texels = rasterize_map(size, &inputs.receivers);
                 let gbuffer = TexelGBuffer::Cpu(texels.clone());

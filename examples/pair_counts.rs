@@ -12,10 +12,11 @@ fn main() {
         ..Default::default()
     };
     let scene = aobake::stages::load::load(path).unwrap();
-    let delta = config.max_distance.resolve(scene.bounds.diagonal()).unwrap();
+    let prepared =
+        aobake::pipeline::SceneBake::new(&scene, &config, &aobake::Evaluator::Cpu).unwrap();
     let (mut culled, mut exhaustive) = (0u64, 0u64);
     for o in &scene.objects {
-        let inputs = aobake::pipeline::object_inputs(&scene, o, &config, delta, &[]).unwrap();
+        let inputs = prepared.inputs(o).unwrap();
         let plan = inputs.plan(&config);
         culled += plan.texel_pairs();
         let covered: u64 = plan.covered_per_tile.iter().map(|&c| c as u64).sum();

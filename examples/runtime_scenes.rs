@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use aobake::{AnalyticOptions, Backend, Delta, Evaluator, MapSize, MaxDistance, Occlusion};
+use aobake::{AnalyticOptions, Backend, Evaluator, MapSize, MaxDistance, Occlusion};
 use aobake::stages::load::{Aabb, LoadWarnings, Object, Primitive, Scene};
 use aobake::BakeConfig;
 use glam::{Mat4, Vec3};
@@ -113,18 +113,10 @@ fn bake_scene(scene: &Scene, size: u32, delta: f32) -> Aort {
     let mut objects = Vec::new();
     for o in &scene.objects {
         let t = std::time::Instant::now();
-        let delta = Delta::world(delta).expect("a positive distance");
-        let baked = aobake::pipeline::bake_object(
-            scene,
-            o,
-            &config,
-            &evaluator,
-            delta,
-            &[],
-            &mut |_, _| {},
-            &|_| {},
-        )
-        .unwrap();
+        let baked = aobake::pipeline::SceneBake::new(scene, &config, &evaluator)
+            .unwrap()
+            .bake_object(o, &mut |_, _| {}, &|_| {})
+            .unwrap();
         let (inputs, map) = (baked.inputs, baked.map.texels);
         let (mut positions, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new());
         for p in &inputs.uvs.primitives {

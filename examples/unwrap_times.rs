@@ -25,7 +25,8 @@ fn main() {
         let (mut charts, mut covered, mut texels, mut secs) = (0u64, 0f64, 0f64, 0f64);
         for o in &scene.objects {
             let start = Instant::now();
-            let uvs = bake_uvs(o, &source, aobake::MapSize::new(size).expect("map size")).expect("unwrap");
+            let uvs = bake_uvs(o, &source, aobake::MapSize::new(size).expect("map size"))
+                .expect("unwrap");
             secs += start.elapsed().as_secs_f64();
             charts += uvs.charts as u64;
             let stats = coverage_stats(

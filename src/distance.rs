@@ -146,10 +146,16 @@ mod tests {
     #[test]
     fn resolves_once_to_world_units() {
         assert_eq!(
-            MaxDistance::SceneFraction(0.1).resolve(20.0).unwrap().finite(),
+            MaxDistance::SceneFraction(0.1)
+                .resolve(20.0)
+                .unwrap()
+                .finite(),
             Some(2.0)
         );
-        assert_eq!(MaxDistance::World(0.5).resolve(1e9).unwrap().finite(), Some(0.5));
+        assert_eq!(
+            MaxDistance::World(0.5).resolve(1e9).unwrap().finite(),
+            Some(0.5)
+        );
         assert_eq!(MaxDistance::Infinite.resolve(0.0), Ok(Delta::INFINITE));
         assert!(MaxDistance::SceneFraction(0.1).resolve(0.0).is_err());
     }

@@ -61,7 +61,11 @@ impl fmt::Display for MapSize {
 
 /// A map edge outside [`MapSize::MIN`]..=[`MapSize::MAX`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("a map edge must be within {}..={} texels, got {edge}", MapSize::MIN, MapSize::MAX)]
+#[error(
+    "a map edge must be within {}..={} texels, got {edge}",
+    MapSize::MIN,
+    MapSize::MAX
+)]
 pub struct MapSizeError {
     /// The edge asked for.
     pub edge: u32,

@@ -127,47 +127,127 @@ impl ObjectInputs {
     }
 }
 
-/// Every triangle of every instance of the scene, for [`OccluderScope::Scene`].
-pub fn scene_occluders(scene: &Scene) -> Vec<[Vec3; 3]> {
-    scene
-        .objects
-        .iter()
-        .flat_map(|o| o.all_instance_triangles())
-        .collect()
+/// One loaded scene made ready for its objects' stages: δ resolved once to
+/// world units, the scene's occluders gathered once.
+pub struct SceneBake<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The settings.
+    pub config: &'a BakeConfig,
+    /// The backend.
+    pub evaluator: &'a Evaluator,
+    /// δ, world units.
+    pub delta: Delta,
+    /// Every triangle of every instance (only for [`OccluderScope::Scene`]).
+    scene_occluders: Vec<[Vec3; 3]>,
 }
 
-/// The unwrap stage for `object`, and the occluders and parameters the later
-/// stages read. `scene_occluders` is only read for [`OccluderScope::Scene`].
-pub fn object_inputs(
-    scene: &Scene,
-    object: &Object,
-    config: &BakeConfig,
-    delta: Delta,
-    scene_occluders: &[[Vec3; 3]],
-) -> Result<ObjectInputs, BakeError> {
-    let uvs = unwrap::bake_uvs(object, &config.uv, config.size).map_err(|reason| BakeError::Uv {
-        path: scene.path.clone(),
-        reason,
-    })?;
-    let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
-    let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
-    // Epsilons follow the receiver object's size (spec §6.6), and its distance from
-    // the origin: f32 positions far from it carry proportionally larger errors.
-    let bounds = Aabb::of_triangles(&own);
-    let far = bounds.min.abs().max(bounds.max.abs()).max_element();
-    let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
-    let occluders = match config.occluders {
-        OccluderScope::SelfOnly => own,
-        OccluderScope::Scene => scene_occluders.to_vec(),
-    };
-    Ok(ObjectInputs {
-        uvs,
-        receivers,
-        occluders,
-        params: AoParams::for_scene(extent, delta.finite()),
-        delta,
-        object_size: extent,
-    })
+impl<'a> SceneBake<'a> {
+    /// Resolves δ against the scene's bounds and gathers its occluders.
+    pub fn new(
+        scene: &'a Scene,
+        config: &'a BakeConfig,
+        evaluator: &'a Evaluator,
+    ) -> Result<Self, BakeError> {
+        let delta = config
+            .max_distance
+            .resolve(scene.bounds.diagonal())
+            .map_err(|reason| BakeError::Distance {
+                path: scene.path.clone(),
+                reason,
+            })?;
+        let scene_occluders = match config.occluders {
+            OccluderScope::Scene => scene
+                .objects
+                .iter()
+                .flat_map(|o| o.all_instance_triangles())
+                .collect(),
+            OccluderScope::SelfOnly => Vec::new(),
+        };
+        Ok(SceneBake {
+            scene,
+            config,
+            evaluator,
+            delta,
+            scene_occluders,
+        })
+    }
+
+    /// The unwrap stage for `object`, and the occluders and parameters the
+    /// later stages read.
+    pub fn inputs(&self, object: &Object) -> Result<ObjectInputs, BakeError> {
+        let config = self.config;
+        let uvs =
+            unwrap::bake_uvs(object, &config.uv, config.size).map_err(|reason| BakeError::Uv {
+                path: self.scene.path.clone(),
+                reason,
+            })?;
+        let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
+        let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
+        // Epsilons follow the receiver object's size (spec §6.6), and its distance from
+        // the origin: f32 positions far from it carry proportionally larger errors.
+        let bounds = Aabb::of_triangles(&own);
+        let far = bounds.min.abs().max(bounds.max.abs()).max_element();
+        let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
+        let occluders = match config.occluders {
+            OccluderScope::SelfOnly => own,
+            OccluderScope::Scene => self.scene_occluders.clone(),
+        };
+        Ok(ObjectInputs {
+            uvs,
+            receivers,
+            occluders,
+            params: AoParams::for_scene(extent, self.delta.finite()),
+            delta: self.delta,
+            object_size: extent,
+        })
+    }
+
+    /// Runs unwrap → gbuffer → plan → evaluate → pad for `object`.
+    /// `on_stage(stage, total)` is called as each stage starts (the evaluate
+    /// stage again once its step count is known), `advance(done)` as its
+    /// steps finish (from worker threads).
+    pub fn bake_object(
+        &self,
+        object: &Object,
+        on_stage: &mut dyn FnMut(Stage, u64),
+        advance: &(dyn Fn(u64) + Sync),
+    ) -> Result<BakedObject, BakeError> {
+        let (config, evaluator) = (self.config, self.evaluator);
+        on_stage(Stage::Unwrap, 0);
+        let inputs = self.inputs(object)?;
+        on_stage(Stage::GBuffer, 0);
+        let gbuffer = config
+            .occlusion
+            .gbuffer(evaluator, config.size, &inputs.receivers);
+        on_stage(Stage::Plan, 0);
+        let plan = inputs.plan(config);
+        on_stage(Stage::Evaluate, 0);
+        let Evaluated {
+            mut map,
+            useful_pairs,
+            evaluated_pairs,
+        } = config.occlusion.evaluate(
+            evaluator,
+            &gbuffer,
+            &inputs.eval_inputs(&plan),
+            &mut |total| on_stage(Stage::Evaluate, total),
+            &|done, _| advance(done),
+        )?;
+        drop(gbuffer);
+        cancelled()?;
+        on_stage(Stage::Pad, 0);
+        let texels_covered = map.covered_count();
+        pad::pad(&mut map, config.padding);
+        Ok(BakedObject {
+            inputs,
+            plan,
+            map,
+            texels_covered,
+            useful_pairs,
+            evaluated_pairs,
+        })
+    }
 }
 
 /// One object through the stages from unwrap to pad.
@@ -185,56 +265,6 @@ pub struct BakedObject {
     pub useful_pairs: Option<u64>,
     /// Pairs that reached the clipped Lambert sum, where the backend counts them.
     pub evaluated_pairs: Option<u64>,
-}
-
-/// Runs unwrap → gbuffer → plan → evaluate → pad for one object of `scene`.
-/// `on_stage(stage, total)` is called as each stage starts (the evaluate
-/// stage again once its step count is known), `advance(done)` as its steps
-/// finish (from worker threads).
-#[allow(clippy::too_many_arguments)]
-pub fn bake_object(
-    scene: &Scene,
-    object: &Object,
-    config: &BakeConfig,
-    evaluator: &Evaluator,
-    delta: Delta,
-    scene_occluders: &[[Vec3; 3]],
-    on_stage: &mut dyn FnMut(Stage, u64),
-    advance: &(dyn Fn(u64) + Sync),
-) -> Result<BakedObject, BakeError> {
-    on_stage(Stage::Unwrap, 0);
-    let inputs = object_inputs(scene, object, config, delta, scene_occluders)?;
-    on_stage(Stage::GBuffer, 0);
-    let gbuffer = config
-        .occlusion
-        .gbuffer(evaluator, config.size, &inputs.receivers);
-    on_stage(Stage::Plan, 0);
-    let plan = inputs.plan(config);
-    on_stage(Stage::Evaluate, 0);
-    let Evaluated {
-        mut map,
-        useful_pairs,
-        evaluated_pairs,
-    } = config.occlusion.evaluate(
-        evaluator,
-        &gbuffer,
-        &inputs.eval_inputs(&plan),
-        &mut |total| on_stage(Stage::Evaluate, total),
-        &|done, _| advance(done),
-    )?;
-    drop(gbuffer);
-    cancelled()?;
-    on_stage(Stage::Pad, 0);
-    let texels_covered = map.covered_count();
-    pad::pad(&mut map, config.padding);
-    Ok(BakedObject {
-        inputs,
-        plan,
-        map,
-        texels_covered,
-        useful_pairs,
-        evaluated_pairs,
-    })
 }
 
 /// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
@@ -257,13 +287,7 @@ pub fn bake_with(
     for w in &warnings {
         log::warn!("{w}: {}", config.input.display());
     }
-    let delta = config
-        .max_distance
-        .resolve(scene.bounds.diagonal())
-        .map_err(|reason| BakeError::Distance {
-            path: config.input.clone(),
-            reason,
-        })?;
+    let prepared = SceneBake::new(&scene, config, evaluator)?;
     let glb_path = write::glb_path(&config.input, &config.output_dir);
     if same_file(&glb_path, &config.input) {
         return Err(BakeError::OverwritesInput {
@@ -271,10 +295,6 @@ pub fn bake_with(
         });
     }
     let mut written = WrittenFiles::create(&config.output_dir)?;
-    let scene_occluders = match config.occluders {
-        OccluderScope::Scene => scene_occluders(&scene),
-        OccluderScope::SelfOnly => Vec::new(),
-    };
 
     let mut reports = Vec::new();
     let mut baked_meshes = Vec::new();
@@ -286,13 +306,8 @@ pub fn bake_with(
             clock.start(stage);
             progress.stage(&object.name, stage, total);
         };
-        let baked = bake_object(
-            &scene,
+        let baked = prepared.bake_object(
             object,
-            config,
-            evaluator,
-            delta,
-            &scene_occluders,
             &mut |s, total| stage(&mut clock, s, total),
             &|done| progress.advance(done),
         )?;
@@ -336,7 +351,8 @@ pub fn bake_with(
         Some(_) => {
             progress.stage("", Stage::Write, 0);
             clock.start(Stage::Write);
-            let summary = crate::io::glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
+            let summary =
+                crate::io::glb_out::write_baked_glb(&config.input, &baked_meshes, &glb_path)?;
             written.files.extend(summary.files);
             for w in &summary.warnings {
                 log::warn!("{w}: {}", config.input.display());
@@ -353,7 +369,7 @@ pub fn bake_with(
         objects: reports,
         glb,
         backend: config.occlusion.describe(evaluator),
-        max_distance: delta.finite(),
+        max_distance: prepared.delta.finite(),
         warnings,
     })
 }

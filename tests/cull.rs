@@ -4,7 +4,9 @@
 
 mod common;
 
-use aobake::{AnalyticOptions, BakeConfig, CullMode, Evaluator, MaxDistance, Occlusion, OccluderScope};
+use aobake::{
+    AnalyticOptions, BakeConfig, CullMode, Evaluator, MaxDistance, OccluderScope, Occlusion,
+};
 use common::{map_size, shared};
 use std::path::Path;
 

@@ -5,7 +5,7 @@
 //! half resolution must stay within mean 0.02 of full; and a golden image of
 //! the lit composite.
 //!
-//! Maps are baked here with the baker's CPU backend (`object_inputs` →
+//! Maps are baked here with the baker's CPU backend (`SceneBake::bake_object` →
 //! `Evaluator::Cpu` → push-pull), exactly what `aobake bake` writes into the
 //! EXR, then handed to the runtime as raw texels with the bake UVs.
 
@@ -13,7 +13,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use aobake::{AnalyticOptions, Backend, BakeConfig, Delta, Evaluator, MaxDistance, Occlusion};
+use aobake::{AnalyticOptions, Backend, BakeConfig, Evaluator, MaxDistance, Occlusion};
 use aobake_runtime as rt;
 use common::{quad, write_glb, MeshSpec};
 use glam::{Mat4, Vec3};
@@ -83,18 +83,10 @@ fn bake_scene(path: &Path, delta: f32) -> Vec<Baked> {
         .objects
         .iter()
         .map(|o| {
-            let delta = Delta::world(delta).unwrap();
-            let baked = aobake::pipeline::bake_object(
-                &scene,
-                o,
-                &config,
-                &Evaluator::Cpu,
-                delta,
-                &[],
-                &mut |_, _| {},
-                &|_| {},
-            )
-            .unwrap();
+            let baked = aobake::pipeline::SceneBake::new(&scene, &config, &Evaluator::Cpu)
+                .unwrap()
+                .bake_object(o, &mut |_, _| {}, &|_| {})
+                .unwrap();
             let (inputs, map) = (baked.inputs, baked.map.texels);
             let (mut positions, mut uvs, mut indices) = (Vec::new(), Vec::new(), Vec::new());
             for p in &inputs.uvs.primitives {

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::BakeConfig;
-use crate::stages::evaluate::{Evaluator, Occlusion};
 use crate::io::maps;
+use crate::stages::evaluate::{Evaluator, Occlusion};
 
 /// Why the stamp could not be computed or written.
 #[derive(Debug, thiserror::Error)]
@@ -134,11 +134,9 @@ pub fn write(config: &BakeConfig, key: &str, files: &[PathBuf]) -> Result<PathBu
     };
     let mut text = serde_json::to_string_pretty(&stamp).expect("a stamp serialises");
     text.push('\n');
-    maps::write_atomic(&p, |w| w.write_all(text.as_bytes())).map_err(|e| {
-        StampError::Write {
-            reason: e.to_string(),
-            path: p.clone(),
-        }
+    maps::write_atomic(&p, |w| w.write_all(text.as_bytes())).map_err(|e| StampError::Write {
+        reason: e.to_string(),
+        path: p.clone(),
     })?;
     Ok(p)
 }

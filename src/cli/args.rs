@@ -13,7 +13,7 @@ use aobake::io::maps::PngDepth;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 use aobake::{
     AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, GlbOptions, MapSize, MaxDistance,
-    Occlusion, OcclusionStorage, OccluderScope, OverlapMode, Padding, RayOptions, UnwrapOptions,
+    OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions, UnwrapOptions,
     UvSource, VertexAo, WriteOptions,
 };
 

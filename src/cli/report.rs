@@ -153,7 +153,12 @@ impl BatchProgress for BatchBars {
             b.set_position(n as u64);
         }
         let line = match &o.status {
-            FileStatus::Failed(e) => format!("[{n}/{}] {}: failed: {}", self.total, o.item.name, super::bake_cmd::failure(e)),
+            FileStatus::Failed(e) => format!(
+                "[{n}/{}] {}: failed: {}",
+                self.total,
+                o.item.name,
+                super::bake_cmd::failure(e)
+            ),
             s => format!(
                 "[{n}/{}] {}: {} in {:.1}s",
                 self.total,

@@ -50,4 +50,3 @@ pub(super) fn preview(args: &PreviewArgs, quiet: bool) -> anyhow::Result<()> {
     }
     Ok(())
 }
-

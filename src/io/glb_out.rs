@@ -20,12 +20,12 @@ use std::path::{Path, PathBuf};
 mod access;
 mod container;
 mod error;
-pub use error::GlbError;
 use access::*;
+pub use error::GlbError;
 mod orm;
 mod vertices;
-pub use orm::{pack_data, PackData, PackRefusal};
 use orm::Packing;
+pub use orm::{pack_data, PackData, PackRefusal};
 use serde_json::{json, Map, Value};
 
 /// Where a baked primitive's bake UVs come from.

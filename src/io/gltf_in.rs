@@ -48,7 +48,10 @@ pub(crate) fn unique_name(used: &mut HashSet<String>, name: Option<&str>, index:
 /// Checks that every buffer view lies inside its buffer and every accessor
 /// (dense part and sparse indices/values) inside its views, so the `gltf`
 /// readers (which index slices directly) cannot panic.
-pub(crate) fn check_accessors(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
+pub(crate) fn check_accessors(
+    doc: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
     for view in doc.views() {
         let buf_len = buffers[view.buffer().index()].len();
         let view_end = view.offset() + view.length();

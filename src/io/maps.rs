@@ -112,7 +112,13 @@ impl AoMap {
 
     /// [`write_png`] of this map.
     pub fn write_png(&self, path: &Path, depth: PngDepth) -> Result<(), MapWriteError> {
-        write_png(path, &self.texels, self.size.edge(), self.size.edge(), depth)
+        write_png(
+            path,
+            &self.texels,
+            self.size.edge(),
+            self.size.edge(),
+            depth,
+        )
     }
 
     /// [`encode_png`] of this map (embedded in the baked glTF).
@@ -122,7 +128,11 @@ impl AoMap {
 
     /// The coverage mask as an L8 PNG (255 covered, 0 not), for `aobake compare --mask`.
     pub fn write_coverage_png(&self, path: &Path) -> Result<(), MapWriteError> {
-        let grey: Vec<u8> = self.covered.iter().map(|&c| if c { 255 } else { 0 }).collect();
+        let grey: Vec<u8> = self
+            .covered
+            .iter()
+            .map(|&c| if c { 255 } else { 0 })
+            .collect();
         let n = self.size.get();
         let bytes = encode_grey(&grey, n, n)?;
         write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| MapWriteError::WritePng {

@@ -14,8 +14,8 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat4, Vec3};
 use crate::io::gltf_in::{check_accessors, describe_import_error, load_primitive, unique_name};
+use glam::{Mat4, Vec3};
 
 /// Errors of the load stage.
 #[derive(Debug, thiserror::Error)]

@@ -206,14 +206,12 @@ impl std::ops::Deref for Prepared {
 /// Loads `path` and prepares every object's bake inputs and plan as `bake()` would.
 pub fn scene_inputs(path: &Path, config: &BakeConfig) -> Vec<(String, Prepared)> {
     let scene = aobake::stages::load::load(path).unwrap();
-    let delta = config.max_distance.resolve(scene.bounds.diagonal()).unwrap();
-    let all = aobake::pipeline::scene_occluders(&scene);
+    let prepared = aobake::pipeline::SceneBake::new(&scene, config, &Evaluator::Cpu).unwrap();
     scene
         .objects
         .iter()
         .map(|o| {
-            let inputs =
-                aobake::pipeline::object_inputs(&scene, o, config, delta, &all).unwrap();
+            let inputs = prepared.inputs(o).unwrap();
             let plan = inputs.plan(config);
             (o.name.clone(), Prepared { inputs, plan })
         })

@@ -21,8 +21,8 @@ use serde_json::{json, Value};
 
 use super::{BakedMesh, Doc, GlbError, PrimitiveUv};
 use crate::map::AoMap;
-use crate::stages::pad;
 use crate::stages::gbuffer::{self, UvTriangle};
+use crate::stages::pad;
 
 /// Whether a material's occlusion went into its metallicRoughness texture.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,7 +81,6 @@ pub struct PackData {
     /// `texcoords[set][v]`: the original TEXCOORD_set of bake vertex v, if the primitive has that set.
     pub texcoords: Vec<Option<Vec<[f32; 2]>>>,
 }
-
 
 /// Texels written by two triangles, as a share of the covered ones, above which packing is refused.
 const MAX_OVERLAP: f64 = 0.005;

@@ -200,7 +200,12 @@ impl Occlusion {
 
     /// The texel G-buffer this method reads: on the GPU for the analytic sum
     /// on a GPU evaluator, else rasterised on the CPU.
-    pub fn gbuffer(&self, evaluator: &Evaluator, size: MapSize, receivers: &[UvTriangle]) -> TexelGBuffer {
+    pub fn gbuffer(
+        &self,
+        evaluator: &Evaluator,
+        size: MapSize,
+        receivers: &[UvTriangle],
+    ) -> TexelGBuffer {
         match (self, evaluator) {
             (Occlusion::Analytic(_), Evaluator::Gpu { ctx, raster, .. }) => {
                 gbuffer::encode_gpu(ctx, raster, size, receivers)
@@ -277,9 +282,11 @@ pub fn analytic_sums(
                 params: inputs.params,
                 plan: inputs.plan,
             };
-            Ok(occlusion.run(&ctx.device, &ctx.queue, &pass_inputs, &mut |d, t| {
-                progress(d, t)
-            })?)
+            Ok(
+                occlusion.run(&ctx.device, &ctx.queue, &pass_inputs, &mut |d, t| {
+                    progress(d, t)
+                })?,
+            )
         }
         (Evaluator::Cpu, _) => {
             let texels = gbuffer.cpu_texels()?;
@@ -309,4 +316,3 @@ impl Evaluated {
         }
     }
 }
-

@@ -317,21 +317,9 @@ fn max_distance() {
     for d in [0.0, -1.0, f32::NAN] {
         assert!(Delta::world(d).is_err(), "{d}");
     }
-    check(
-        "max_distance 2.0",
-        &within(2.0),
-        0.554126,
-        256,
-        0.0,
-    );
+    check("max_distance 2.0", &within(2.0), 0.554126, 256, 0.0);
     // The offset origin is 1e-4 above x; the disk radius moves by ~1e-4 with it.
-    check(
-        "max_distance 1.2",
-        &within(1.2),
-        0.44 / 1.44,
-        256,
-        2e-4,
-    );
+    check("max_distance 1.2", &within(1.2), 0.44 / 1.44, 256, 2e-4);
 }
 
 /// The receiver's own surface never blocks it: texels on a two-triangle floor and

@@ -222,7 +222,6 @@ fn clip_to_rect(tri: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Vec<DVec2> {
 mod tests {
     use super::*;
 
-
     #[test]
     fn clip_keeps_the_part_inside() {
         let tri = [
