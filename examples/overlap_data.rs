@@ -7,7 +7,8 @@
 
 use aobake::stages::evaluate::analytic_sums;
 use aobake::stages::evaluate::raytrace::{occlusion_fraction, Backfaces, RayOptions};
-use aobake::stages::gbuffer::{rasterize_map, TexelGBuffer};
+use aobake::stages::evaluate::TexelGBuffer;
+use aobake::stages::gbuffer::rasterize_map;
 use aobake::{BakeConfig, Evaluator, MapSize, MaxDistance, OccluderScope};
 use std::io::Write;
 

@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 
 use aobake::{AnalyticOptions, Backend, Evaluator, MapSize, MaxDistance, Occlusion};
-use aobake::stages::load::{Aabb, LoadWarnings, Object, Primitive, Scene};
+use aobake::scene::{Aabb, LoadWarnings, Object, Primitive, Scene};
 use aobake::BakeConfig;
 use glam::{Mat4, Vec3};
 

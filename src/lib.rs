@@ -45,6 +45,7 @@ pub mod map;
 pub mod pipeline;
 pub mod preview;
 pub mod progress;
+pub mod scene;
 pub mod stages;
 #[cfg(test)]
 pub(crate) mod test_rng;

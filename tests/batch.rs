@@ -119,7 +119,7 @@ fn a_folder_bakes_every_file_and_one_failure_does_not_stop_the_others() {
         assert!(ob["triangles"].as_u64().unwrap() > 0);
         assert!(ob["texels_covered"].as_u64().unwrap() > 0);
         assert!(ob["charts"].as_u64().unwrap() > 0);
-        assert!(ob["stage_times_s"]["occlusion"].as_f64().unwrap() >= 0.0);
+        assert!(ob["stage_times_s"]["evaluate"].as_f64().unwrap() >= 0.0);
     }
     assert!(room["stage_times_s"]["load"].as_f64().is_some());
 }

@@ -12,7 +12,7 @@ use std::collections::HashSet;
 use glam::{Mat4, Vec3};
 use gltf::mesh::Mode;
 
-use crate::stages::load::{LoadWarnings, Primitive};
+use crate::scene::{LoadWarnings, Primitive};
 
 pub(crate) fn describe_import_error(e: &gltf::Error) -> String {
     match e {

@@ -1,6 +1,7 @@
 //! The G-buffer stage: world position, face normal and coverage per texel,
-//! rasterised in texture space on the CPU ([`rasterize`]) or the GPU
-//! ([`encode_gpu`]), as the method asks ([`TexelGBuffer`]).
+//! rasterised in texture space on the CPU ([`rasterize`]) or on the GPU
+//! ([`crate::gpu::RasterPass`]), as the method asks
+//! ([`crate::stages::evaluate::Occlusion::gbuffer`]).
 //!
 //! Two users of the CPU rasteriser: the CPU backend builds its texel G-buffer (world position,
 //! geometric normal, coverage) with it, and the existing-UV check uses its
@@ -87,76 +88,9 @@ pub fn rasterize(
     (buf, stats)
 }
 
-/// The G-buffer stage's output: the texel G-buffer of one object's map, on
-/// the CPU or in GPU textures (where the GPU analytic pass reads it).
-#[derive(Debug)]
-pub enum TexelGBuffer {
-    /// Rasterised on the CPU.
-    Cpu(TexelBuffer),
-    /// Rasterised on the GPU (the commands are submitted).
-    Gpu {
-        /// The position and normal textures.
-        textures: crate::gpu::GBuffer,
-        /// Their size.
-        size: MapSize,
-    },
-}
-
-impl TexelGBuffer {
-    /// The map size.
-    pub fn size(&self) -> MapSize {
-        match self {
-            // A CPU buffer is made square by `rasterize_map` or checked by `From`.
-            TexelGBuffer::Cpu(t) => MapSize::new(t.width as u32).unwrap_or_default(),
-            TexelGBuffer::Gpu { size, .. } => *size,
-        }
-    }
-
-    /// The CPU texels, for the methods that read them there.
-    pub fn cpu_texels(&self) -> Result<&TexelBuffer, crate::stages::evaluate::EvalError> {
-        match self {
-            TexelGBuffer::Cpu(t) => Ok(t),
-            TexelGBuffer::Gpu { .. } => Err(crate::stages::evaluate::EvalError::GBufferOnGpu),
-        }
-    }
-}
-
-impl TryFrom<TexelBuffer> for TexelGBuffer {
-    type Error = crate::map::MapSizeError;
-
-    /// A CPU G-buffer made elsewhere (tests feed both backends the same receivers);
-    /// it must be square and of a valid map size.
-    fn try_from(t: TexelBuffer) -> Result<Self, Self::Error> {
-        if t.height != t.width {
-            return Err(crate::map::MapSizeError {
-                edge: t.height as u32,
-            });
-        }
-        MapSize::new(t.width as u32)?;
-        Ok(TexelGBuffer::Cpu(t))
-    }
-}
-
 /// The CPU G-buffer of a square map.
 pub fn rasterize_map(size: MapSize, receivers: &[UvTriangle]) -> TexelBuffer {
     rasterize(size.edge(), size.edge(), receivers.iter().copied()).0
-}
-
-/// Records and submits the GPU G-buffer pass of a square map.
-pub fn encode_gpu(
-    ctx: &crate::gpu::GpuContext,
-    raster: &crate::gpu::RasterPass,
-    size: MapSize,
-    receivers: &[UvTriangle],
-) -> TexelGBuffer {
-    let mut encoder = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("bake::raster_encoder"),
-        });
-    let textures = raster.encode(&ctx.device, &mut encoder, size.get(), receivers);
-    ctx.queue.submit([encoder.finish()]);
-    TexelGBuffer::Gpu { textures, size }
 }
 
 /// Counts covered and overlapping texels without building a G-buffer.

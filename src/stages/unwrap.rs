@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3};
 
 use crate::map::MapSize;
 use crate::stages::gbuffer::{coverage_stats, UvTriangle};
-use crate::stages::load::Object;
+use crate::scene::Object;
 
 /// Options of the unwrap stage.
 #[derive(Clone, Debug, PartialEq)]

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use crate::io::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::io::maps::{MapWriteError, PngDepth};
 use crate::map::AoMap;
-use crate::stages::load::Object;
+use crate::scene::Object;
 use crate::stages::unwrap::ObjectUvs;
 
 /// Options of the write stage. Default: 8-bit PNGs and a baked glTF with a

@@ -10,18 +10,19 @@
 //! and every file of a batch.
 
 pub mod analytic;
+mod backend;
 pub mod overlap;
 pub mod raytrace;
+
+pub use backend::{encode_gpu, Backend, Evaluator, TexelGBuffer};
 
 use aobake_shaders::AoParams;
 use glam::Vec3;
 
 use crate::distance::Delta;
-use crate::gpu::{
-    AdapterPreference, GpuContext, GpuError, OcclusionInputs, OcclusionPass, RasterPass, TexelSums,
-};
+use crate::gpu::{GpuError, OcclusionInputs, TexelSums};
 use crate::map::{AoMap, MapSize};
-use crate::stages::gbuffer::{self, TexelGBuffer, UvTriangle};
+use crate::stages::gbuffer::{self, UvTriangle};
 use crate::stages::plan::{CullMode, CullPlan};
 use overlap::OverlapMode;
 use raytrace::RayOptions;
@@ -51,18 +52,6 @@ pub struct AnalyticOptions {
     pub backend: Backend,
     /// Pair culling. Default: tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
-}
-
-/// Where the analytic sum is evaluated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Backend {
-    /// The GPU when a hardware adapter exists, else the CPU.
-    #[default]
-    Auto,
-    /// wgpu; any adapter, lavapipe included.
-    Gpu,
-    /// The Rust reference on all cores (rayon).
-    Cpu,
 }
 
 /// What the evaluate stage reads for one object (besides its G-buffer).
@@ -102,79 +91,16 @@ pub enum EvalError {
     GBufferOnGpu,
 }
 
-/// A backend made ready once: the wgpu device with its passes, or the CPU.
-pub enum Evaluator {
-    /// wgpu device and passes.
-    Gpu {
-        /// Device, queue, adapter.
-        ctx: GpuContext,
-        /// G-buffer pass.
-        raster: RasterPass,
-        /// Occlusion pass.
-        occlusion: OcclusionPass,
-    },
-    /// The Rust reference on all cores.
-    Cpu,
-}
-
-impl Evaluator {
-    /// The backend `occlusion` runs on (Auto: a hardware GPU if present, else
-    /// the CPU; the ray tracer always runs on the CPU).
-    pub fn new(occlusion: &Occlusion) -> Result<Self, EvalError> {
-        let gpu = || -> Result<Evaluator, GpuError> {
-            let ctx = GpuContext::new(AdapterPreference::HardwareFirst)?;
-            let raster = RasterPass::new(&ctx.device);
-            let occlusion = OcclusionPass::new(&ctx.device);
-            Ok(Evaluator::Gpu {
-                ctx,
-                raster,
-                occlusion,
-            })
-        };
-        let backend = match occlusion {
+impl Occlusion {
+    /// Where this method runs: the analytic sum where its options say, the
+    /// ray tracer on the CPU.
+    pub fn backend(&self) -> Backend {
+        match self {
             Occlusion::Analytic(a) => a.backend,
             Occlusion::Raytrace(_) => Backend::Cpu,
-        };
-        match backend {
-            Backend::Cpu => Ok(Evaluator::Cpu),
-            Backend::Gpu => Ok(gpu()?),
-            Backend::Auto => match gpu() {
-                Ok(Evaluator::Gpu { ctx, .. })
-                    if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu =>
-                {
-                    log::info!(
-                        "only a software gpu adapter ({}) is present: using the cpu backend",
-                        ctx.adapter_info.name
-                    );
-                    Ok(Evaluator::Cpu)
-                }
-                Ok(e) => Ok(e),
-                Err(e) => {
-                    log::info!("no usable gpu ({e}): using the cpu backend");
-                    Ok(Evaluator::Cpu)
-                }
-            },
         }
     }
 
-    /// `"gpu"` or `"cpu"`: what decides the maps (stamps hash it).
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Evaluator::Gpu { .. } => "gpu",
-            Evaluator::Cpu => "cpu",
-        }
-    }
-
-    /// Human-readable backend name.
-    pub fn describe(&self) -> String {
-        match self {
-            Evaluator::Gpu { ctx, .. } => format!("gpu: {}", ctx.describe()),
-            Evaluator::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
-        }
-    }
-}
-
-impl Occlusion {
     /// The pair culling of the plan stage: the ray tracer reads no plan, so it
     /// gets the one-tile plan of [`CullMode::None`], a pass over the occluders
     /// instead of occluders × tiles.
@@ -208,7 +134,7 @@ impl Occlusion {
     ) -> TexelGBuffer {
         match (self, evaluator) {
             (Occlusion::Analytic(_), Evaluator::Gpu { ctx, raster, .. }) => {
-                gbuffer::encode_gpu(ctx, raster, size, receivers)
+                encode_gpu(ctx, raster, size, receivers)
             }
             _ => TexelGBuffer::Cpu(gbuffer::rasterize_map(size, receivers)),
         }

@@ -27,7 +27,7 @@ pub use tiles::{tile_bounds, tile_size, NormalCone, TileBounds};
 use crate::distance::Delta;
 use crate::map::MapSize;
 use crate::stages::gbuffer::UvTriangle;
-use crate::stages::load::Aabb;
+use crate::scene::Aabb;
 use rules::{max_height, overlaps};
 
 /// Whether to cull (texel, occluder) pairs.

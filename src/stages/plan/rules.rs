@@ -8,7 +8,7 @@ use glam::Vec3;
 
 use super::tiles::NormalCone;
 use crate::distance::Delta;
-use crate::stages::load::Aabb;
+use crate::scene::Aabb;
 
 /// Whether every point of the box `b` lies where g_P = 0 for the (offset)
 /// occluder `q` with unit normal `n`: at least δ above its plane, or at least δ

@@ -1,0 +1,169 @@
+//! The scene: what the load stage produces and every later stage reads.
+//! Objects (one per glTF mesh, with its instances), their primitives in world
+//! space, the scene's bounds and the repairs made while loading.
+//!
+//! Why its own module: the load stage and the glTF reader below it
+//! ([`crate::io::gltf_in`]) both build these values, and the plan and
+//! evaluate stages read them, so they sit below all of them.
+
+use std::path::PathBuf;
+
+use glam::{Mat4, Vec3};
+
+/// One triangle primitive of a mesh, as loaded.
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    /// Index of the primitive within its glTF mesh.
+    pub index: usize,
+    /// Vertex positions in the world frame of the mesh's first instance, one per
+    /// vertex of the primitive's own attribute arrays (so indices stay valid in
+    /// the input file).
+    pub positions: Vec<Vec3>,
+    /// Every TEXCOORD_n set present, by set number (`None` where absent).
+    pub texcoords: Vec<Option<Vec<[f32; 2]>>>,
+    /// Valid triangles (finite, non-degenerate), indices into `positions`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// A glTF mesh with its instances: the unit that gets one occlusion map.
+#[derive(Clone, Debug)]
+pub struct Object {
+    /// Display and file name (mesh name, else `mesh<index>`), unique in the scene.
+    pub name: String,
+    /// Index of the mesh in the glTF `meshes` array.
+    pub mesh_index: usize,
+    /// World transform of every instance, the first one is the bake frame.
+    pub instances: Vec<Mat4>,
+    /// Triangle primitives (lines and points are not listed).
+    pub primitives: Vec<Primitive>,
+}
+
+impl Object {
+    /// Number of valid triangles over all primitives.
+    pub fn triangle_count(&self) -> usize {
+        self.primitives.iter().map(|p| p.triangles.len()).sum()
+    }
+
+    /// World-space triangles of the first instance, in primitive order.
+    pub fn world_triangles(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+        self.primitives.iter().flat_map(|p| {
+            p.triangles.iter().map(move |t| {
+                [
+                    p.positions[t[0] as usize],
+                    p.positions[t[1] as usize],
+                    p.positions[t[2] as usize],
+                ]
+            })
+        })
+    }
+
+    /// World-space triangles of every instance (for `--occluders scene`).
+    pub fn all_instance_triangles(&self) -> Vec<[Vec3; 3]> {
+        let first_inv = self.instances[0].inverse();
+        let mut out = Vec::with_capacity(self.triangle_count() * self.instances.len());
+        out.extend(self.world_triangles());
+        for m in &self.instances[1..] {
+            let rel = *m * first_inv;
+            out.extend(
+                self.world_triangles()
+                    .map(|t| t.map(|p| rel.transform_point3(p))),
+            );
+        }
+        out
+    }
+}
+
+/// Axis-aligned bounding box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Minimum corner.
+    pub min: Vec3,
+    /// Maximum corner.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// An empty box (min = +inf, max = -inf).
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    /// Grows the box to contain `p`.
+    pub fn extend(&mut self, p: Vec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    /// Length of the diagonal (0 for an empty box).
+    pub fn diagonal(&self) -> f32 {
+        if self.min.x > self.max.x {
+            0.0
+        } else {
+            (self.max - self.min).length()
+        }
+    }
+
+    /// The box of a set of triangles.
+    pub fn of_triangles<'a>(tris: impl IntoIterator<Item = &'a [Vec3; 3]>) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for t in tris {
+            for p in t {
+                b.extend(*p);
+            }
+        }
+        b
+    }
+}
+
+/// Problems that were repaired while loading, counted once each.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LoadWarnings {
+    /// Triangles dropped because a vertex was NaN or infinite.
+    pub non_finite_triangles: usize,
+    /// Triangles dropped because they have (near) zero area or repeat a vertex.
+    pub degenerate_triangles: usize,
+    /// Primitives skipped because they are points or lines.
+    pub skipped_line_point_primitives: usize,
+    /// Meshes used by several nodes (they share the first instance's map).
+    pub shared_mesh_instances: usize,
+}
+
+impl LoadWarnings {
+    /// One line per non-zero counter, for the log.
+    pub fn lines(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.non_finite_triangles + self.degenerate_triangles > 0 {
+            v.push(format!(
+                "dropped {} triangles with NaN/Inf positions and {} degenerate triangles",
+                self.non_finite_triangles, self.degenerate_triangles
+            ));
+        }
+        if self.skipped_line_point_primitives > 0 {
+            v.push(format!(
+                "skipped {} point/line primitives (only triangles are baked)",
+                self.skipped_line_point_primitives
+            ));
+        }
+        if self.shared_mesh_instances > 0 {
+            v.push(format!(
+                "{} extra mesh instances share the map of their mesh's first instance",
+                self.shared_mesh_instances
+            ));
+        }
+        v
+    }
+}
+
+/// A loaded scene: the objects to bake.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The input file.
+    pub path: PathBuf,
+    /// Objects with at least one valid triangle, in mesh order.
+    pub objects: Vec<Object>,
+    /// Bounds of every instance of every object, world space.
+    pub bounds: Aabb,
+    /// What was repaired.
+    pub warnings: LoadWarnings,
+}
