@@ -109,6 +109,12 @@ pub enum DistanceError {
         /// What was given.
         text: String,
     },
+    /// Where only world units are meaningful (no scene to take a share of).
+    #[error("expected world units (e.g. 0.5), got {text:?}")]
+    NotWorldUnits {
+        /// What was given.
+        text: String,
+    },
     /// Zero, negative or not finite, as written.
     #[error("a max distance must be > 0, got {text:?}")]
     NotPositive {

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use aobake::batch::Shard;
+use aobake::distance::DistanceError;
 use aobake::io::maps::PngDepth;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 use aobake::{
@@ -109,15 +110,13 @@ pub(crate) struct ViewArgs {
     pub(crate) max_distance: Option<f32>,
 }
 
-fn parse_world_distance(s: &str) -> Result<f32, String> {
-    let v: f32 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected world units (e.g. 0.5), got {s:?}"))?;
-    if !(v > 0.0 && v.is_finite()) {
-        return Err(format!("distance must be > 0, got {s:?}"));
+/// World units only: the live AOV has no scene to take a percentage of.
+fn parse_world_distance(s: &str) -> Result<f32, DistanceError> {
+    match s.parse::<MaxDistance>() {
+        Ok(MaxDistance::World(w)) => Ok(w),
+        Err(e @ DistanceError::NotPositive { .. }) => Err(e),
+        _ => Err(DistanceError::NotWorldUnits { text: s.to_owned() }),
     }
-    Ok(v)
 }
 
 /// What `aobake preview` shows.
@@ -361,7 +360,7 @@ fn parse_png_bits(s: &str) -> Result<u8, String> {
 }
 
 /// Parses `0.5`, `10%` or `inf`.
-pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, aobake::distance::DistanceError> {
+pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, DistanceError> {
     s.parse()
 }
 
