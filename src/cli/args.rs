@@ -85,10 +85,12 @@ pub(crate) enum Command {
     /// R resets the camera, Esc or Q quits. Needs a display (X11 or Wayland).
     ///
     /// Example: aobake view out/Duck.baked.glb
+    #[cfg(feature = "viewer")]
     View(ViewArgs),
 }
 
 /// Arguments of `aobake view`.
+#[cfg(feature = "viewer")]
 #[derive(Debug, clap::Args)]
 pub(crate) struct ViewArgs {
     /// A baked .glb/.gltf.
@@ -111,6 +113,7 @@ pub(crate) struct ViewArgs {
 }
 
 /// World units only: the live AOV has no scene to take a percentage of.
+#[cfg(feature = "viewer")]
 fn parse_world_distance(s: &str) -> Result<f32, DistanceError> {
     match s.parse::<MaxDistance>() {
         Ok(MaxDistance::World(w)) => Ok(w),

@@ -41,6 +41,7 @@ pub(crate) fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<Endin
         Command::Bake(args) => bake_cmd::run(args, matches.subcommand_matches("bake"), cli.quiet),
         Command::Compare(args) => compare_cmd::run(args).map(|()| Ending::Ok),
         Command::Preview(args) => view_cmd::preview(args, cli.quiet).map(|()| Ending::Ok),
+        #[cfg(feature = "viewer")]
         Command::View(args) => view_cmd::view(args, cli.quiet).map(|()| Ending::Ok),
     }
 }

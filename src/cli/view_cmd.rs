@@ -3,7 +3,9 @@
 
 use anyhow::Context;
 
-use super::args::{PreviewArgs, ViewArg, ViewArgs};
+#[cfg(feature = "viewer")]
+use super::args::ViewArgs;
+use super::args::{PreviewArgs, ViewArg};
 
 fn preview_view(v: ViewArg) -> aobake::preview::PreviewView {
     use aobake::preview::PreviewView;
@@ -15,6 +17,7 @@ fn preview_view(v: ViewArg) -> aobake::preview::PreviewView {
     }
 }
 
+#[cfg(feature = "viewer")]
 pub(super) fn view(args: &ViewArgs, quiet: bool) -> anyhow::Result<()> {
     let options = aobake::preview::window::ViewOptions {
         size: args.size,

@@ -161,7 +161,7 @@ impl Occlusion {
                 let texels = gbuffer.cpu_texels()?;
                 on_start(texels.height as u64);
                 let fraction = raytrace::occlusion_fraction(
-                    &texels,
+                    texels,
                     inputs.occluders,
                     options,
                     inputs.delta,
@@ -218,7 +218,7 @@ pub fn analytic_sums(
             let texels = gbuffer.cpu_texels()?;
             on_start(texels.height as u64);
             Ok(analytic::occlusion_sum(
-                &texels,
+                texels,
                 inputs.occluders,
                 inputs.params,
                 inputs.plan,
