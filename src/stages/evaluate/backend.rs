@@ -25,6 +25,7 @@ pub enum Backend {
 }
 
 /// A backend made ready once: the wgpu device with its passes, or the CPU.
+#[allow(clippy::large_enum_variant, reason = "one evaluator per run, never moved in a loop")]
 pub enum Evaluator {
     /// wgpu device and passes.
     Gpu {
