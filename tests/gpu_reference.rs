@@ -110,12 +110,7 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("gpu_reference::staging"),
-        size,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
+    let staging = aobake_shaders::gpu::staging_buffer(device, "gpu_reference::staging", size);
     let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("gpu_reference::bind"),
         layout: &pipeline.get_bind_group_layout(0),
@@ -139,10 +134,7 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
     }
     encoder.copy_buffer_to_buffer(&output, 0, &staging, 0, size);
     queue.submit([encoder.finish()]);
-    staging.map_async(wgpu::MapMode::Read, .., |r| r.unwrap());
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let view = staging.get_mapped_range(..).unwrap();
-    bytemuck::cast_slice(&view).to_vec()
+    bytemuck::pod_collect_to_vec(&aobake_shaders::gpu::read_buffer(device, &staging).unwrap())
 }
 
 #[test]

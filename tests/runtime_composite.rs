@@ -29,31 +29,26 @@ struct Gpu {
 }
 
 fn gpu() -> Gpu {
-    pollster::block_on(async {
-        let instance = wgpu::Instance::new({
-            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-            d
-        });
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-        let mut adapters = instance.enumerate_adapters(backends).await;
-        adapters.sort_by_key(|a| a.get_info().device_type != wgpu::DeviceType::Cpu);
-        let adapter = adapters.into_iter().next().unwrap_or_else(|| {
-            panic!("no gpu adapter: install mesa-vulkan-drivers, or set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests as ignored")
-        });
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("runtime_composite::device"),
-                required_features: adapter.features() & rt::optional_features(),
-                required_limits: adapter.limits(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
-            .await
-            .expect("device");
-        Gpu { device, queue }
-    })
+    use aobake_shaders::gpu::{
+        headless_instance, request_device, AdapterPreference, DeviceRequest,
+    };
+    let gpu = request_device(
+        &headless_instance(),
+        &DeviceRequest {
+            label: "runtime_composite::device",
+            preference: AdapterPreference::CpuFirst,
+            required_features: wgpu::Features::empty(),
+            optional_features: rt::optional_features(),
+            compatible_surface: None,
+        },
+    )
+    .unwrap_or_else(|e| {
+        panic!("{e}: install mesa-vulkan-drivers, or set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests as ignored")
+    });
+    Gpu {
+        device: gpu.device,
+        queue: gpu.queue,
+    }
 }
 
 /// One baked object: merged mesh in world space (first instance), map, and
@@ -154,20 +149,8 @@ fn render(gpu: &Gpu, baked: &[Baked], opts: &rt::RuntimeOptions, camera: &rt::Ca
         }
     }
     let make = |label, format| {
-        gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: W,
-                height: H,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        })
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        aobake_shaders::gpu::texture_2d(&gpu.device, label, (W, H), format, usage)
     };
     let ao = make("test::ao", rt::AO_FORMAT);
     let color = make("test::color", opts.color_format);

@@ -2,6 +2,7 @@
 //! 1 − sat(A_self + A_inter) with A_inter joint-bilateral upsampled when the
 //! AOV ran at reduced resolution, and the lit preview.
 
+use aobake_shaders::gpu::{color_attachment, replace_target, wgsl_module};
 use aobake_shaders::RUNTIME_COMPOSITE;
 
 use crate::gbuffer_pass::GBufferLevel;
@@ -22,22 +23,12 @@ impl CompositePass {
         layouts: &Layouts,
         color_format: wgpu::TextureFormat,
     ) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("CompositePass::module"),
-            source: wgpu::ShaderSource::Wgsl(RUNTIME_COMPOSITE.into()),
-        });
+        let module = wgsl_module(device, "CompositePass::module", RUNTIME_COMPOSITE);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("CompositePass::layout"),
             bind_group_layouts: &[Some(&layouts.composite)],
             immediate_size: 0,
         });
-        let target = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        };
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("CompositePass::pipeline"),
             layout: Some(&layout),
@@ -54,7 +45,7 @@ impl CompositePass {
                 module: &module,
                 entry_point: Some("fs_composite"),
                 compilation_options: Default::default(),
-                targets: &[target(AO_FORMAT), target(color_format)],
+                targets: &[replace_target(AO_FORMAT), replace_target(color_format)],
             }),
             multiview_mask: None,
             cache: None,
@@ -105,17 +96,7 @@ impl CompositePass {
         color: &wgpu::TextureView,
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) {
-        let attachment = |view| {
-            Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
+        let attachment = |view| color_attachment(view, wgpu::LoadOp::Clear(wgpu::Color::BLACK));
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("CompositePass::pass"),
             color_attachments: &[attachment(ao), attachment(color)],

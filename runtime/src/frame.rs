@@ -22,7 +22,7 @@ impl Runtime {
         }
         let div = self.options.resolution.divisor();
         let (lw, lh) = (w.div_ceil(div), h.div_ceil(div));
-        let rebuild = match &self.levels {
+        let rebuild = match &self.scene.levels {
             Some((full, low)) => {
                 full.width != w
                     || full.height != h
@@ -31,37 +31,39 @@ impl Runtime {
             None => true,
         };
         if rebuild {
-            let full = GBufferLevel::new(device, w, h, self.accum_format, true);
-            let low =
-                (div > 1).then(|| GBufferLevel::new(device, lw, lh, self.accum_format, false));
-            self.levels = Some((full, low));
+            let full = GBufferLevel::new(device, w, h, self.passes.accum_format, true);
+            let low = (div > 1)
+                .then(|| GBufferLevel::new(device, lw, lh, self.passes.accum_format, false));
+            self.scene.levels = Some((full, low));
         }
 
         // Uniforms.
         let (fs, ls) = (size4(w, h), size4(lw, lh));
         queue.write_buffer(
-            &self.frame_full,
+            &self.scene.frame_full,
             0,
             bytemuck::bytes_of(&self.frame_uniform(camera, fs, fs, ls)),
         );
         queue.write_buffer(
-            &self.frame_low,
+            &self.scene.frame_low,
             0,
             bytemuck::bytes_of(&self.frame_uniform(camera, ls, fs, ls)),
         );
-        if self.instance_buffer.size() < INSTANCE_STRIDE * self.instances.len().max(1) as u64 {
-            let (b, g) = instance_buffer(
+        if self.scene.instance_buffer.size()
+            < INSTANCE_STRIDE * self.scene.instances.len().max(1) as u64
+        {
+            let (b, g) = scene::instance_buffer(
                 device,
-                &self.layouts,
-                self.instances.len().next_power_of_two(),
+                &self.passes.layouts,
+                self.scene.instances.len().next_power_of_two(),
             );
-            self.instance_buffer = b;
-            self.instance_bind_group = g;
+            self.scene.instance_buffer = b;
+            self.scene.instance_bind_group = g;
         }
         let composite_mode = self.options.mode == Mode::Composite;
         let (slots, groups) = self.stencil_slots();
-        let mut scales = Vec::with_capacity(self.instances.len());
-        for (k, inst) in self.instances.iter().enumerate() {
+        let mut scales = Vec::with_capacity(self.scene.instances.len());
+        for (k, inst) in self.scene.instances.iter().enumerate() {
             let m = inst.transform;
             let sampled = composite_mode && inst.map.is_some() && !self.options.debug_overdraw;
             let u = InstanceUniform {
@@ -69,14 +71,14 @@ impl Runtime {
                 normal_matrix: m.inverse().transpose().to_cols_array(),
                 info: [
                     sampled as u32,
-                    self.meshes[inst.mesh.0].triangles,
+                    self.scene.meshes[inst.mesh.0].triangles,
                     slots[k].id.0 as u32,
                     0,
                 ],
                 scale: [uniform_scale(&m).unwrap_or(0.0), 0.0, 0.0, 0.0],
             };
             queue.write_buffer(
-                &self.instance_buffer,
+                &self.scene.instance_buffer,
                 k as u64 * INSTANCE_STRIDE,
                 bytemuck::bytes_of(&u),
             );
@@ -84,18 +86,18 @@ impl Runtime {
         }
         let precomputed = self.options.volume_source == VolumeSource::Precomputed;
         if precomputed {
-            for (k, inst) in self.instances.clone().iter().enumerate() {
+            for (k, inst) in self.scene.instances.clone().iter().enumerate() {
                 if let Some(s) = scales[k] {
                     self.ensure_volumes(device, inst.mesh.0, s);
                 }
             }
         }
 
-        let (full, low) = self.levels.as_ref().expect("levels built above");
+        let (full, low) = self.scene.levels.as_ref().expect("levels built above");
         let frame_bg = |buffer: &wgpu::Buffer| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("Runtime::frame_bind_group"),
-                layout: &self.layouts.frame,
+                layout: &self.passes.layouts.frame,
                 entries: &[wgpu::BindGroupEntry {
                     binding: 0,
                     resource: buffer.as_entire_binding(),
@@ -105,7 +107,7 @@ impl Runtime {
         let volume_bg = |buffer: &wgpu::Buffer, level: &GBufferLevel| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("Runtime::volume_frame_bind_group"),
-                layout: &self.layouts.volume_frame,
+                layout: &self.passes.layouts.volume_frame,
                 entries: &[
                     wgpu::BindGroupEntry {
                         binding: 0,
@@ -123,32 +125,36 @@ impl Runtime {
             })
         };
         let gbuffer_draw = |k: usize, stencil: u32| {
-            let inst = &self.instances[k];
+            let inst = &self.scene.instances[k];
             GBufferDraw {
                 instance_offset: (k as u64 * INSTANCE_STRIDE) as u32,
-                mesh: &self.meshes[inst.mesh.0].bind_group,
-                map: inst
-                    .map
-                    .map_or(&self.white_map.bind_group, |m| &self.maps[m.0].bind_group),
+                mesh: &self.scene.meshes[inst.mesh.0].bind_group,
+                map: inst.map.map_or(&self.scene.white_map.bind_group, |m| {
+                    &self.scene.maps[m.0].bind_group
+                }),
                 stencil,
-                triangles: self.meshes[inst.mesh.0].triangles,
+                triangles: self.scene.meshes[inst.mesh.0].triangles,
             }
         };
         // The G-buffer writes group 0's ids; later groups are re-filled.
-        let first: Vec<GBufferDraw> = (0..self.instances.len())
+        let first: Vec<GBufferDraw> = (0..self.scene.instances.len())
             .map(|k| {
                 let s = slots[k];
                 gbuffer_draw(k, if s.group == 0 { s.id.0 as u32 } else { 0 })
             })
             .collect();
-        let timestamps = self.stats.as_ref().and_then(|s| s.timestamps.as_ref());
-        let frame_full = frame_bg(&self.frame_full);
-        self.gbuffer.encode(
+        let timestamps = self
+            .passes
+            .stats
+            .as_ref()
+            .and_then(|s| s.timestamps.as_ref());
+        let frame_full = frame_bg(&self.scene.frame_full);
+        self.passes.gbuffer.encode(
             encoder,
             full,
             true,
             &frame_full,
-            &self.instance_bind_group,
+            &self.scene.instance_bind_group,
             &first,
             timestamps.map(|q| wgpu::RenderPassTimestampWrites {
                 query_set: q,
@@ -157,25 +163,25 @@ impl Runtime {
             }),
         );
         let (vol_level, vol_frame_buffer) = match low {
-            Some(l) => (l, &self.frame_low),
-            None => (full, &self.frame_full),
+            Some(l) => (l, &self.scene.frame_low),
+            None => (full, &self.scene.frame_full),
         };
         let frame_vol = frame_bg(vol_frame_buffer);
         if let Some(l) = low {
-            self.gbuffer.encode(
+            self.passes.gbuffer.encode(
                 encoder,
                 l,
                 false,
                 &frame_vol,
-                &self.instance_bind_group,
+                &self.scene.instance_bind_group,
                 &first,
                 None,
             );
         }
         let volume_frame = volume_bg(vol_frame_buffer, vol_level);
         let volume_draw = |k: usize, cull_id: Option<u32>| {
-            let inst = &self.instances[k];
-            let mesh = &self.meshes[inst.mesh.0];
+            let inst = &self.scene.instances[k];
+            let mesh = &self.scene.meshes[inst.mesh.0];
             let geometry = match (precomputed, scales[k]) {
                 (true, Some(s)) => VolumeGeometry::Precomputed {
                     vertices: &mesh.volumes[&s.to_bits()],
@@ -191,26 +197,26 @@ impl Runtime {
                 triangles: mesh.triangles,
             }
         };
-        let stats = self.stats.as_ref();
+        let stats = self.passes.stats.as_ref();
         let mut passes = 0u32;
         for g in 0..groups {
             if g > 0 {
-                let refill: Vec<GBufferDraw> = (0..self.instances.len())
+                let refill: Vec<GBufferDraw> = (0..self.scene.instances.len())
                     .rev()
                     .map(|k| {
                         let s = slots[k];
                         gbuffer_draw(k, if s.group == g { s.id.0 as u32 } else { 0 })
                     })
                     .collect();
-                self.gbuffer.encode_refill(
+                self.passes.gbuffer.encode_refill(
                     encoder,
                     vol_level,
                     &frame_vol,
-                    &self.instance_bind_group,
+                    &self.scene.instance_bind_group,
                     &refill,
                 );
             }
-            let draws: Vec<VolumeDraw> = (0..self.instances.len())
+            let draws: Vec<VolumeDraw> = (0..self.scene.instances.len())
                 .filter_map(|k| {
                     let s = slots[k];
                     if s.id.0 == 0 {
@@ -224,22 +230,27 @@ impl Runtime {
             let statistics = stats
                 .filter(|_| passes < MAX_STAT_PASSES)
                 .map(|s| (s.statistics.as_ref(), &s.occlusion, passes));
-            self.volume.encode(
+            self.passes.volume.encode(
                 encoder,
                 vol_level,
                 g == 0 && low.is_some(),
                 self.options.debug_overdraw,
                 &volume_frame,
-                &self.instance_bind_group,
+                &self.scene.instance_bind_group,
                 &draws,
                 statistics,
             );
             passes += 1;
         }
         let low_or_full = low.as_ref().unwrap_or(full);
-        let composite_bg =
-            CompositePass::bind_group(device, &self.layouts, &self.frame_full, full, low_or_full);
-        self.composite.encode(
+        let composite_bg = CompositePass::bind_group(
+            device,
+            &self.passes.layouts,
+            &self.scene.frame_full,
+            full,
+            low_or_full,
+        );
+        self.passes.composite.encode(
             encoder,
             &composite_bg,
             targets.ao,
@@ -250,7 +261,7 @@ impl Runtime {
                 end_of_pass_write_index: Some(1),
             }),
         );
-        if let Some(s) = &mut self.stats {
+        if let Some(s) = &mut self.passes.stats {
             s.used = passes.min(MAX_STAT_PASSES);
             s.resolve(encoder);
         }

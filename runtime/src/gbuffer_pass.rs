@@ -13,6 +13,9 @@
 //! it, lavapipe 22.3 crashed inside `vkCmdBeginDebugUtilsLabelEXT` on the
 //! second frame after a resolution change; the passes keep their labels.
 
+use aobake_shaders::gpu::{
+    clear_or_load, color_attachment, replace_target, texture_2d, wgsl_module,
+};
 use aobake_shaders::RUNTIME_GBUFFER;
 
 use crate::layouts::Layouts;
@@ -48,22 +51,10 @@ impl GBufferLevel {
         full: bool,
     ) -> Self {
         let make = |label, format| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            })
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC;
+            texture_2d(device, label, (width, height), format, usage)
         };
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let position_texture = make("GBufferLevel::position", POSITION_FORMAT);
@@ -73,20 +64,13 @@ impl GBufferLevel {
         } else {
             view(&normal_texture)
         };
-        let depth = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("GBufferLevel::depth_stencil"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
+        let depth = texture_2d(
+            device,
+            "GBufferLevel::depth_stencil",
+            (width, height),
+            DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
         GBufferLevel {
             width,
             height,
@@ -139,10 +123,7 @@ impl GBufferPass {
         layouts: &Layouts,
         accum_format: wgpu::TextureFormat,
     ) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("GBufferPass::module"),
-            source: wgpu::ShaderSource::Wgsl(RUNTIME_GBUFFER.into()),
-        });
+        let module = wgsl_module(device, "GBufferPass::module", RUNTIME_GBUFFER);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("GBufferPass::layout"),
             bind_group_layouts: &[
@@ -153,13 +134,6 @@ impl GBufferPass {
             ],
             immediate_size: 0,
         });
-        let target = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        };
         let make = |label, fs: Option<(&str, &[Option<wgpu::ColorTargetState>])>, refill: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
@@ -197,12 +171,15 @@ impl GBufferPass {
             })
         };
         let full_targets = [
-            target(POSITION_FORMAT),
-            target(NORMAL_FORMAT),
-            target(SHADING_FORMAT),
-            target(accum_format),
+            replace_target(POSITION_FORMAT),
+            replace_target(NORMAL_FORMAT),
+            replace_target(SHADING_FORMAT),
+            replace_target(accum_format),
         ];
-        let low_targets = [target(POSITION_FORMAT), target(NORMAL_FORMAT)];
+        let low_targets = [
+            replace_target(POSITION_FORMAT),
+            replace_target(NORMAL_FORMAT),
+        ];
         GBufferPass {
             full: make(
                 "GBufferPass::full",
@@ -240,17 +217,7 @@ impl GBufferPass {
         draws: &[GBufferDraw],
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) {
-        let clear = |view| {
-            Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
+        let clear = |view| color_attachment(view, clear_or_load(true));
         let full_views = [
             clear(&level.position),
             clear(&level.normal),

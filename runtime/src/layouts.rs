@@ -2,7 +2,9 @@
 //!
 //! Group convention (style guide): group 0 per pass and frame, group 1 per
 //! instance (dynamic-offset uniform), group 2 per mesh (storage buffers),
-//! group 3 per map.
+//! group 3 per map. Entries are `aobake_shaders::gpu`'s (shared with the baker).
+
+use aobake_shaders::gpu::{sampler_entry, storage_entry, texture_entry, uniform_entry};
 
 /// The layouts.
 #[derive(Debug)]
@@ -21,43 +23,20 @@ pub(crate) struct Layouts {
     pub composite: wgpu::BindGroupLayout,
 }
 
+const VERTEX_FRAGMENT: wgpu::ShaderStages = wgpu::ShaderStages::VERTEX_FRAGMENT;
+
 fn uniform(binding: u32, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: dynamic,
-            min_binding_size: None,
-        },
-        count: None,
-    }
+    uniform_entry(binding, VERTEX_FRAGMENT, dynamic)
 }
 
 fn storage(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only: true },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
+    storage_entry(binding, VERTEX_FRAGMENT)
 }
 
+/// A fragment-stage 2D float texture.
 pub(crate) fn texture(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable },
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        count: None,
-    }
+    let float = wgpu::TextureSampleType::Float { filterable };
+    texture_entry(binding, wgpu::ShaderStages::FRAGMENT, float)
 }
 
 impl Layouts {
@@ -79,12 +58,11 @@ impl Layouts {
                 "Runtime::layout_map",
                 &[
                     texture(0, true),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                        count: None,
-                    },
+                    sampler_entry(
+                        1,
+                        wgpu::ShaderStages::FRAGMENT,
+                        wgpu::SamplerBindingType::Filtering,
+                    ),
                 ],
             ),
             volume_frame: make(

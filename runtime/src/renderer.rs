@@ -1,23 +1,26 @@
 //! The [`Runtime`]: meshes, maps and instances in, one composited frame out.
 //!
+//! A runtime is its passes (`passes.rs`: pipelines and layouts, built once,
+//! rerun's `Renderer`) and its scene (`scene.rs`: per-scene buffers, maps and
+//! frame state, rerun's `DrawData`); this file is the public face over both.
+//!
 //! Per frame (thesis §3.1.1): G-buffer with stencil ids → inter-object volumes
 //! (per stencil group of 255, spec §7.3) → composite. See the crate docs.
-
-use std::collections::HashMap;
 
 use aobake_shaders::AoParams;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
 use crate::composite_pass::CompositePass;
-use crate::gbuffer_pass::{GBufferDraw, GBufferLevel, GBufferPass};
+use crate::gbuffer_pass::{GBufferDraw, GBufferLevel};
 use crate::gpu_types::{size4, FrameUniform, InstanceUniform, INSTANCE_STRIDE};
-use crate::layouts::Layouts;
-use crate::maps::{self, GpuMap, MapData};
+use crate::maps::{self, MapData};
 use crate::object_id::{self, StencilSlot};
 use crate::options::{Camera, Mode, RuntimeOptions, Targets, VolumeSource};
-use crate::stats::{FrameStats, StatsQueries, MAX_STAT_PASSES};
-use crate::volume_pass::{VolumeDraw, VolumeGeometry, VolumePass};
+use crate::passes::Passes;
+use crate::scene::{self, Scene};
+use crate::stats::{FrameStats, MAX_STAT_PASSES};
+use crate::volume_pass::{VolumeDraw, VolumeGeometry};
 use crate::volumes::{self, EXTENSION_CAP};
 use crate::RuntimeError;
 
@@ -65,47 +68,24 @@ pub struct Instance {
     pub map: Option<MapHandle>,
 }
 
-struct GpuMesh {
-    triangles: u32,
-    positions: Vec<[f32; 3]>,
-    indices: Vec<u32>,
-    position_buffer: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
-    volume_indices: wgpu::Buffer,
-    /// Precomputed object-space prisms per uniform scale (f32 bits).
-    volumes: HashMap<u32, wgpu::Buffer>,
-}
-
 /// The compositor. Build once per device; add meshes, maps and instances;
 /// call [`Runtime::render`] every frame.
 pub struct Runtime {
     options: RuntimeOptions,
     params: AoParams,
-    layouts: Layouts,
-    accum_format: wgpu::TextureFormat,
-    gbuffer: GBufferPass,
-    volume: VolumePass,
-    composite: CompositePass,
-    sampler: wgpu::Sampler,
-    white_map: GpuMap,
-    meshes: Vec<GpuMesh>,
-    maps: Vec<GpuMap>,
-    instances: Vec<Instance>,
-    instance_buffer: wgpu::Buffer,
-    instance_bind_group: wgpu::BindGroup,
-    frame_full: wgpu::Buffer,
-    frame_low: wgpu::Buffer,
-    levels: Option<(GBufferLevel, Option<GBufferLevel>)>,
-    stats: Option<StatsQueries>,
+    /// Pipelines and layouts, built once (rerun's `Renderer`).
+    passes: Passes,
+    /// Meshes, maps, instances and per-frame buffers (rerun's `DrawData`).
+    scene: Scene,
 }
 
 impl std::fmt::Debug for Runtime {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Runtime")
             .field("options", &self.options)
-            .field("meshes", &self.meshes.len())
-            .field("maps", &self.maps.len())
-            .field("instances", &self.instances.len())
+            .field("meshes", &self.scene.meshes.len())
+            .field("maps", &self.scene.maps.len())
+            .field("instances", &self.scene.instances.len())
             .finish()
     }
 }
@@ -122,42 +102,6 @@ pub fn optional_features() -> wgpu::Features {
         | wgpu::Features::DEPTH_CLIP_CONTROL
         | wgpu::Features::PIPELINE_STATISTICS_QUERY
         | wgpu::Features::TIMESTAMP_QUERY
-}
-
-fn storage_buffer(device: &wgpu::Device, label: &'static str, bytes: &[u8]) -> wgpu::Buffer {
-    // Storage bindings must not be empty.
-    let zeros = [0u8; 16];
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: if bytes.is_empty() { &zeros } else { bytes },
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
-}
-
-fn instance_buffer(
-    device: &wgpu::Device,
-    layouts: &Layouts,
-    count: usize,
-) -> (wgpu::Buffer, wgpu::BindGroup) {
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("Runtime::instances"),
-        size: INSTANCE_STRIDE * count.max(1) as u64,
-        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("Runtime::instance_bind_group"),
-        layout: &layouts.instance,
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                buffer: &buffer,
-                offset: 0,
-                size: wgpu::BufferSize::new(size_of::<InstanceUniform>() as u64),
-            }),
-        }],
-    });
-    (buffer, bind_group)
 }
 
 /// The uniform scale of `m`, or `None` when its axes differ by more than 1e-4.
@@ -180,65 +124,13 @@ impl Runtime {
                 options.max_distance
             )));
         }
-        let layouts = Layouts::new(device);
-        let accum_format = if device
-            .features()
-            .contains(wgpu::Features::FLOAT32_BLENDABLE)
-        {
-            wgpu::TextureFormat::R32Float
-        } else {
-            wgpu::TextureFormat::R16Float
-        };
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("Runtime::map_sampler"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
-        let uniform = |label| {
-            device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: size_of::<FrameUniform>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
-        let (instance_buffer, instance_bind_group) = instance_buffer(device, &layouts, 1);
-        let white_map = maps::upload(
-            device,
-            queue,
-            &layouts.map,
-            &sampler,
-            &MapData {
-                texels: &[1.0],
-                width: 1,
-                height: 1,
-                max_distance: None,
-            },
-            1,
-        )?;
+        let passes = Passes::new(device, options);
+        let scene = Scene::new(device, queue, &passes)?;
         Ok(Runtime {
             params: AoParams::for_scene(options.epsilon_size, Some(options.max_distance)),
-            gbuffer: GBufferPass::new(device, &layouts, accum_format),
-            volume: VolumePass::new(device, &layouts, accum_format),
-            composite: CompositePass::new(device, &layouts, options.color_format),
-            stats: options.collect_stats.then(|| StatsQueries::new(device)),
             options: options.clone(),
-            layouts,
-            accum_format,
-            sampler,
-            white_map,
-            meshes: Vec::new(),
-            maps: Vec::new(),
-            instances: Vec::new(),
-            instance_buffer,
-            instance_bind_group,
-            frame_full: uniform("Runtime::frame_full"),
-            frame_low: uniform("Runtime::frame_low"),
-            levels: None,
+            passes,
+            scene,
         })
     }
 
@@ -261,7 +153,7 @@ impl Runtime {
         if options.max_distance != self.options.max_distance
             || options.epsilon_size != self.options.epsilon_size
         {
-            for m in &mut self.meshes {
+            for m in &mut self.scene.meshes {
                 m.volumes.clear();
             }
         }
@@ -273,7 +165,7 @@ impl Runtime {
     /// Whether volume depth is unclipped (`DEPTH_CLIP_CONTROL`), so finite far
     /// planes are safe.
     pub fn unclipped_depth(&self) -> bool {
-        self.volume.unclipped_depth
+        self.passes.volume.unclipped_depth
     }
 
     /// Uploads a mesh. With [`VolumeSource::Precomputed`] its object-space
@@ -303,75 +195,8 @@ impl Runtime {
                 )));
             }
         }
-        let pos4: Vec<[f32; 4]> = mesh
-            .positions
-            .iter()
-            .map(|p| [p[0], p[1], p[2], 1.0])
-            .collect();
-        let nrm4: Vec<[f32; 4]> = if mesh.normals.is_empty() {
-            vec![[0.0; 4]; nv]
-        } else {
-            mesh.normals
-                .iter()
-                .map(|n| [n[0], n[1], n[2], 1.0])
-                .collect()
-        };
-        let uvs: Vec<[f32; 2]> = if mesh.uvs.is_empty() {
-            vec![[0.0; 2]; nv]
-        } else {
-            mesh.uvs.to_vec()
-        };
-        let position_buffer = storage_buffer(
-            device,
-            "Runtime::mesh_positions",
-            bytemuck::cast_slice(&pos4),
-        );
-        let index_buffer = storage_buffer(
-            device,
-            "Runtime::mesh_indices",
-            bytemuck::cast_slice(mesh.indices),
-        );
-        let uv_buffer = storage_buffer(device, "Runtime::mesh_uvs", bytemuck::cast_slice(&uvs));
-        let normal_buffer =
-            storage_buffer(device, "Runtime::mesh_normals", bytemuck::cast_slice(&nrm4));
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("Runtime::mesh_bind_group"),
-            layout: &self.layouts.mesh,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: position_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: index_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: uv_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: normal_buffer.as_entire_binding(),
-                },
-            ],
-        });
-        let triangles = (mesh.indices.len() / 3) as u32;
-        let volume_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("Runtime::volume_indices"),
-            contents: bytemuck::cast_slice(&volumes::volume_indices(triangles.max(1) as usize)),
-            usage: wgpu::BufferUsages::INDEX,
-        });
-        self.meshes.push(GpuMesh {
-            triangles,
-            positions: mesh.positions.to_vec(),
-            indices: mesh.indices.to_vec(),
-            position_buffer,
-            bind_group,
-            volume_indices,
-            volumes: HashMap::new(),
-        });
-        let handle = MeshHandle(self.meshes.len() - 1);
+        self.scene.upload_mesh(device, &self.passes.layouts, mesh);
+        let handle = MeshHandle(self.scene.meshes.len() - 1);
         if self.options.volume_source == VolumeSource::Precomputed {
             self.ensure_volumes(device, handle.0, 1.0);
         }
@@ -386,7 +211,7 @@ impl Runtime {
         mesh: MeshHandle,
         positions: &[[f32; 3]],
     ) -> Result<(), RuntimeError> {
-        let m = &mut self.meshes[mesh.0];
+        let m = &mut self.scene.meshes[mesh.0];
         if positions.len() != m.positions.len() {
             return Err(RuntimeError::Mesh(format!(
                 "{} positions for a mesh of {} vertices",
@@ -407,7 +232,7 @@ impl Runtime {
             self.options.max_distance / scale,
             self.params.offset / scale,
         );
-        let m = &mut self.meshes[mesh];
+        let m = &mut self.scene.meshes[mesh];
         if m.volumes.contains_key(&key) {
             return;
         }
@@ -443,43 +268,48 @@ impl Runtime {
                 );
             }
         }
-        self.maps.push(maps::upload(
+        self.scene.maps.push(maps::upload(
             device,
             queue,
-            &self.layouts.map,
-            &self.sampler,
+            &self.passes.layouts.map,
+            &self.passes.sampler,
             map,
             self.options.map_mip_levels,
         )?);
-        Ok(MapHandle(self.maps.len() - 1))
+        Ok(MapHandle(self.scene.maps.len() - 1))
     }
 
     /// Places an instance.
     pub fn add_instance(&mut self, instance: Instance) -> InstanceHandle {
-        self.instances.push(instance);
-        InstanceHandle(self.instances.len() - 1)
+        self.scene.instances.push(instance);
+        InstanceHandle(self.scene.instances.len() - 1)
     }
 
     /// Moves an instance.
     pub fn set_transform(&mut self, instance: InstanceHandle, transform: Mat4) {
-        self.instances[instance.0].transform = transform;
+        self.scene.instances[instance.0].transform = transform;
     }
 
     /// The stencil slots of the instances this frame, and the group count.
     pub fn stencil_slots(&self) -> (Vec<StencilSlot>, usize) {
         let composite = self.options.mode == Mode::Composite;
-        object_id::assign(self.instances.iter().map(|i| composite && i.map.is_some()))
+        object_id::assign(
+            self.scene
+                .instances
+                .iter()
+                .map(|i| composite && i.map.is_some()),
+        )
     }
 
     /// The full-resolution G-buffer position texture of the last frame
     /// (Rgba32Float: world xyz, w = view depth, 0 on background), for tests.
     pub fn gbuffer_position(&self) -> Option<&wgpu::Texture> {
-        self.levels.as_ref().map(|l| &l.0.position_texture)
+        self.scene.levels.as_ref().map(|l| &l.0.position_texture)
     }
 
     /// The full-resolution G-buffer normal texture (Rgba16Float) of the last frame.
     pub fn gbuffer_normal(&self) -> Option<&wgpu::Texture> {
-        self.levels.as_ref().map(|l| &l.0.normal_texture)
+        self.scene.levels.as_ref().map(|l| &l.0.normal_texture)
     }
 
     /// Reads the statistics of the last submitted frame (needs `collect_stats`).
@@ -488,7 +318,7 @@ impl Runtime {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
     ) -> Result<FrameStats, RuntimeError> {
-        match &self.stats {
+        match &self.passes.stats {
             Some(s) => s.read(device, queue),
             None => Err(RuntimeError::Config("collect_stats is off".into())),
         }

@@ -74,12 +74,7 @@ impl StatsQueries {
             usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("StatsQueries::readback"),
-            size,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
+        let readback = aobake_shaders::gpu::staging_buffer(device, "StatsQueries::readback", size);
         StatsQueries {
             statistics,
             timestamps,
@@ -115,25 +110,13 @@ impl StatsQueries {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
     ) -> Result<FrameStats, RuntimeError> {
-        let (tx, rx) = std::sync::mpsc::channel();
-        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        let fail = |e: String| RuntimeError::Gpu {
-            pass: "stats",
-            reason: e,
-        };
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| fail(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| fail(e.to_string()))?
-            .map_err(|e| fail(e.to_string()))?;
-        let view = self
-            .readback
-            .get_mapped_range(..)
-            .map_err(|e| fail(e.to_string()))?;
-        let words: &[u64] = bytemuck::cast_slice(&view);
+        let bytes = aobake_shaders::gpu::read_buffer(device, &self.readback).map_err(|e| {
+            RuntimeError::Gpu {
+                pass: "stats",
+                reason: e.reason,
+            }
+        })?;
+        let words: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
         let stats = FrameStats {
             volume_fragments: self
                 .statistics
@@ -150,8 +133,6 @@ impl StatsQueries {
                     * 1e-6
             }),
         };
-        drop(view);
-        self.readback.unmap();
         Ok(stats)
     }
 }

@@ -14,6 +14,7 @@
 //! skips pixels whose occlusion by this object is baked; dynamic objects and
 //! the live reference use compare Always.
 
+use aobake_shaders::gpu::{clear_or_load, color_attachment, wgsl_module};
 use aobake_shaders::RUNTIME_VOLUME;
 
 use crate::gbuffer_pass::{GBufferLevel, DEPTH_FORMAT};
@@ -60,16 +61,14 @@ impl VolumePass {
         let early_tests = device
             .features()
             .contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("VolumePass::module"),
-            source: wgpu::ShaderSource::Wgsl(if early_tests {
-                RUNTIME_VOLUME.into()
-            } else {
-                RUNTIME_VOLUME
-                    .replace("@early_depth_test(force)", "")
-                    .into()
-            }),
-        });
+        let source: std::borrow::Cow<str> = if early_tests {
+            RUNTIME_VOLUME.into()
+        } else {
+            RUNTIME_VOLUME
+                .replace("@early_depth_test(force)", "")
+                .into()
+        };
+        let module = wgsl_module(device, "VolumePass::module", source);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("VolumePass::layout"),
             bind_group_layouts: &[
@@ -190,19 +189,7 @@ impl VolumePass {
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("VolumePass::pass"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &level.accum,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: if clear {
-                        wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
-                    } else {
-                        wgpu::LoadOp::Load
-                    },
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
+            color_attachments: &[color_attachment(&level.accum, clear_or_load(clear))],
             // Read-only depth and stencil (spec §7.3).
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &level.depth,

@@ -5,10 +5,14 @@
 //! self-occlusion and live inter-object occlusion will not match. The WGSL lives
 //! in `wgsl/common/occlusion.wgsl`; every pipeline's module is composed from it
 //! with `concat!(include_str!(..))` (no preprocessor), and [`reference`] mirrors it
-//! line by line in Rust so that tests can hold the two together. This crate has
-//! no wgpu dependency (the vello_shaders split).
+//! line by line in Rust so that tests can hold the two together. Without the
+//! feature `wgpu` this crate has no wgpu dependency (the vello_shaders split);
+//! with it, [`gpu`] holds the GPU plumbing both crates share.
 
+#[cfg(feature = "wgpu")]
+pub mod gpu;
 pub mod prepared;
+pub mod prism;
 pub mod reference;
 
 pub use reference::AoParams;
@@ -36,10 +40,19 @@ pub const PREVIEW: &str = include_str!("../wgsl/preview.wgsl");
 /// Structs shared by the runtime compositor's modules (`Frame`, `Instance`).
 pub const RUNTIME_TYPES: &str = include_str!("../wgsl/runtime_types.wgsl");
 
+/// Vertex pulling of the runtime passes (`rt_world_corner`); reads the
+/// `inst`, `mesh_positions` and `mesh_indices` bindings its module declares.
+pub const RUNTIME_MESH_PULL: &str = include_str!("../wgsl/common/mesh_pull.wgsl");
+
+/// The occlusion volume of one triangle (`rt_prism_corner`, `RT_PRISM_INDICES`);
+/// [`prism`] is its Rust mirror.
+pub const PRISM_COMMON: &str = include_str!("../wgsl/common/prism.wgsl");
+
 /// Runtime G-buffer pass: position, normals, baked self-occlusion, stencil ids.
 pub const RUNTIME_GBUFFER: &str = concat!(
     include_str!("../wgsl/common/occlusion.wgsl"),
     include_str!("../wgsl/runtime_types.wgsl"),
+    include_str!("../wgsl/common/mesh_pull.wgsl"),
     include_str!("../wgsl/runtime_gbuffer.wgsl")
 );
 
@@ -47,6 +60,8 @@ pub const RUNTIME_GBUFFER: &str = concat!(
 pub const RUNTIME_VOLUME: &str = concat!(
     include_str!("../wgsl/common/occlusion.wgsl"),
     include_str!("../wgsl/runtime_types.wgsl"),
+    include_str!("../wgsl/common/mesh_pull.wgsl"),
+    include_str!("../wgsl/common/prism.wgsl"),
     include_str!("../wgsl/runtime_volume.wgsl")
 );
 
@@ -60,6 +75,7 @@ pub const RUNTIME_COMPOSITE: &str = concat!(
 /// Every composed shader module, by name, for validation tests and tooling.
 pub const MODULES: &[(&str, &str)] = &[
     ("occlusion_common", OCCLUSION_COMMON),
+    ("prism_common", PRISM_COMMON),
     ("bake_raster", BAKE_RASTER),
     ("bake_occlusion", BAKE_OCCLUSION),
     ("test_occlusion", TEST_OCCLUSION),

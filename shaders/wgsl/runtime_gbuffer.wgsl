@@ -3,7 +3,8 @@
 // geometric face normal (what the baker uses as receiver normal), shading
 // normal, and A_self = 1 - baked accessibility into the AO accumulator. Each
 // instance writes its stencil id (Replace, set per draw on the host).
-// Vertices are pulled from storage buffers: draw(0..3 * triangles).
+// Vertices are pulled from storage buffers (rt_world_corner, common/mesh_pull.wgsl,
+// appended before this file): draw(0..3 * triangles).
 //
 // | group | binding | resource                              | entry points        |
 // |-------|---------|---------------------------------------|---------------------|
@@ -43,11 +44,6 @@ struct GBufferOut {
 struct GBufferLowOut {
     @location(0) position: vec4<f32>,
     @location(1) normal: vec4<f32>,
-}
-
-fn rt_world_corner(t: u32, k: u32) -> vec3<f32> {
-    let i = mesh_indices[3u * t + k];
-    return (inst.model * vec4<f32>(mesh_positions[i].xyz, 1.0)).xyz;
 }
 
 @vertex

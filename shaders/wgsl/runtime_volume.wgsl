@@ -1,7 +1,9 @@
 // runtime_volume.wgsl - inter-object AOV pass of the aobake-runtime compositor
 // (thesis 3.1.1 step 3, 3.1.3, 3.8; spec 4 and 7.3-7.5).
 //
-// Appended after common/occlusion.wgsl and runtime_types.wgsl. Every occluder
+// Appended after common/occlusion.wgsl, runtime_types.wgsl,
+// common/mesh_pull.wgsl (rt_world_corner) and common/prism.wgsl
+// (rt_prism_corner, RT_PRISM_INDICES). Every occluder
 // triangle's ambient occlusion volume (the UNCLAMPED mitered prism of spec 4
 // over the offset triangle q_i = p_i - offset n_P, whose extent is exactly the
 // region where g_P > 0; |e_i| is capped at extension_cap * delta so needle
@@ -13,7 +15,7 @@
 //
 // Two ways to get the prism (both give the same image):
 // * vs_volume_precomputed: 6 object-space prism vertices per triangle built on
-//   the CPU (runtime/src/volumes.rs, thesis 3.8), indexed with 24 indices;
+//   the CPU (runtime/src/volumes.rs with shaders/src/prism.rs, thesis 3.8), indexed with 24 indices;
 // * vs_volume_pulled: draw(0..24, 0..triangles); the vertex shader rebuilds
 //   the prism from the current (possibly deformed) triangle (spec 4.8 c).
 //
@@ -39,43 +41,6 @@ struct VolumeVertex {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate(flat) triangle: u32,
 }
-
-fn rt_world_corner(t: u32, k: u32) -> vec3<f32> {
-    let i = mesh_indices[3u * t + k];
-    return (inst.model * vec4<f32>(mesh_positions[i].xyz, 1.0)).xyz;
-}
-
-// Prism vertex `corner` (0..2 bottom b_i, 3..5 top t_i) of triangle
-// (p0, p1, p2), spec 4.2-4.4 without the 2 delta clamp. Keep in sync with
-// `prism_vertices` in runtime/src/volumes.rs.
-fn rt_prism_corner(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, delta: f32, offset: f32, cap: f32, corner: u32) -> vec3<f32> {
-    let e = cross(p1 - p0, p2 - p0);
-    let area2 = length(e);
-    if !(area2 > 0.0) {
-        return p0;
-    }
-    let n = e / area2;
-    var p = array<vec3<f32>, 3>(p0 - offset * n, p1 - offset * n, p2 - offset * n);
-    let i = corner % 3u;
-    let prev = (i + 2u) % 3u;
-    let next = (i + 1u) % 3u;
-    // Inward edge normals of edge prev (p_prev -> p_i) and edge i (p_i -> p_next).
-    let m_prev = normalize(cross(n, p[i] - p[prev]));
-    let m_i = normalize(cross(n, p[next] - p[i]));
-    var ext = -delta * (m_prev + m_i) / max(1.0 + dot(m_prev, m_i), 1e-12);
-    let len = length(ext);
-    if len > cap * delta {
-        ext *= cap * delta / len;
-    }
-    var b = p[i] + ext;
-    if corner >= 3u {
-        b += delta * n;
-    }
-    return b;
-}
-
-// Outward CCW faces (spec 4.5): top, bottom, three sides.
-const RT_PRISM_INDICES = array<u32, 24>(3u, 4u, 5u, 0u, 2u, 1u, 0u, 1u, 4u, 0u, 4u, 3u, 1u, 2u, 5u, 1u, 5u, 4u, 2u, 0u, 3u, 2u, 3u, 5u);
 
 @vertex
 fn vs_volume_precomputed(@location(0) position: vec3<f32>, @location(1) triangle: u32) -> VolumeVertex {

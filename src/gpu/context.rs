@@ -1,9 +1,10 @@
 //! Adapter and device selection.
 //!
 //! The baker needs `FLOAT32_BLENDABLE` (additive blending into R32Float, spec
-//! §5.5). Adapter choice honours `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`
-//! (wgpu's env helpers); otherwise the baker prefers a hardware adapter and
-//! tests prefer the CPU one (lavapipe) for deterministic results.
+//! §5.5). Adapter choice is `aobake_shaders::gpu`'s, shared with the runtime:
+//! it honours `WGPU_BACKEND` and `WGPU_ADAPTER_NAME` (wgpu's env helpers);
+//! otherwise the baker prefers a hardware adapter and tests prefer the CPU
+//! one (lavapipe) for deterministic results.
 
 /// Errors creating the GPU context or running a pass.
 #[derive(Debug, thiserror::Error)]
@@ -45,14 +46,7 @@ pub enum GpuError {
     },
 }
 
-/// Which kind of adapter to try first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum AdapterPreference {
-    /// Discrete, then integrated, then anything else (the CLI default).
-    HardwareFirst,
-    /// The CPU adapter (lavapipe) first: deterministic tests.
-    CpuFirst,
-}
+pub use aobake_shaders::gpu::AdapterPreference;
 
 /// A device and queue with the adapter they came from.
 #[derive(Debug)]
@@ -66,72 +60,32 @@ pub struct GpuContext {
 }
 
 impl GpuContext {
-    /// Picks an adapter and creates a device with the features the bake needs.
+    /// Picks an adapter and creates a device with the features the bake needs
+    /// (`aobake_shaders::gpu::request_device`, the one device setup of the workspace).
     pub fn new(preference: AdapterPreference) -> Result<Self, GpuError> {
-        pollster::block_on(Self::new_async(preference))
-    }
-
-    async fn new_async(preference: AdapterPreference) -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new({
-            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-            d
-        });
-        // Vulkan, Metal, DX12 by default: probing GL through EGL is slow and noisy on
-        // headless machines; WGPU_BACKEND=gl still selects it.
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-        let mut adapters = instance.enumerate_adapters(backends).await;
-        if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
-            let name = name.to_lowercase();
-            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&name));
-        }
-        let rank = |t: wgpu::DeviceType| -> u8 {
-            use wgpu::DeviceType::*;
-            match (preference, t) {
-                (AdapterPreference::CpuFirst, Cpu) => 0,
-                (AdapterPreference::HardwareFirst, DiscreteGpu) => 0,
-                (AdapterPreference::HardwareFirst, IntegratedGpu) => 1,
-                (_, VirtualGpu) => 2,
-                (AdapterPreference::CpuFirst, _) => 1,
-                (AdapterPreference::HardwareFirst, Cpu) => 3,
-                _ => 4,
-            }
-        };
-        // Prefer adapters that can blend R32Float; among those, by rank.
-        adapters.sort_by_key(|a| {
-            let blend = a.features().contains(wgpu::Features::FLOAT32_BLENDABLE);
-            (!blend, rank(a.get_info().device_type))
-        });
-        let adapter = adapters.into_iter().next().ok_or(GpuError::NoAdapter)?;
-        let info = adapter.get_info();
-        if !adapter
-            .features()
-            .contains(wgpu::Features::FLOAT32_BLENDABLE)
-        {
-            return Err(GpuError::MissingFeature {
-                adapter: info.name,
-                feature: "FLOAT32_BLENDABLE (additive blending into R32Float)",
-            });
-        }
-        let limits = adapter.limits();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("aobake::device"),
+        use aobake_shaders::gpu::{headless_instance, request_device, DeviceError, DeviceRequest};
+        let gpu = request_device(
+            &headless_instance(),
+            &DeviceRequest {
+                label: "aobake::device",
+                preference,
                 required_features: wgpu::Features::FLOAT32_BLENDABLE,
-                required_limits: limits,
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
-            .await
-            .map_err(|e| GpuError::Device {
-                adapter: info.name.clone(),
-                reason: e.to_string(),
-            })?;
+                optional_features: wgpu::Features::empty(),
+                compatible_surface: None,
+            },
+        )
+        .map_err(|e| match e {
+            DeviceError::NoAdapter => GpuError::NoAdapter,
+            DeviceError::MissingFeatures { adapter, .. } => GpuError::MissingFeature {
+                adapter,
+                feature: "FLOAT32_BLENDABLE (additive blending into R32Float)",
+            },
+            DeviceError::Device { adapter, reason } => GpuError::Device { adapter, reason },
+        })?;
         Ok(GpuContext {
-            device,
-            queue,
-            adapter_info: info,
+            device: gpu.device,
+            queue: gpu.queue,
+            adapter_info: gpu.adapter_info,
         })
     }
 

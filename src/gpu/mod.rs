@@ -1,14 +1,19 @@
 //! GPU backend: texture-space G-buffer and the seed's occlusion pass on wgpu.
 //!
 //! Each pass is a struct built once per device (pipelines, layouts) with an
-//! `encode`/`run` per bake; device and queue are always passed explicitly.
+//! `encode`/`run` per bake; the occlusion pass's per-bake state is an
+//! [`OcclusionBake`] (encode into the caller's encoder, then read back).
+//! Device setup, targets and readback are `aobake_shaders::gpu`'s, shared with
+//! the runtime; device and queue are always passed explicitly.
 
 mod context;
+mod occlusion_bake;
 mod occlusion_pass;
 mod raster_pass;
 mod readback;
 
 pub use context::{AdapterPreference, GpuContext, GpuError};
+pub use occlusion_bake::{OcclusionBake, OcclusionBatch};
 pub use occlusion_pass::{OcclusionInputs, OcclusionPass, TexelSums};
 pub use raster_pass::{GBuffer, RasterPass};
 pub use readback::read_texture;

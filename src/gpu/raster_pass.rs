@@ -1,5 +1,8 @@
 //! Texture-space G-buffer pass (spec §6.2): world position, face normal, coverage per texel.
 
+use aobake_shaders::gpu::{
+    clear_or_load, color_attachment, replace_target, texture_2d, wgsl_module,
+};
 use aobake_shaders::BAKE_RASTER;
 use wgpu::util::DeviceExt;
 
@@ -23,20 +26,8 @@ fn gbuffer_texture(
     size: u32,
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: size,
-            height: size,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: GBUFFER_FORMAT,
-        usage: usage | wgpu::TextureUsages::TEXTURE_BINDING,
-        view_formats: &[],
-    })
+    let usage = usage | wgpu::TextureUsages::TEXTURE_BINDING;
+    texture_2d(device, label, (size, size), GBUFFER_FORMAT, usage)
 }
 
 impl GBuffer {
@@ -91,20 +82,13 @@ struct RasterVertex {
 impl RasterPass {
     /// Builds the pipeline.
     pub fn new(device: &wgpu::Device) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("RasterPass::module"),
-            source: wgpu::ShaderSource::Wgsl(BAKE_RASTER.into()),
-        });
+        let module = wgsl_module(device, "RasterPass::module", BAKE_RASTER);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("RasterPass::layout"),
             bind_group_layouts: &[],
             immediate_size: 0,
         });
-        let target = Some(wgpu::ColorTargetState {
-            format: GBUFFER_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
+        let target = replace_target(GBUFFER_FORMAT);
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("RasterPass::pipeline"),
             layout: Some(&layout),
@@ -173,17 +157,7 @@ impl RasterPass {
         });
         let pos_view = gbuffer.position.create_view(&Default::default());
         let nrm_view = gbuffer.normal.create_view(&Default::default());
-        let attachment = |view| {
-            Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
+        let attachment = |view| color_attachment(view, clear_or_load(true));
         encoder.push_debug_group("RasterPass");
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -1,12 +1,16 @@
 //! The preview's GPU pass: one pipeline (built once), one draw per primitive,
 //! into an sRGB colour target with a depth buffer, read back as RGBA8.
 
+use aobake_shaders::gpu::{
+    color_attachment, read_texture_bytes, replace_target, sampler_entry, texture_entry,
+    uniform_entry, wgsl_module,
+};
 use aobake_shaders::PREVIEW;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
 use super::{PreviewScene, PreviewVertex, PreviewView};
-use crate::gpu::{read_texture, GpuError};
+use crate::gpu::GpuError;
 
 /// Colour format of offscreen previews (sRGB: values are written linear).
 pub const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -58,20 +62,9 @@ impl PreviewPass {
 
     /// Builds the pipeline for colour targets of `format` (a window's surface).
     pub fn with_format(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("PreviewPass::module"),
-            source: wgpu::ShaderSource::Wgsl(PREVIEW.into()),
-        });
-        let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
+        let module = wgsl_module(device, "PreviewPass::module", PREVIEW);
+        let fragment = wgpu::ShaderStages::FRAGMENT;
+        let uniform = |binding, visibility| uniform_entry(binding, visibility, false);
         let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("PreviewPass::view_layout"),
             entries: &[uniform(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
@@ -79,23 +72,13 @@ impl PreviewPass {
         let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("PreviewPass::material_layout"),
             entries: &[
-                uniform(0, wgpu::ShaderStages::FRAGMENT),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
+                uniform(0, fragment),
+                texture_entry(
+                    1,
+                    fragment,
+                    wgpu::TextureSampleType::Float { filterable: true },
+                ),
+                sampler_entry(2, fragment, wgpu::SamplerBindingType::Filtering),
             ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -132,11 +115,7 @@ impl PreviewPass {
                 module: &module,
                 entry_point: Some("fs_preview"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
+                targets: &[replace_target(format)],
             }),
             multiview_mask: None,
             cache: None,
@@ -277,20 +256,15 @@ impl PreviewPass {
         queue.write_buffer(&scene.view_buf, 0, bytemuck::bytes_of(&view_u));
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("PreviewPass::pass"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: color,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: 0.03,
-                        g: 0.03,
-                        b: 0.035,
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
+            color_attachments: &[color_attachment(
+                color,
+                wgpu::LoadOp::Clear(wgpu::Color {
+                    r: 0.03,
+                    g: 0.03,
+                    b: 0.035,
+                    a: 1.0,
+                }),
+            )],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: depth,
                 depth_ops: Some(wgpu::Operations {
@@ -347,31 +321,9 @@ impl PreviewPass {
         );
         self.encode(queue, &mut encoder, scene, view_proj, view, &cv, &dv);
         queue.submit([encoder.finish()]);
-        let raw = read_texture(device, queue, &color, 4)?;
-        Ok(bytemuck::cast_slice::<f32, u8>(&raw).to_vec())
+        Ok(read_texture_bytes(device, queue, &color, 4)?)
     }
 }
 
-/// A 2D render target.
-pub fn target(
-    device: &wgpu::Device,
-    label: &'static str,
-    (w, h): (u32, u32),
-    format: wgpu::TextureFormat,
-    usage: wgpu::TextureUsages,
-) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    })
-}
+/// A 2D render target (the workspace's one helper, `aobake_shaders::gpu::texture_2d`).
+pub use aobake_shaders::gpu::texture_2d as target;

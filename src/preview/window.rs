@@ -238,26 +238,24 @@ impl App {
             let mut d = wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
                 el.owned_display_handle(),
             ));
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+            d.backends = aobake_shaders::gpu::backends_from_env();
             d
         });
         let surface = instance
             .create_surface(window.clone())
             .map_err(|e| werr(format!("surface: {e}")))?;
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: Some(&surface),
-            apply_limit_buckets: false,
-        }))
-        .map_err(|e| werr(format!("no gpu adapter can present to this window: {e}")))?;
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("aobake::view::device"),
-            required_features: adapter.features() & aobake_runtime::optional_features(),
-            required_limits: adapter.limits(),
-            ..Default::default()
-        }))
-        .map_err(|e| werr(format!("device: {e}")))?;
+        let gpu = aobake_shaders::gpu::request_device(
+            &instance,
+            &aobake_shaders::gpu::DeviceRequest {
+                label: "aobake::view::device",
+                preference: aobake_shaders::gpu::AdapterPreference::HardwareFirst,
+                required_features: wgpu::Features::empty(),
+                optional_features: aobake_runtime::optional_features(),
+                compatible_surface: Some(&surface),
+            },
+        )
+        .map_err(|e| werr(format!("no gpu device can present to this window: {e}")))?;
+        let (adapter, device, queue) = (gpu.adapter, gpu.device, gpu.queue);
         let caps = surface.get_capabilities(&adapter);
         let format = caps
             .formats

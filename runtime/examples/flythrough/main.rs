@@ -73,33 +73,26 @@ fn parse_args() -> Args {
 }
 
 fn device() -> (wgpu::Device, wgpu::Queue, String) {
-    pollster::block_on(async {
-        let instance = wgpu::Instance::new({
-            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-            d
-        });
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::HighPerformance,
-                ..Default::default()
-            })
-            .await
-            .expect("no gpu adapter");
-        let info = adapter.get_info();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("flythrough::device"),
-                required_features: adapter.features() & optional_features(),
-                required_limits: adapter.limits(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
-            .await
-            .expect("device");
-        (device, queue, format!("{} ({:?})", info.name, info.backend))
-    })
+    use aobake_shaders::gpu::{
+        headless_instance, request_device, AdapterPreference, DeviceRequest,
+    };
+    let gpu = request_device(
+        &headless_instance(),
+        &DeviceRequest {
+            label: "flythrough::device",
+            preference: AdapterPreference::HardwareFirst,
+            required_features: wgpu::Features::empty(),
+            optional_features: optional_features(),
+            compatible_surface: None,
+        },
+    )
+    .expect("gpu device");
+    let info = gpu.adapter_info;
+    (
+        gpu.device,
+        gpu.queue,
+        format!("{} ({:?})", info.name, info.backend),
+    )
 }
 
 struct Variant {
@@ -222,20 +215,8 @@ fn main() {
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     let (w, h) = (args.width, args.height);
     let make = |label, format| {
-        device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        })
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        aobake_shaders::gpu::texture_2d(&device, label, (w, h), format, usage)
     };
     let ao = make("flythrough::ao", AO_FORMAT);
     let color = make("flythrough::color", wgpu::TextureFormat::Rgba8Unorm);

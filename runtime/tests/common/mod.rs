@@ -1,5 +1,6 @@
-//! Shared helpers of the runtime GPU tests: the test device (lavapipe first),
-//! generated scenes, targets and readback, image statistics.
+//! Shared helpers of the runtime GPU tests: the test device (lavapipe first,
+//! through `aobake_shaders::gpu`), generated scenes, targets and readback,
+//! image statistics.
 #![allow(dead_code, unreachable_pub, missing_docs)]
 
 use aobake_runtime::*;
@@ -16,45 +17,45 @@ pub struct Gpu {
 /// Panics without an adapter (set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests
 /// as ignored instead).
 pub fn gpu() -> Gpu {
-    pollster::block_on(async {
-        let instance = wgpu::Instance::new({
-            let mut d = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-            d
-        });
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
-        let mut adapters = instance.enumerate_adapters(backends).await;
-        if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
-            let name = name.to_lowercase();
-            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&name));
-        }
-        adapters.sort_by_key(|a| a.get_info().device_type != wgpu::DeviceType::Cpu);
-        let adapter = adapters.into_iter().next().unwrap_or_else(|| {
-            panic!("no gpu adapter: GPU tests need a Vulkan driver (apt-get install mesa-vulkan-drivers), or set AOBAKE_SKIP_GPU_TESTS=1 to report them as ignored")
-        });
-        let info = adapter.get_info();
-        let features = adapter.features() & optional_features();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("runtime-tests::device"),
-                required_features: features,
-                required_limits: adapter.limits(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
-            .await
-            .expect("device");
-        eprintln!(
-            "test gpu: {} ({:?}), features {:?}",
-            info.name, info.backend, features
-        );
-        Gpu {
-            device,
-            queue,
-            info,
-        }
-    })
+    use aobake_shaders::gpu::{
+        headless_instance, request_device, AdapterPreference, DeviceRequest,
+    };
+    let gpu = request_device(
+        &headless_instance(),
+        &DeviceRequest {
+            label: "runtime-tests::device",
+            preference: AdapterPreference::CpuFirst,
+            required_features: wgpu::Features::empty(),
+            optional_features: optional_features(),
+            compatible_surface: None,
+        },
+    )
+    .unwrap_or_else(|e| {
+        panic!("{e}: GPU tests need a Vulkan driver (apt-get install mesa-vulkan-drivers), or set AOBAKE_SKIP_GPU_TESTS=1 to report them as ignored")
+    });
+    let info = gpu.adapter_info;
+    eprintln!(
+        "test gpu: {} ({:?}), features {:?}",
+        info.name,
+        info.backend,
+        gpu.device.features()
+    );
+    Gpu {
+        device: gpu.device,
+        queue: gpu.queue,
+        info,
+    }
+}
+
+/// A `width`×`height` render target that can be read back.
+pub fn target(
+    gpu: &Gpu,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+    aobake_shaders::gpu::texture_2d(&gpu.device, label, (width, height), format, usage)
 }
 
 pub struct Frame {
@@ -71,22 +72,7 @@ pub struct Frame {
 
 /// Renders one frame and reads back the AO, colour and coverage.
 pub fn render(gpu: &Gpu, rt: &mut Runtime, camera: &Camera, width: u32, height: u32) -> Frame {
-    let make = |label, format| {
-        gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        })
-    };
+    let make = |label, format| target(gpu, label, (width, height), format);
     let ao = make("test::ao", AO_FORMAT);
     let color = make("test::color", rt.options().color_format);
     let (aov, cv) = (
