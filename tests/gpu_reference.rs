@@ -111,20 +111,12 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
         mapped_at_creation: false,
     });
     let staging = aobake_shaders::gpu::staging_buffer(device, "gpu_reference::staging", size);
-    let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("gpu_reference::bind"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: input.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: output.as_entire_binding(),
-            },
-        ],
-    });
+    let bind = aobake_shaders::gpu::bind_group(
+        device,
+        "gpu_reference::bind",
+        &pipeline.get_bind_group_layout(0),
+        &[input.as_entire_binding(), output.as_entire_binding()],
+    );
     let mut encoder = device.create_command_encoder(&Default::default());
     {
         let mut pass = encoder.begin_compute_pass(&Default::default());

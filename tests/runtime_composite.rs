@@ -29,19 +29,10 @@ struct Gpu {
 }
 
 fn gpu() -> Gpu {
-    use aobake_shaders::gpu::{
-        headless_instance, request_device, AdapterPreference, DeviceRequest,
-    };
-    let gpu = request_device(
-        &headless_instance(),
-        &DeviceRequest {
-            label: "runtime_composite::device",
-            preference: AdapterPreference::CpuFirst,
-            required_features: wgpu::Features::empty(),
-            optional_features: rt::optional_features(),
-            compatible_surface: None,
-        },
-    )
+    use aobake_shaders::gpu::{request_headless_device, AdapterPreference, DeviceRequest};
+    let request = DeviceRequest::new("runtime_composite::device", AdapterPreference::CpuFirst)
+        .optional(rt::optional_features());
+    let gpu = request_headless_device(&request)
     .unwrap_or_else(|e| {
         panic!("{e}: install mesa-vulkan-drivers, or set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests as ignored")
     });
@@ -148,10 +139,8 @@ fn render(gpu: &Gpu, baked: &[Baked], opts: &rt::RuntimeOptions, camera: &rt::Ca
             });
         }
     }
-    let make = |label, format| {
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        aobake_shaders::gpu::texture_2d(&gpu.device, label, (W, H), format, usage)
-    };
+    use aobake_shaders::gpu::{texture_2d, READBACK_TARGET};
+    let make = |label, format| texture_2d(&gpu.device, label, (W, H), format, READBACK_TARGET);
     let ao = make("test::ao", rt::AO_FORMAT);
     let color = make("test::color", opts.color_format);
     let (aov, cv) = (

@@ -2,7 +2,9 @@
 //! 1 − sat(A_self + A_inter) with A_inter joint-bilateral upsampled when the
 //! AOV ran at reduced resolution, and the lit preview.
 
-use aobake_shaders::gpu::{color_attachment, replace_target, wgsl_module};
+use aobake_shaders::gpu::{
+    bind_group, color_attachment, pipeline_layout, replace_target, wgsl_module,
+};
 use aobake_shaders::RUNTIME_COMPOSITE;
 
 use crate::gbuffer_pass::GBufferLevel;
@@ -24,11 +26,7 @@ impl CompositePass {
         color_format: wgpu::TextureFormat,
     ) -> Self {
         let module = wgsl_module(device, "CompositePass::module", RUNTIME_COMPOSITE);
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("CompositePass::layout"),
-            bind_group_layouts: &[Some(&layouts.composite)],
-            immediate_size: 0,
-        });
+        let layout = pipeline_layout(device, "CompositePass::layout", &[&layouts.composite]);
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("CompositePass::pipeline"),
             layout: Some(&layout),
@@ -71,21 +69,14 @@ impl CompositePass {
             &low.normal,
             &low.accum,
         ];
-        let mut entries = vec![wgpu::BindGroupEntry {
-            binding: 0,
-            resource: frame.as_entire_binding(),
-        }];
-        for (k, v) in views.iter().enumerate() {
-            entries.push(wgpu::BindGroupEntry {
-                binding: k as u32 + 1,
-                resource: wgpu::BindingResource::TextureView(v),
-            });
-        }
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("CompositePass::bind_group"),
-            layout: &layouts.composite,
-            entries: &entries,
-        })
+        let mut resources = vec![frame.as_entire_binding()];
+        resources.extend(views.map(wgpu::BindingResource::TextureView));
+        bind_group(
+            device,
+            "CompositePass::bind_group",
+            &layouts.composite,
+            &resources,
+        )
     }
 
     pub(crate) fn encode(

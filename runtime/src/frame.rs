@@ -95,34 +95,24 @@ impl Runtime {
 
         let (full, low) = self.scene.levels.as_ref().expect("levels built above");
         let frame_bg = |buffer: &wgpu::Buffer| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("Runtime::frame_bind_group"),
-                layout: &self.passes.layouts.frame,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: buffer.as_entire_binding(),
-                }],
-            })
+            bind_group(
+                device,
+                "Runtime::frame_bind_group",
+                &self.passes.layouts.frame,
+                &[buffer.as_entire_binding()],
+            )
         };
         let volume_bg = |buffer: &wgpu::Buffer, level: &GBufferLevel| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("Runtime::volume_frame_bind_group"),
-                layout: &self.passes.layouts.volume_frame,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: buffer.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&level.position),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::TextureView(&level.normal),
-                    },
+            bind_group(
+                device,
+                "Runtime::volume_frame_bind_group",
+                &self.passes.layouts.volume_frame,
+                &[
+                    buffer.as_entire_binding(),
+                    wgpu::BindingResource::TextureView(&level.position),
+                    wgpu::BindingResource::TextureView(&level.normal),
                 ],
-            })
+            )
         };
         let gbuffer_draw = |k: usize, stencil: u32| {
             let inst = &self.scene.instances[k];

@@ -14,7 +14,8 @@
 //! second frame after a resolution change; the passes keep their labels.
 
 use aobake_shaders::gpu::{
-    clear_or_load, color_attachment, replace_target, texture_2d, wgsl_module,
+    clear_or_load, color_attachment, pipeline_layout, replace_target, texture_2d, wgsl_module,
+    SAMPLED_TARGET,
 };
 use aobake_shaders::RUNTIME_GBUFFER;
 
@@ -50,12 +51,8 @@ impl GBufferLevel {
         accum_format: wgpu::TextureFormat,
         full: bool,
     ) -> Self {
-        let make = |label, format| {
-            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC;
-            texture_2d(device, label, (width, height), format, usage)
-        };
+        let make =
+            |label, format| texture_2d(device, label, (width, height), format, SAMPLED_TARGET);
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let position_texture = make("GBufferLevel::position", POSITION_FORMAT);
         let normal_texture = make("GBufferLevel::normal", NORMAL_FORMAT);
@@ -124,16 +121,16 @@ impl GBufferPass {
         accum_format: wgpu::TextureFormat,
     ) -> Self {
         let module = wgsl_module(device, "GBufferPass::module", RUNTIME_GBUFFER);
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("GBufferPass::layout"),
-            bind_group_layouts: &[
-                Some(&layouts.frame),
-                Some(&layouts.instance),
-                Some(&layouts.mesh),
-                Some(&layouts.map),
+        let layout = pipeline_layout(
+            device,
+            "GBufferPass::layout",
+            &[
+                &layouts.frame,
+                &layouts.instance,
+                &layouts.mesh,
+                &layouts.map,
             ],
-            immediate_size: 0,
-        });
+        );
         let make = |label, fs: Option<(&str, &[Option<wgpu::ColorTargetState>])>, refill: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),

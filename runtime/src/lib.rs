@@ -120,6 +120,9 @@ pub enum RuntimeError {
         /// What went wrong.
         reason: String,
     },
+    /// A texture or buffer readback failed ([`readback`]).
+    #[error(transparent)]
+    Readback(#[from] aobake_shaders::gpu::ReadbackError),
     /// A GPU operation failed.
     #[error("gpu {pass} failed: {reason}")]
     Gpu {

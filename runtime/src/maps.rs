@@ -12,6 +12,8 @@
 //! Conventions follow the baker: linear accessibility (1 = open), texel (i, j)
 //! centred at uv ((i + ½)/W, (j + ½)/H), v = 0 the top row (glTF).
 
+use aobake_shaders::gpu::bind_group;
+
 use crate::RuntimeError;
 
 /// One baked map as raw texels.
@@ -150,20 +152,11 @@ pub(crate) fn upload(
         );
     }
     let view = texture.create_view(&Default::default());
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("Runtime::map_bind_group"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-        ],
-    });
+    let resources = [
+        wgpu::BindingResource::TextureView(&view),
+        wgpu::BindingResource::Sampler(sampler),
+    ];
+    let bind_group = bind_group(device, "Runtime::map_bind_group", layout, &resources);
     Ok(GpuMap { bind_group })
 }
 

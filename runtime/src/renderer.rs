@@ -7,6 +7,7 @@
 //! Per frame (thesis §3.1.1): G-buffer with stencil ids → inter-object volumes
 //! (per stencil group of 255, spec §7.3) → composite. See the crate docs.
 
+use aobake_shaders::gpu::bind_group;
 use aobake_shaders::AoParams;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;

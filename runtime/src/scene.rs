@@ -6,6 +6,7 @@
 
 use std::collections::HashMap;
 
+use aobake_shaders::gpu::bind_group;
 use wgpu::util::DeviceExt;
 
 use crate::gbuffer_pass::GBufferLevel;
@@ -69,18 +70,17 @@ pub(crate) fn instance_buffer(
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("Runtime::instance_bind_group"),
-        layout: &layouts.instance,
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                buffer: &buffer,
-                offset: 0,
-                size: wgpu::BufferSize::new(size_of::<InstanceUniform>() as u64),
-            }),
-        }],
+    let one = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer: &buffer,
+        offset: 0,
+        size: wgpu::BufferSize::new(size_of::<InstanceUniform>() as u64),
     });
+    let bind_group = bind_group(
+        device,
+        "Runtime::instance_bind_group",
+        &layouts.instance,
+        &[one],
+    );
     (buffer, bind_group)
 }
 
@@ -165,28 +165,17 @@ impl Scene {
         let uv_buffer = storage_buffer(device, "Runtime::mesh_uvs", bytemuck::cast_slice(&uvs));
         let normal_buffer =
             storage_buffer(device, "Runtime::mesh_normals", bytemuck::cast_slice(&nrm4));
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("Runtime::mesh_bind_group"),
-            layout: &layouts.mesh,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: position_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: index_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: uv_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: normal_buffer.as_entire_binding(),
-                },
+        let bind_group = bind_group(
+            device,
+            "Runtime::mesh_bind_group",
+            &layouts.mesh,
+            &[
+                position_buffer.as_entire_binding(),
+                index_buffer.as_entire_binding(),
+                uv_buffer.as_entire_binding(),
+                normal_buffer.as_entire_binding(),
             ],
-        });
+        );
         let triangles = (mesh.indices.len() / 3) as u32;
         let volume_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("Runtime::volume_indices"),

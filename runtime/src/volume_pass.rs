@@ -14,7 +14,7 @@
 //! skips pixels whose occlusion by this object is baked; dynamic objects and
 //! the live reference use compare Always.
 
-use aobake_shaders::gpu::{clear_or_load, color_attachment, wgsl_module};
+use aobake_shaders::gpu::{clear_or_load, color_attachment, pipeline_layout, wgsl_module};
 use aobake_shaders::RUNTIME_VOLUME;
 
 use crate::gbuffer_pass::{GBufferLevel, DEPTH_FORMAT};
@@ -69,15 +69,11 @@ impl VolumePass {
                 .into()
         };
         let module = wgsl_module(device, "VolumePass::module", source);
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("VolumePass::layout"),
-            bind_group_layouts: &[
-                Some(&layouts.volume_frame),
-                Some(&layouts.instance),
-                Some(&layouts.mesh),
-            ],
-            immediate_size: 0,
-        });
+        let layout = pipeline_layout(
+            device,
+            "VolumePass::layout",
+            &[&layouts.volume_frame, &layouts.instance, &layouts.mesh],
+        );
         let unclipped_depth = device
             .features()
             .contains(wgpu::Features::DEPTH_CLIP_CONTROL);

@@ -36,6 +36,9 @@ pub enum GpuError {
         /// The wgpu message.
         reason: String,
     },
+    /// A texture or buffer readback failed.
+    #[error(transparent)]
+    Readback(#[from] aobake_shaders::gpu::ReadbackError),
     /// The bake does not fit the device limits.
     #[error("{what} exceeds the gpu limit of {limit}; use --backend cpu or a smaller --size")]
     Limit {
@@ -63,18 +66,10 @@ impl GpuContext {
     /// Picks an adapter and creates a device with the features the bake needs
     /// (`aobake_shaders::gpu::request_device`, the one device setup of the workspace).
     pub fn new(preference: AdapterPreference) -> Result<Self, GpuError> {
-        use aobake_shaders::gpu::{headless_instance, request_device, DeviceError, DeviceRequest};
-        let gpu = request_device(
-            &headless_instance(),
-            &DeviceRequest {
-                label: "aobake::device",
-                preference,
-                required_features: wgpu::Features::FLOAT32_BLENDABLE,
-                optional_features: wgpu::Features::empty(),
-                compatible_surface: None,
-            },
-        )
-        .map_err(|e| match e {
+        use aobake_shaders::gpu::{request_headless_device, DeviceError, DeviceRequest};
+        let mut request = DeviceRequest::new("aobake::device", preference);
+        request.required_features = wgpu::Features::FLOAT32_BLENDABLE;
+        let gpu = request_headless_device(&request).map_err(|e| match e {
             DeviceError::NoAdapter => GpuError::NoAdapter,
             DeviceError::MissingFeatures { adapter, .. } => GpuError::MissingFeature {
                 adapter,

@@ -10,10 +10,10 @@ mod context;
 mod occlusion_bake;
 mod occlusion_pass;
 mod raster_pass;
-mod readback;
 
+/// Reads a float texture back, row 0 first, channels interleaved (the shared readback).
+pub use aobake_shaders::gpu::read_texture_f32 as read_texture;
 pub use context::{AdapterPreference, GpuContext, GpuError};
 pub use occlusion_bake::{OcclusionBake, OcclusionBatch};
 pub use occlusion_pass::{OcclusionInputs, OcclusionPass, TexelSums};
 pub use raster_pass::{GBuffer, RasterPass};
-pub use readback::read_texture;

@@ -8,7 +8,9 @@
 //! batches of about [`FRAGMENTS_PER_SUBMIT`] fragments. The caller decides
 //! where to submit ([`OcclusionPass::run`] submits and waits per batch).
 
-use aobake_shaders::gpu::{clear_or_load, color_attachment, texture_2d, TextureReadback};
+use aobake_shaders::gpu::{
+    bind_group, clear_or_load, color_attachment, texture_2d, TextureReadback, SAMPLED_TARGET,
+};
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
@@ -103,32 +105,18 @@ impl<'a> OcclusionBake<'a> {
             contents: bytemuck::cast_slice(&data),
             usage: wgpu::BufferUsages::STORAGE,
         });
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("OcclusionPass::bind0"),
+        bind_group(
+            device,
+            "OcclusionPass::bind0",
             layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&self.pos_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&self.nrm_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: tri_buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: self.params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: self.grid.as_entire_binding(),
-                },
+            &[
+                wgpu::BindingResource::TextureView(&self.pos_view),
+                wgpu::BindingResource::TextureView(&self.nrm_view),
+                tri_buf.as_entire_binding(),
+                self.params.as_entire_binding(),
+                self.grid.as_entire_binding(),
             ],
-        })
+        )
     }
 }
 
@@ -147,12 +135,7 @@ impl OcclusionPass {
         let chunk = ((limit / 48) as usize)
             .min(self.chunk_triangles.unwrap_or(usize::MAX))
             .max(1);
-        let target = |label, format| {
-            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC;
-            texture_2d(device, label, (w, h), format, usage)
-        };
+        let target = |label, format| texture_2d(device, label, (w, h), format, SAMPLED_TARGET);
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let accum = target("OcclusionPass::accum", ACCUM_FORMAT);
         let accum_max = target("OcclusionPass::accum_max", ACCUM_FORMAT);
@@ -276,20 +259,15 @@ impl OcclusionPass {
             bake.bound = Some((usize::MAX, bind));
         }
         let bind0 = &bake.bound.as_ref().expect("bound above").1;
-        let bind1 = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("OcclusionPass::resolve_bind1"),
-            layout: &self.group1,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&bake.accum_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&bake.max_view),
-                },
+        let bind1 = bind_group(
+            device,
+            "OcclusionPass::resolve_bind1",
+            &self.group1,
+            &[
+                wgpu::BindingResource::TextureView(&bake.accum_view),
+                wgpu::BindingResource::TextureView(&bake.max_view),
             ],
-        });
+        );
         let resolved_view = bake.resolved.create_view(&Default::default());
         {
             let mut pass = begin(

@@ -13,7 +13,7 @@
 //! (the `DrawData` half) are in `occlusion_bake.rs`.
 
 use aobake_shaders::gpu::{
-    storage_entry, texture_entry, unfilterable_float, uniform_entry, wgsl_module,
+    pipeline_layout, storage_entry, texture_entry, unfilterable_float, uniform_entry, wgsl_module,
 };
 use aobake_shaders::{AoParams, BAKE_OCCLUSION};
 use glam::Vec3;
@@ -114,17 +114,13 @@ impl OcclusionPass {
             attributes: &wgpu::vertex_attr_array![0 => Uint32x3],
         })];
         let make = |label,
-                    layouts: &[Option<&wgpu::BindGroupLayout>],
+                    layouts: &[&wgpu::BindGroupLayout],
                     vs: &str,
                     buffers: &[Option<wgpu::VertexBufferLayout>],
                     fs: &str,
                     targets: &[Option<wgpu::ColorTargetState>],
                     depth_stencil: Option<wgpu::DepthStencilState>| {
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(label),
-                bind_group_layouts: layouts,
-                immediate_size: 0,
-            });
+            let layout = pipeline_layout(device, label, layouts);
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&layout),
@@ -165,7 +161,7 @@ impl OcclusionPass {
         };
         let occlusion = make(
             "OcclusionPass::occlusion",
-            &[Some(&group0)],
+            &[&group0],
             "vs_tile",
             &pair_layout,
             "fs_occlusion",
@@ -181,7 +177,7 @@ impl OcclusionPass {
         );
         let coverage = make(
             "OcclusionPass::coverage",
-            &[Some(&group0)],
+            &[&group0],
             "vs_fullscreen",
             &[],
             "fs_coverage",
@@ -194,7 +190,7 @@ impl OcclusionPass {
         );
         let resolve = make(
             "OcclusionPass::resolve",
-            &[Some(&group0), Some(&group1)],
+            &[&group0, &group1],
             "vs_fullscreen",
             &[],
             "fs_resolve",

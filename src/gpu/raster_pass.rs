@@ -1,7 +1,7 @@
 //! Texture-space G-buffer pass (spec §6.2): world position, face normal, coverage per texel.
 
 use aobake_shaders::gpu::{
-    clear_or_load, color_attachment, replace_target, texture_2d, wgsl_module,
+    clear_or_load, color_attachment, pipeline_layout, replace_target, texture_2d, wgsl_module,
 };
 use aobake_shaders::BAKE_RASTER;
 use wgpu::util::DeviceExt;
@@ -83,11 +83,7 @@ impl RasterPass {
     /// Builds the pipeline.
     pub fn new(device: &wgpu::Device) -> Self {
         let module = wgsl_module(device, "RasterPass::module", BAKE_RASTER);
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("RasterPass::layout"),
-            bind_group_layouts: &[],
-            immediate_size: 0,
-        });
+        let layout = pipeline_layout(device, "RasterPass::layout", &[]);
         let target = replace_target(GBUFFER_FORMAT);
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("RasterPass::pipeline"),

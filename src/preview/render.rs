@@ -2,8 +2,8 @@
 //! into an sRGB colour target with a depth buffer, read back as RGBA8.
 
 use aobake_shaders::gpu::{
-    color_attachment, read_texture_bytes, replace_target, sampler_entry, texture_entry,
-    uniform_entry, wgsl_module,
+    bind_group, color_attachment, pipeline_layout, read_texture_bytes, replace_target,
+    sampler_entry, texture_entry, uniform_entry, wgsl_module, READBACK_TARGET,
 };
 use aobake_shaders::PREVIEW;
 use glam::{Mat4, Vec3};
@@ -81,11 +81,11 @@ impl PreviewPass {
                 sampler_entry(2, fragment, wgpu::SamplerBindingType::Filtering),
             ],
         });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("PreviewPass::layout"),
-            bind_group_layouts: &[Some(&view_layout), Some(&material_layout)],
-            immediate_size: 0,
-        });
+        let layout = pipeline_layout(
+            device,
+            "PreviewPass::layout",
+            &[&view_layout, &material_layout],
+        );
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("PreviewPass::pipeline"),
             layout: Some(&layout),
@@ -149,14 +149,12 @@ impl PreviewPass {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let view_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("PreviewPass::view_bind"),
-            layout: &self.view_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: view_buf.as_entire_binding(),
-            }],
-        });
+        let view_bind = bind_group(
+            device,
+            "PreviewPass::view_bind",
+            &self.view_layout,
+            &[view_buf.as_entire_binding()],
+        );
         let mut draws = Vec::new();
         for m in &scene.meshes {
             if m.indices.is_empty() {
@@ -207,24 +205,16 @@ impl PreviewPass {
                 usage: wgpu::BufferUsages::UNIFORM,
             });
             let tex_view = tex.create_view(&Default::default());
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("PreviewPass::material_bind"),
-                layout: &self.material_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: mat_buf.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&tex_view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::Sampler(&self.sampler),
-                    },
+            let bind = bind_group(
+                device,
+                "PreviewPass::material_bind",
+                &self.material_layout,
+                &[
+                    mat_buf.as_entire_binding(),
+                    wgpu::BindingResource::TextureView(&tex_view),
+                    wgpu::BindingResource::Sampler(&self.sampler),
                 ],
-            });
+            );
             draws.push((vb, ib, bind, m.indices.len() as u32));
         }
         GpuScene {
@@ -298,13 +288,7 @@ impl PreviewPass {
         view: PreviewView,
         (w, h): (u32, u32),
     ) -> Result<Vec<u8>, GpuError> {
-        let color = target(
-            device,
-            "PreviewPass::color",
-            (w, h),
-            COLOR,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
+        let color = target(device, "PreviewPass::color", (w, h), COLOR, READBACK_TARGET);
         let depth = target(
             device,
             "PreviewPass::depth",

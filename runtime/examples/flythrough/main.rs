@@ -73,20 +73,10 @@ fn parse_args() -> Args {
 }
 
 fn device() -> (wgpu::Device, wgpu::Queue, String) {
-    use aobake_shaders::gpu::{
-        headless_instance, request_device, AdapterPreference, DeviceRequest,
-    };
-    let gpu = request_device(
-        &headless_instance(),
-        &DeviceRequest {
-            label: "flythrough::device",
-            preference: AdapterPreference::HardwareFirst,
-            required_features: wgpu::Features::empty(),
-            optional_features: optional_features(),
-            compatible_surface: None,
-        },
-    )
-    .expect("gpu device");
+    use aobake_shaders::gpu::{request_headless_device, AdapterPreference, DeviceRequest};
+    let request = DeviceRequest::new("flythrough::device", AdapterPreference::HardwareFirst)
+        .optional(optional_features());
+    let gpu = request_headless_device(&request).expect("gpu device");
     let info = gpu.adapter_info;
     (
         gpu.device,
@@ -214,10 +204,8 @@ fn main() {
     println!("| scene | tris | variant | min ms | mean ms | max ms | ratio (mean) | frag. invocations | samples passed | wall ms |");
     println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     let (w, h) = (args.width, args.height);
-    let make = |label, format| {
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        aobake_shaders::gpu::texture_2d(&device, label, (w, h), format, usage)
-    };
+    use aobake_shaders::gpu::{texture_2d, READBACK_TARGET};
+    let make = |label, format| texture_2d(&device, label, (w, h), format, READBACK_TARGET);
     let ao = make("flythrough::ao", AO_FORMAT);
     let color = make("flythrough::color", wgpu::TextureFormat::Rgba8Unorm);
     let (aov, cv) = (

@@ -17,20 +17,10 @@ pub struct Gpu {
 /// Panics without an adapter (set AOBAKE_SKIP_GPU_TESTS=1 to report GPU tests
 /// as ignored instead).
 pub fn gpu() -> Gpu {
-    use aobake_shaders::gpu::{
-        headless_instance, request_device, AdapterPreference, DeviceRequest,
-    };
-    let gpu = request_device(
-        &headless_instance(),
-        &DeviceRequest {
-            label: "runtime-tests::device",
-            preference: AdapterPreference::CpuFirst,
-            required_features: wgpu::Features::empty(),
-            optional_features: optional_features(),
-            compatible_surface: None,
-        },
-    )
-    .unwrap_or_else(|e| {
+    use aobake_shaders::gpu::{request_headless_device, AdapterPreference, DeviceRequest};
+    let request = DeviceRequest::new("runtime-tests::device", AdapterPreference::CpuFirst)
+        .optional(optional_features());
+    let gpu = request_headless_device(&request).unwrap_or_else(|e| {
         panic!("{e}: GPU tests need a Vulkan driver (apt-get install mesa-vulkan-drivers), or set AOBAKE_SKIP_GPU_TESTS=1 to report them as ignored")
     });
     let info = gpu.adapter_info;
@@ -54,8 +44,8 @@ pub fn target(
     (width, height): (u32, u32),
     format: wgpu::TextureFormat,
 ) -> wgpu::Texture {
-    let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-    aobake_shaders::gpu::texture_2d(&gpu.device, label, (width, height), format, usage)
+    use aobake_shaders::gpu::{texture_2d, READBACK_TARGET};
+    texture_2d(&gpu.device, label, (width, height), format, READBACK_TARGET)
 }
 
 pub struct Frame {

@@ -71,6 +71,27 @@ pub struct DeviceRequest<'a> {
     pub compatible_surface: Option<&'a wgpu::Surface<'a>>,
 }
 
+impl<'a> DeviceRequest<'a> {
+    /// A headless request: no required or optional features, no surface.
+    pub fn new(label: &'a str, preference: AdapterPreference) -> Self {
+        DeviceRequest {
+            label,
+            preference,
+            required_features: wgpu::Features::empty(),
+            optional_features: wgpu::Features::empty(),
+            compatible_surface: None,
+        }
+    }
+
+    /// Also requests `features` where the adapter has them.
+    pub fn optional(self, features: wgpu::Features) -> Self {
+        DeviceRequest {
+            optional_features: features,
+            ..self
+        }
+    }
+}
+
 /// A device and queue with the adapter they came from.
 #[derive(Debug)]
 pub struct GpuDevice {
@@ -97,6 +118,11 @@ pub fn headless_instance() -> wgpu::Instance {
         d.backends = backends_from_env();
         d
     })
+}
+
+/// [`request_device`] on a [`headless_instance`]: offscreen work, tests, tools.
+pub fn request_headless_device(request: &DeviceRequest) -> Result<GpuDevice, DeviceError> {
+    request_device(&headless_instance(), request)
 }
 
 /// [`request_device_async`], blocking.

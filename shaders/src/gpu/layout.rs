@@ -1,5 +1,6 @@
-//! Bind-group-layout entries: the four kinds the passes bind, without the
-//! nine-line struct literal per binding.
+//! Binding boilerplate: bind-group-layout entries (the four kinds the passes
+//! bind, without the nine-line struct literal per binding), bind groups
+//! numbered in order, and pipeline layouts.
 
 /// A uniform buffer at `binding`, with a dynamic offset when `dynamic`.
 pub fn uniform_entry(
@@ -69,4 +70,40 @@ pub fn sampler_entry(
 /// Rgba32Float are not filterable without a feature).
 pub const fn unfilterable_float() -> wgpu::TextureSampleType {
     wgpu::TextureSampleType::Float { filterable: false }
+}
+
+/// A labelled bind group of `layout` whose binding `k` is `resources[k]`.
+pub fn bind_group(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    resources: &[wgpu::BindingResource],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = resources
+        .iter()
+        .enumerate()
+        .map(|(k, resource)| wgpu::BindGroupEntry {
+            binding: k as u32,
+            resource: resource.clone(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// A labelled pipeline layout of `groups` (group `k` is `groups[k]`), no immediates.
+pub fn pipeline_layout(
+    device: &wgpu::Device,
+    label: &str,
+    groups: &[&wgpu::BindGroupLayout],
+) -> wgpu::PipelineLayout {
+    let groups: Vec<Option<&wgpu::BindGroupLayout>> = groups.iter().copied().map(Some).collect();
+    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &groups,
+        immediate_size: 0,
+    })
 }

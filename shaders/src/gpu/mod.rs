@@ -15,13 +15,16 @@ mod readback;
 mod target;
 
 pub use device::{
-    backends_from_env, headless_instance, request_device, request_device_async, AdapterPreference,
-    DeviceError, DeviceRequest, GpuDevice,
+    backends_from_env, headless_instance, request_device, request_device_async,
+    request_headless_device, AdapterPreference, DeviceError, DeviceRequest, GpuDevice,
 };
-pub use layout::{sampler_entry, storage_entry, texture_entry, unfilterable_float, uniform_entry};
+pub use layout::{
+    bind_group, pipeline_layout, sampler_entry, storage_entry, texture_entry, unfilterable_float,
+    uniform_entry,
+};
 pub use pass::{clear_or_load, color_attachment, replace_target, wgsl_module};
 pub use readback::{
     read_buffer, read_texture_bytes, read_texture_f32, staging_buffer, ReadbackError,
     TextureReadback,
 };
-pub use target::texture_2d;
+pub use target::{texture_2d, READBACK_TARGET, SAMPLED_TARGET};

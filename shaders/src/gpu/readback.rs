@@ -7,7 +7,7 @@
 
 /// A readback that failed on the device (map, poll or a lost device).
 #[derive(Debug, thiserror::Error)]
-#[error("{reason}")]
+#[error("gpu readback failed: {reason}")]
 pub struct ReadbackError {
     /// The wgpu message.
     pub reason: String,

@@ -1,5 +1,14 @@
 //! Render targets and other plain 2D textures: one mip, one sample.
 
+/// A target later passes sample and tests or tools read back.
+pub const SAMPLED_TARGET: wgpu::TextureUsages = wgpu::TextureUsages::RENDER_ATTACHMENT
+    .union(wgpu::TextureUsages::TEXTURE_BINDING)
+    .union(wgpu::TextureUsages::COPY_SRC);
+
+/// A target that is read back (final images).
+pub const READBACK_TARGET: wgpu::TextureUsages =
+    wgpu::TextureUsages::RENDER_ATTACHMENT.union(wgpu::TextureUsages::COPY_SRC);
+
 /// A labelled 2D texture of `format` and `usage`, `w`×`h`, one mip level, one sample.
 pub fn texture_2d(
     device: &wgpu::Device,
