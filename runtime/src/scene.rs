@@ -49,6 +49,7 @@ pub(crate) struct Scene {
     pub levels: Option<(GBufferLevel, Option<GBufferLevel>)>,
 }
 
+/// A storage buffer of `bytes` (16 zero bytes when empty).
 fn storage_buffer(device: &wgpu::Device, label: &'static str, bytes: &[u8]) -> wgpu::Buffer {
     // Storage bindings must not be empty.
     let zeros = [0u8; 16];
@@ -59,6 +60,7 @@ fn storage_buffer(device: &wgpu::Device, label: &'static str, bytes: &[u8]) -> w
     })
 }
 
+/// The instance uniforms of `count` instances and their dynamic-offset bind group.
 pub(crate) fn instance_buffer(
     device: &wgpu::Device,
     layouts: &Layouts,
