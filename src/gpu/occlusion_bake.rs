@@ -131,7 +131,7 @@ impl OcclusionPass {
             inputs.gbuffer.position.width(),
             inputs.gbuffer.position.height(),
         );
-        let limit = device.limits().max_storage_buffer_binding_size as u64;
+        let limit = device.limits().max_storage_buffer_binding_size;
         let chunk = ((limit / 48) as usize)
             .min(self.chunk_triangles.unwrap_or(usize::MAX))
             .max(1);
