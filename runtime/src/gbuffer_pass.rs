@@ -14,8 +14,8 @@
 //! second frame after a resolution change; the passes keep their labels.
 
 use aobake_shaders::gpu::{
-    clear_or_load, color_attachment, pipeline_layout, replace_target, texture_2d, wgsl_module,
-    SAMPLED_TARGET,
+    attachment_2d, clear_or_load, color_attachment, pipeline_layout, replace_target, texture_2d,
+    wgsl_module, SAMPLED_TARGET,
 };
 use aobake_shaders::RUNTIME_GBUFFER;
 
@@ -61,12 +61,11 @@ impl GBufferLevel {
         } else {
             view(&normal_texture)
         };
-        let depth = texture_2d(
+        let depth = attachment_2d(
             device,
             "GBufferLevel::depth_stencil",
             (width, height),
             DEPTH_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         GBufferLevel {
             width,

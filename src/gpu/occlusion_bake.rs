@@ -9,7 +9,8 @@
 //! where to submit ([`OcclusionPass::run`] submits and waits per batch).
 
 use aobake_shaders::gpu::{
-    bind_group, clear_or_load, color_attachment, texture_2d, TextureReadback, SAMPLED_TARGET,
+    attachment_2d, bind_group, clear_or_load, color_attachment, texture_2d, TextureReadback,
+    SAMPLED_TARGET,
 };
 use glam::Vec3;
 use wgpu::util::DeviceExt;
@@ -140,13 +141,7 @@ impl OcclusionPass {
         let accum = target("OcclusionPass::accum", ACCUM_FORMAT);
         let accum_max = target("OcclusionPass::accum_max", ACCUM_FORMAT);
         let resolved = target("OcclusionPass::resolved", RESOLVED_FORMAT);
-        let stencil = texture_2d(
-            device,
-            "OcclusionPass::coverage",
-            (w, h),
-            COVERAGE_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
+        let stencil = attachment_2d(device, "OcclusionPass::coverage", (w, h), COVERAGE_FORMAT);
         let uniform = |label, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),

@@ -2,8 +2,8 @@
 //! into an sRGB colour target with a depth buffer, read back as RGBA8.
 
 use aobake_shaders::gpu::{
-    bind_group, color_attachment, pipeline_layout, read_texture_bytes, replace_target,
-    sampler_entry, texture_entry, uniform_entry, wgsl_module, READBACK_TARGET,
+    attachment_2d, bind_group, color_attachment, pipeline_layout, read_texture_bytes,
+    replace_target, sampler_entry, texture_entry, uniform_entry, wgsl_module, READBACK_TARGET,
 };
 use aobake_shaders::PREVIEW;
 use glam::{Mat4, Vec3};
@@ -289,13 +289,7 @@ impl PreviewPass {
         (w, h): (u32, u32),
     ) -> Result<Vec<u8>, GpuError> {
         let color = target(device, "PreviewPass::color", (w, h), COLOR, READBACK_TARGET);
-        let depth = target(
-            device,
-            "PreviewPass::depth",
-            (w, h),
-            DEPTH,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
+        let depth = attachment_2d(device, "PreviewPass::depth", (w, h), DEPTH);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("PreviewPass::encoder"),
         });

@@ -17,7 +17,9 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use super::render::{target, DEPTH};
+use aobake_shaders::gpu::attachment_2d;
+
+use super::render::DEPTH;
 use super::{GpuScene, PreviewPass, PreviewScene, PreviewView};
 
 /// Why the viewer could not run. Messages end with the file or the cause.
@@ -194,12 +196,11 @@ impl Live {
     }
 
     fn ao_target(device: &wgpu::Device, size: (u32, u32)) -> wgpu::TextureView {
-        target(
+        attachment_2d(
             device,
             "aobake::view::live_ao",
             size,
             aobake_runtime::AO_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
         )
         .create_view(&Default::default())
     }
@@ -396,14 +397,8 @@ impl App {
 }
 
 fn depth_view(device: &wgpu::Device, c: &wgpu::SurfaceConfiguration) -> wgpu::TextureView {
-    target(
-        device,
-        "aobake::view::depth",
-        (c.width, c.height),
-        DEPTH,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    )
-    .create_view(&Default::default())
+    attachment_2d(device, "aobake::view::depth", (c.width, c.height), DEPTH)
+        .create_view(&Default::default())
 }
 
 impl ApplicationHandler for App {

@@ -27,4 +27,4 @@ pub use readback::{
     read_buffer, read_texture_bytes, read_texture_f32, staging_buffer, ReadbackError,
     TextureReadback,
 };
-pub use target::{texture_2d, READBACK_TARGET, SAMPLED_TARGET};
+pub use target::{attachment_2d, texture_2d, READBACK_TARGET, SAMPLED_TARGET};

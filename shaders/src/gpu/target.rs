@@ -32,3 +32,20 @@ pub fn texture_2d(
         view_formats: &[],
     })
 }
+
+/// A [`texture_2d`] that is only ever a render attachment (depth, stencil,
+/// intermediate colour that no pass samples or reads back).
+pub fn attachment_2d(
+    device: &wgpu::Device,
+    label: &str,
+    size: (u32, u32),
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    texture_2d(
+        device,
+        label,
+        size,
+        format,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    )
+}
