@@ -74,8 +74,10 @@ mod layouts;
 pub mod maps;
 pub mod object_id;
 mod options;
+mod passes;
 pub mod readback;
 mod renderer;
+mod scene;
 mod stats;
 pub mod upsample;
 mod volume_pass;
@@ -118,6 +120,9 @@ pub enum RuntimeError {
         /// What went wrong.
         reason: String,
     },
+    /// A texture or buffer readback failed ([`readback`]).
+    #[error(transparent)]
+    Readback(#[from] aobake_shaders::gpu::ReadbackError),
     /// A GPU operation failed.
     #[error("gpu {pass} failed: {reason}")]
     Gpu {

@@ -17,7 +17,9 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use super::render::{target, DEPTH};
+use aobake_shaders::gpu::attachment_2d;
+
+use super::render::DEPTH;
 use super::{GpuScene, PreviewPass, PreviewScene, PreviewView};
 
 /// Why the viewer could not run. Messages end with the file or the cause.
@@ -194,12 +196,11 @@ impl Live {
     }
 
     fn ao_target(device: &wgpu::Device, size: (u32, u32)) -> wgpu::TextureView {
-        target(
+        attachment_2d(
             device,
             "aobake::view::live_ao",
             size,
             aobake_runtime::AO_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
         )
         .create_view(&Default::default())
     }
@@ -238,26 +239,24 @@ impl App {
             let mut d = wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
                 el.owned_display_handle(),
             ));
-            d.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+            d.backends = aobake_shaders::gpu::backends_from_env();
             d
         });
         let surface = instance
             .create_surface(window.clone())
             .map_err(|e| werr(format!("surface: {e}")))?;
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: Some(&surface),
-            apply_limit_buckets: false,
-        }))
-        .map_err(|e| werr(format!("no gpu adapter can present to this window: {e}")))?;
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("aobake::view::device"),
-            required_features: adapter.features() & aobake_runtime::optional_features(),
-            required_limits: adapter.limits(),
-            ..Default::default()
-        }))
-        .map_err(|e| werr(format!("device: {e}")))?;
+        let gpu = aobake_shaders::gpu::request_device(
+            &instance,
+            &aobake_shaders::gpu::DeviceRequest {
+                label: "aobake::view::device",
+                preference: aobake_shaders::gpu::AdapterPreference::HardwareFirst,
+                required_features: wgpu::Features::empty(),
+                optional_features: aobake_runtime::optional_features(),
+                compatible_surface: Some(&surface),
+            },
+        )
+        .map_err(|e| werr(format!("no gpu device can present to this window: {e}")))?;
+        let (adapter, device, queue) = (gpu.adapter, gpu.device, gpu.queue);
         let caps = surface.get_capabilities(&adapter);
         let format = caps
             .formats
@@ -398,14 +397,8 @@ impl App {
 }
 
 fn depth_view(device: &wgpu::Device, c: &wgpu::SurfaceConfiguration) -> wgpu::TextureView {
-    target(
-        device,
-        "aobake::view::depth",
-        (c.width, c.height),
-        DEPTH,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    )
-    .create_view(&Default::default())
+    attachment_2d(device, "aobake::view::depth", (c.width, c.height), DEPTH)
+        .create_view(&Default::default())
 }
 
 impl ApplicationHandler for App {
