@@ -1,5 +1,6 @@
 //! `aobake view`: a clear failure without a display, and a real window under
 //! Xvfb (when installed; reported as ignored otherwise) that renders frames and exits.
+#![cfg(feature = "viewer")]
 
 use std::path::Path;
 use std::process::{Command, Stdio};

@@ -12,6 +12,7 @@ use serde_json::{json, Value};
 
 use aobake::batch::project::{self, ProjectError, Setting};
 use aobake::batch::{self, BatchItem, BatchOptions, FileError, FileOutcome, FileStatus};
+use aobake::stages::evaluate::EvalError;
 use aobake::stages::unwrap::{UvError, UvSource};
 use aobake::{BakeConfig, BakeError, Evaluator};
 
@@ -38,7 +39,8 @@ pub(crate) fn run(
         }
     }
     let base = args.to_config();
-    let evaluator = Evaluator::new(&base.occlusion).context("no backend to bake with")?;
+    let evaluator = Evaluator::new(&base.occlusion)
+        .context("no backend to bake with (--backend cpu needs no gpu)")?;
     // Settings given on the command line win over aobake.toml.
     let on_command_line = |setting: Setting| {
         let id = match setting {
@@ -131,6 +133,9 @@ pub(crate) fn run(
 pub(super) fn failure(e: &FileError) -> String {
     let hint = match e {
         FileError::Bake(BakeError::Distance { .. }) => Some("check --max-distance"),
+        FileError::Bake(BakeError::Evaluate(EvalError::Gpu(_))) => {
+            Some("--backend cpu bakes without a gpu")
+        }
         FileError::Bake(BakeError::Uv { reason, .. }) => match reason {
             UvError::TooManyPages { .. } => Some("lower --texels-per-unit or raise --size"),
             UvError::Unwrap { .. } => None,

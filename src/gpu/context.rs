@@ -10,10 +10,10 @@
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
     /// No adapter at all.
-    #[error("no gpu adapter found (install a vulkan driver; without a gpu: apt-get install mesa-vulkan-drivers), or use --backend cpu")]
+    #[error("no gpu adapter found (install a vulkan driver; without a gpu: apt-get install mesa-vulkan-drivers), or bake on the cpu backend")]
     NoAdapter,
     /// The adapter lacks a feature the bake needs.
-    #[error("gpu adapter {adapter:?} lacks {feature}; use --backend cpu")]
+    #[error("gpu adapter {adapter:?} lacks {feature}; bake on the cpu backend")]
     MissingFeature {
         /// Adapter name.
         adapter: String,
@@ -40,7 +40,7 @@ pub enum GpuError {
     #[error(transparent)]
     Readback(#[from] aobake_shaders::gpu::ReadbackError),
     /// The bake does not fit the device limits.
-    #[error("{what} exceeds the gpu limit of {limit}; use --backend cpu or a smaller --size")]
+    #[error("{what} exceeds the gpu limit of {limit}; bake on the cpu backend or a smaller map")]
     Limit {
         /// What is too big.
         what: String,

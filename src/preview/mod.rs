@@ -8,6 +8,7 @@
 //! [`render`] is the GPU pass.
 
 pub mod render;
+#[cfg(feature = "viewer")]
 pub mod window;
 
 use std::path::{Path, PathBuf};

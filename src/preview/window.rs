@@ -45,8 +45,8 @@ pub struct ViewOptions {
     pub view: PreviewView,
     /// Close after this many frames (tests, smoke checks); None = until closed. Default None.
     pub frames: Option<u32>,
-    /// Falloff distance δ of the live inter-object AOV, world units; None = 10%
-    /// of the scene diagonal (the bake's default). Default None.
+    /// Falloff distance δ of the live inter-object AOV, world units; None =
+    /// the bake's default ([`crate::MaxDistance::DEFAULT`]). Default None.
     pub max_distance: Option<f32>,
     /// Start with the runtime compositor on (key L). Default false.
     pub live: bool,
@@ -306,7 +306,14 @@ impl App {
             self.live = !self.live;
         } else {
             let diagonal = (self.model.bounds.1 - self.model.bounds.0).length();
-            let delta = self.options.max_distance.unwrap_or(0.1 * diagonal);
+            let delta = self.options.max_distance.unwrap_or_else(|| {
+                // The bake's default, resolved the way the bake resolves it.
+                crate::MaxDistance::DEFAULT
+                    .resolve(diagonal)
+                    .ok()
+                    .and_then(crate::Delta::finite)
+                    .unwrap_or(diagonal)
+            });
             match Live::new(g, &self.model, delta) {
                 Ok(l) => {
                     g.live = Some(l);
