@@ -58,7 +58,7 @@ pub use pipeline::{bake, bake_with, BakeReport, ObjectReport};
 pub use progress::{NoProgress, Progress, Stage};
 pub use stages::evaluate::overlap::OverlapMode;
 pub use stages::evaluate::raytrace::{Backfaces, RayOptions};
-pub use stages::evaluate::{AnalyticOptions, Backend, Evaluator, Occlusion};
+pub use stages::evaluate::{AnalyticOptions, Backend, Evaluator, Occlusion, PairCounts};
 pub use stages::pad::Padding;
 pub use stages::plan::CullMode;
 pub use stages::unwrap::{UnwrapOptions, UvSource};

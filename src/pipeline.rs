@@ -24,7 +24,7 @@ use crate::distance::Delta;
 use crate::error::BakeError;
 use crate::map::AoMap;
 use crate::progress::{Progress, Stage};
-use crate::stages::evaluate::{EvalInputs, Evaluated, Evaluator};
+use crate::stages::evaluate::{EvalInputs, Evaluated, Evaluator, PairCounts};
 use crate::stages::gbuffer::UvTriangle;
 use crate::scene::{Aabb, Object, Scene};
 use crate::stages::load;
@@ -53,12 +53,8 @@ pub struct ObjectReport {
     /// `size² × occluders`: the texels of the seed's one fullscreen quad per
     /// occluder (the "triangles × texels").
     pub pairs_seed_quads: u64,
-    /// Evaluated pairs whose term was non-zero (CPU backend only).
-    pub useful_pairs: Option<u64>,
-    /// Planned pairs that got past the occlusion function's early outs (front
-    /// test, falloff, tangent-plane clip) to the clipped Lambert sum, the
-    /// expensive part (CPU backend only; with exhaustive culling, every pair).
-    pub evaluated_pairs: Option<u64>,
+    /// Pairs the evaluation spent time on (CPU analytic backend only).
+    pub counts: PairCounts,
     /// UV charts (0 when an existing set was used).
     pub charts: u32,
     /// The maps written.
@@ -224,11 +220,7 @@ impl<'a> SceneBake<'a> {
         on_stage(Stage::Plan, 0);
         let plan = inputs.plan(config);
         on_stage(Stage::Evaluate, 0);
-        let Evaluated {
-            mut map,
-            useful_pairs,
-            evaluated_pairs,
-        } = config.occlusion.evaluate(
+        let Evaluated { mut map, counts } = config.occlusion.evaluate(
             evaluator,
             &gbuffer,
             &inputs.eval_inputs(&plan),
@@ -245,8 +237,7 @@ impl<'a> SceneBake<'a> {
             plan,
             map,
             texels_covered,
-            useful_pairs,
-            evaluated_pairs,
+            counts,
         })
     }
 }
@@ -262,10 +253,8 @@ pub struct BakedObject {
     pub map: AoMap,
     /// Texels the evaluate stage computed (before padding).
     pub texels_covered: usize,
-    /// Pairs whose term was non-zero, where the backend counts them.
-    pub useful_pairs: Option<u64>,
-    /// Pairs that reached the clipped Lambert sum, where the backend counts them.
-    pub evaluated_pairs: Option<u64>,
+    /// Pairs the evaluation spent time on, where the backend counts them.
+    pub counts: PairCounts,
 }
 
 /// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
@@ -317,8 +306,7 @@ pub fn bake_with(
             plan,
             map,
             texels_covered,
-            useful_pairs,
-            evaluated_pairs,
+            counts,
         } = baked;
         stage(&mut clock, Stage::Write, 0);
         let maps = write::write_maps(
@@ -338,8 +326,7 @@ pub fn bake_with(
             occluders: inputs.occluders.len(),
             texels_covered,
             pairs: plan.texel_pairs(),
-            useful_pairs,
-            evaluated_pairs,
+            counts,
             pairs_exhaustive: texels_covered as u64 * occluders,
             pairs_quads: plan.quad_pairs(config.size.get()),
             pairs_seed_quads: config.size.texels() as u64 * occluders,

@@ -261,14 +261,14 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         .map(|(s, d)| format!("{} {:.2}s", s.name(), d.as_secs_f64()))
         .collect();
     eprintln!("stages: {}", times.join(", "));
-    let useful: Option<u64> = report.objects.iter().map(|o| o.useful_pairs).sum();
+    let useful: Option<u64> = report.objects.iter().map(|o| o.counts.useful).sum();
     let useful = useful.map_or(String::new(), |u| {
         format!(
             ", {u} useful ({:.1}%)",
             100.0 * u as f64 / pairs.max(1) as f64
         )
     });
-    let evaluated: Option<u64> = report.objects.iter().map(|o| o.evaluated_pairs).sum();
+    let evaluated: Option<u64> = report.objects.iter().map(|o| o.counts.evaluated).sum();
     let useful = match evaluated {
         Some(e) => format!(
             "{useful}, {e} reached the Lambert sum ({:.2}% of exhaustive)",

@@ -74,10 +74,20 @@ pub struct EvalInputs<'a> {
 pub struct Evaluated {
     /// Accessibility and coverage; uncovered texels hold 1.
     pub map: AoMap,
-    /// (texel, occluder) pairs whose term was non-zero, where the backend counts them (CPU).
-    pub useful_pairs: Option<u64>,
-    /// Pairs that reached the clipped Lambert sum (CPU analytic backend only).
-    pub evaluated_pairs: Option<u64>,
+    /// What the evaluation cost, where the backend counts it.
+    pub counts: PairCounts,
+}
+
+/// (texel, occluder) pairs an evaluation spent time on, where the backend
+/// counts them (the CPU analytic sum does; the GPU and the ray tracer do not).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PairCounts {
+    /// Pairs whose term was non-zero.
+    pub useful: Option<u64>,
+    /// Pairs that got past the occlusion function's early outs (front test,
+    /// falloff, tangent-plane clip) to the clipped Lambert sum, the expensive
+    /// part (with exhaustive culling, every pair).
+    pub evaluated: Option<u64>,
 }
 
 /// Why the evaluate stage failed.
@@ -237,8 +247,10 @@ impl Evaluated {
                 texels,
                 covered: sums.sum.iter().map(|&s| s >= 0.0).collect(),
             },
-            useful_pairs: sums.useful_pairs,
-            evaluated_pairs: sums.evaluated_pairs,
+            counts: PairCounts {
+                useful: sums.useful_pairs,
+                evaluated: sums.evaluated_pairs,
+            },
         }
     }
 }
