@@ -20,9 +20,14 @@
 //! starts exactly on the receiver's own triangle can re-hit that triangle at
 //! t ≈ 0 through rounding ("shadow acne"), darkening flat surfaces at random.
 //! The offset is relative to the receiver's size, like the AOV epsilons (§2.1),
-//! so it behaves the same for a model in millimetres or in kilometres. It hides
-//! occluders closer than the offset (a contact within 1e-4 of the object's
-//! size), and `max_distance` is measured from the offset origin.
+//! so it behaves the same for a model in millimetres or in kilometres, and δ
+//! is measured from the offset origin. Alone it would hide contact faces: the
+//! floor under a resting cube is coplanar with the cube's bottom face, and the
+//! offset origin of either lies past the other, so every ray escaped (Cycles
+//! and the analytic method call that texel fully occluded). A probe from the
+//! offset origin back along −n, up to 1.5 offsets (just past x), finds any
+//! triangle there whose front faces the receiver; such a texel is fully
+//! occluded.
 //!
 //! Seeding and error: the ray directions of texel k come from a Hammersley set
 //! of `rays` points (i/N, radical-inverse₂(i)) shifted modulo 1 by a random 2D
@@ -128,7 +133,10 @@ pub fn occlusion_fraction(
     } else {
         0.0
     };
-    let front_only = options.backfaces == Backfaces::Ignore;
+    let sides = match options.backfaces {
+        Backfaces::Ignore => Sides::Front,
+        Backfaces::Count => Sides::Both,
+    };
     let total = h as u64;
     let done = AtomicU64::new(0);
     out.par_chunks_mut(w).enumerate().for_each(|(row, texels)| {
@@ -150,6 +158,15 @@ pub fn occlusion_fraction(
                 continue;
             }
             let origin = x + offset * nrm;
+            // Contact: a triangle facing the receiver within the offset of x
+            // (a cube resting on a floor, seen from either face) covers the
+            // whole hemisphere, but the offset origin has passed it and no ray
+            // would meet it. A probe back along −n finds it; its front side
+            // faces the receiver, so the probe meets its back (det < 0).
+            if offset > 0.0 && scene.any_hit(origin, -nrm, 1.5 * offset, Sides::Back) {
+                *o = 1.0;
+                continue;
+            }
             let (tangent, bitangent) = orthonormal_basis(nrm);
             let (sx, sy) = texel_shift(options.seed, k as u64);
             let mut hits = 0u32;
@@ -158,7 +175,7 @@ pub fn occlusion_fraction(
                 let (dx, dy) = concentric_disk(u, v);
                 let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
                 let dir = (dx * tangent + dy * bitangent + dz * nrm).normalize();
-                if scene.any_hit(origin, dir, t_max, front_only) {
+                if scene.any_hit(origin, dir, t_max, sides) {
                     hits += 1;
                 }
             }
@@ -197,18 +214,18 @@ impl Tri {
         !(self.p0.is_finite() && c.is_finite() && scale.is_finite() && c > 1e-12 * scale)
     }
 
-    /// Whether the ray o + t·d hits the triangle for 0 < t <= t_max. With
-    /// `front_only`, only a hit on the front side ((p1-p0)×(p2-p0) facing o)
-    /// counts. NaNs compare false, so they miss.
+    /// Whether the ray o + t·d hits the triangle for 0 < t <= t_max on a
+    /// side `sides` accepts (the front side is the one (p1-p0)×(p2-p0) faces).
+    /// NaNs compare false, so they miss.
     #[inline(always)]
-    fn hit(&self, o: Vec3, d: Vec3, t_max: f32, front_only: bool) -> bool {
+    fn hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
         let p = d.cross(self.e2);
         // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
         let det = self.e1.dot(p);
-        let usable = if front_only {
-            det > 0.0
-        } else {
-            det != 0.0 && !det.is_nan()
+        let usable = match sides {
+            Sides::Front => det > 0.0,
+            Sides::Back => det < 0.0,
+            Sides::Both => det != 0.0 && !det.is_nan(),
         };
         if !usable {
             return false;
@@ -227,6 +244,14 @@ impl Tri {
         let t = self.e2.dot(q) * inv;
         t > 0.0 && t <= t_max
     }
+}
+
+/// Which sides of a triangle a ray test accepts.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Sides {
+    Front,
+    Back,
+    Both,
 }
 
 /// The occluders and their BVH, built once per call.
@@ -284,16 +309,20 @@ impl Scene {
         self.bvh.is_none()
     }
 
-    /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max.
-    fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, front_only: bool) -> bool {
+    /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max
+    /// on a side `sides` accepts.
+    fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
         let Some(bvh) = &self.bvh else {
             return false;
         };
+        // −0.0 components become +0.0: obvhs' box test misses every box on a
+        // ray with a negative-zero component (−n of an axis-aligned normal).
+        let d = d + Vec3::ZERO;
         // The BVH's own tmax prunes boxes; the exact test is ours.
         let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
         let tris = &self.tris;
         !bvh.ray_traverse_miss(ray, |_, slot| {
-            if tris[slot].hit(o, d, t_max, front_only) {
+            if tris[slot].hit(o, d, t_max, sides) {
                 0.0 // any value below ray.tmax stops traversal as a hit
             } else {
                 f32::INFINITY

@@ -510,3 +510,74 @@ fn basis_and_disk() {
         assert!(x * x + y * y <= 1.0 + 1e-6);
     }
 }
+
+/// A unit cube resting on a floor: the floor under the cube and the cube's
+/// bottom face are coplanar contact faces, fully occluded for either backface
+/// rule (the offset origin passes the other face; the contact probe must find
+/// it). A floor texel beside the cube stays partly open, and one under an
+/// open sky stays open.
+#[test]
+fn contact_faces_are_fully_occluded() {
+    let floor = quad_facing(
+        [
+            vec3(-L, -L, 0.0),
+            vec3(L, -L, 0.0),
+            vec3(L, L, 0.0),
+            vec3(-L, L, 0.0),
+        ],
+        vec3(0.0, 0.0, 1.0),
+    );
+    let mut cube = Vec::new();
+    let (lo, hi) = (vec3(-0.5, -0.5, 0.0), vec3(0.5, 0.5, 1.0));
+    let centre = (lo + hi) * 0.5;
+    for axis in 0..3 {
+        for side in [lo, hi] {
+            let corner = |a: f32, b: f32| {
+                let mut p = Vec3::ZERO;
+                p[axis] = side[axis];
+                p[(axis + 1) % 3] = if a < 0.5 { lo[(axis + 1) % 3] } else { hi[(axis + 1) % 3] };
+                p[(axis + 2) % 3] = if b < 0.5 { lo[(axis + 2) % 3] } else { hi[(axis + 2) % 3] };
+                p
+            };
+            let c = [corner(0.0, 0.0), corner(1.0, 0.0), corner(1.0, 1.0), corner(0.0, 1.0)];
+            // Outward: the front side faces away from the centre.
+            let eye = 2.0 * c[0] - centre + (side - centre) * 4.0;
+            cube.extend(quad_facing(c, eye));
+        }
+    }
+    let mut scene: Vec<[Vec3; 3]> = floor.to_vec();
+    scene.extend(&cube);
+    for backfaces in [Backfaces::Count, Backfaces::Ignore] {
+        let o = RayOptions {
+            backfaces,
+            ..opts(64)
+        };
+        let run_at = |x: Vec3, n: Vec3, size: f32| {
+            let buf = uniform_buffer(4, 4, x, n);
+            occlusion_fraction(&buf, &scene, &o, Delta::INFINITE, size, &|_, _| {})
+        };
+        // The floor under the cube.
+        let under = run_at(vec3(0.1, -0.2, 0.0), Vec3::Z, 10.0);
+        assert!(under.iter().all(|&v| v == 1.0), "{backfaces:?} under: {under:?}");
+        // The cube's bottom face, looking down at the floor.
+        let bottom = run_at(vec3(0.1, -0.2, 0.0), -Vec3::Z, 1.7);
+        assert!(bottom.iter().all(|&v| v == 1.0), "{backfaces:?} bottom: {bottom:?}");
+        // Beside the cube: the cube blocks part of the sky, not all of it.
+        let beside = run_at(vec3(0.7, 0.0, 0.0), Vec3::Z, 10.0);
+        assert!(beside.iter().all(|&v| v > 0.05 && v < 0.6), "{backfaces:?} beside: {beside:?}");
+        // The cube's top: open sky.
+        let top = run_at(vec3(0.0, 0.0, 1.0), Vec3::Z, 1.7);
+        assert!(top.iter().all(|&v| v == 0.0), "{backfaces:?} top: {top:?}");
+    }
+}
+
+/// A ray with a negative-zero direction component (straight down, −Z) meets
+/// what the same ray with +0.0 meets: obvhs' traversal missed every box for it.
+#[test]
+fn negative_zero_directions_hit() {
+    let below = Scene::new(&square(0.5, 0.0, vec3(0.0, 0.0, 5.0)));
+    let o = vec3(0.1, -0.2, 2.0);
+    assert!(below.any_hit(o, -Vec3::Z, 3.0, Sides::Both));
+    assert!(below.any_hit(o, vec3(0.0, 0.0, -1.0), 3.0, Sides::Both));
+    assert!(!below.any_hit(o, -Vec3::Z, 1.0, Sides::Both), "beyond t_max");
+}
