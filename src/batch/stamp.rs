@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::BakeConfig;
 use crate::io::maps;
-use crate::stages::evaluate::{Evaluator, Occlusion};
+use crate::stages::evaluate::Evaluator;
 
 /// Why the stamp could not be computed or written.
 #[derive(Debug, thiserror::Error)]
@@ -147,9 +147,7 @@ fn settings_line(config: &BakeConfig) -> String {
     c.output_dir = PathBuf::new();
     // `auto` and `cpu` that resolve to the same evaluator bake the same maps;
     // the evaluator kind is hashed instead (see `settings`).
-    if let Occlusion::Analytic(a) = &mut c.occlusion {
-        a.backend = Default::default();
-    }
+    c.occlusion.set_backend(Default::default());
     format!("{c:?}")
 }
 

@@ -111,6 +111,13 @@ impl Occlusion {
         }
     }
 
+    /// Sets where the analytic sum runs (the ray tracer always runs on the CPU).
+    pub fn set_backend(&mut self, backend: Backend) {
+        if let Occlusion::Analytic(a) = self {
+            a.backend = backend;
+        }
+    }
+
     /// The pair culling of the plan stage: the ray tracer reads no plan, so it
     /// gets the one-tile plan of [`CullMode::None`], a pass over the occluders
     /// instead of occluders × tiles.
