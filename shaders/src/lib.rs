@@ -11,6 +11,7 @@
 
 #[cfg(feature = "wgpu")]
 pub mod gpu;
+pub mod hardcut;
 pub mod prepared;
 pub mod prism;
 pub mod reference;
@@ -20,18 +21,30 @@ pub use reference::AoParams;
 /// The shared occlusion function: structs and pure functions, no bindings.
 pub const OCCLUSION_COMMON: &str = include_str!("../wgsl/common/occlusion.wgsl");
 
+/// The hard-cut occlusion term `aov_hardcut_occlusion` (binary visibility
+/// within delta, no falloff), composed after [`OCCLUSION_COMMON`], which it
+/// uses; [`hardcut`] is its Rust mirror.
+pub const HARDCUT_COMMON: &str = concat!(
+    include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/common/hardcut.wgsl")
+);
+
 /// Texture-space G-buffer raster pass of the baker (world position, normal, coverage).
 pub const BAKE_RASTER: &str = include_str!("../wgsl/bake_raster.wgsl");
 
 /// Baker occlusion pass: one instanced fullscreen triangle per occluder triangle.
 pub const BAKE_OCCLUSION: &str = concat!(
     include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/common/hardcut.wgsl"),
     include_str!("../wgsl/bake_occlusion.wgsl")
 );
 
-/// Compute entry `cs_eval` that evaluates seeded (receiver, triangle) cases for GPU-vs-CPU tests.
+/// Compute entries `cs_eval` (`aov_occlusion`) and `cs_eval_hardcut`
+/// (`aov_hardcut_occlusion`) that evaluate seeded (receiver, triangle) cases
+/// for GPU-vs-CPU tests.
 pub const TEST_OCCLUSION: &str = concat!(
     include_str!("../wgsl/common/occlusion.wgsl"),
+    include_str!("../wgsl/common/hardcut.wgsl"),
     include_str!("../wgsl/test_occlusion.wgsl")
 );
 
@@ -62,6 +75,7 @@ pub const RUNTIME_VOLUME: &str = concat!(
     include_str!("../wgsl/runtime_types.wgsl"),
     include_str!("../wgsl/common/mesh_pull.wgsl"),
     include_str!("../wgsl/common/prism.wgsl"),
+    include_str!("../wgsl/common/hardcut.wgsl"),
     include_str!("../wgsl/runtime_volume.wgsl")
 );
 
@@ -75,6 +89,7 @@ pub const RUNTIME_COMPOSITE: &str = concat!(
 /// Every composed shader module, by name, for validation tests and tooling.
 pub const MODULES: &[(&str, &str)] = &[
     ("occlusion_common", OCCLUSION_COMMON),
+    ("hardcut_common", HARDCUT_COMMON),
     ("prism_common", PRISM_COMMON),
     ("bake_raster", BAKE_RASTER),
     ("bake_occlusion", BAKE_OCCLUSION),

@@ -1,0 +1,261 @@
+//! CPU reference of `wgsl/common/hardcut.wgsl`, mirrored line by line: the
+//! exact per-occluder **hard-cut** occlusion term.
+//!
+//! Why a module of its own: [`aov_occlusion`](crate::reference::aov_occlusion)
+//! is McGuire's AOV term, the clipped form factor times the linear falloff
+//! g_P, and existing bakes must stay byte-identical, so the hard cut lives
+//! beside it rather than inside it. "Max distance delta" in Blender, Substance
+//! or Marmoset means a hard cut: a direction is blocked when its ray hits
+//! within delta. For one triangle P that is the form factor of
+//! `R = P ∩ B(x, delta) ∩ {above x's tangent plane}`, which
+//! [`aov_hardcut_occlusion`] computes in closed form: straight boundary pieces
+//! by Lambert's edge term (the one `aov_form_factor` uses), circular arcs by
+//! `-(1/(2 pi delta^2)) [h rho n.(n_P x (u0 - u1)) + rho^2 D (n.n_P)]`.
+//! The derivation (Stokes on `n.(a x da)/|a|^2`, the fan decomposition that
+//! makes each edge's arcs independent and free of 2 pi ambiguities) is
+//! written out at the top of the WGSL file.
+//!
+//! As in [`crate::reference`], one macro body gives the f32 version at this
+//! module's top level (it must match the GPU) and the f64 version in [`f64`]
+//! (for the quadrature and closed-form tests); the code reads like the
+//! shader on purpose. With delta = infinity the result is bit for bit
+//! `aov_occlusion`'s.
+
+#![allow(
+    clippy::needless_range_loop,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::too_many_arguments,
+    reason = "mirror WGSL: index loops, NaN-aware `!(a > b)`, the shader's argument lists"
+)]
+
+/// Generates the hard-cut reference for one float type `$f` with vector
+/// type `$V`, on top of the reference module `$r` of the same precision.
+macro_rules! aov_hardcut {
+    ($f:ident, $V:ident, $($r:ident)::+) => {
+        use glam::$V;
+        use $($r)::+::{
+            aov_clip_polygon, aov_form_factor, aov_lambert, AoParams, AovPolygon,
+            AOV_EDGE_EPS, AOV_INV_TWO_PI,
+        };
+
+        // WGSL built-ins, so that the bodies below read like the shader.
+        fn dot(a: $V, b: $V) -> $f {
+            a.dot(b)
+        }
+        fn cross(a: $V, b: $V) -> $V {
+            a.cross(b)
+        }
+        fn length(a: $V) -> $f {
+            a.length()
+        }
+        fn sqrt(a: $f) -> $f {
+            a.sqrt()
+        }
+        fn atan2(y: $f, x: $f) -> $f {
+            y.atan2(x)
+        }
+        fn clamp(a: $f, lo: $f, hi: $f) -> $f {
+            a.max(lo).min(hi)
+        }
+        fn select(f: usize, t: usize, cond: bool) -> usize {
+            if cond {
+                t
+            } else {
+                f
+            }
+        }
+
+        /// `a + t (b - a)`, returning `a` and `b` themselves at the ends.
+        fn aov_hardcut_lerp(a: $V, b: $V, t: $f) -> $V {
+            if t <= 0.0 {
+                return a;
+            }
+            if t >= 1.0 {
+                return b;
+            }
+            a + t * (b - a)
+        }
+
+        /// One straight Lambert term without the `1/2pi`:
+        /// `theta n.(b x a)/|b x a|`, with `aov_lambert`'s guard.
+        fn aov_hardcut_edge(a: $V, b: $V, n: $V) -> $f {
+            let c = cross(b, a);
+            let c2 = dot(c, c);
+            let ab = dot(a, b);
+            if c2 > 0.0 && (ab < 0.0 || c2 > AOV_EDGE_EPS * AOV_EDGE_EPS * dot(a, a) * dot(b, b))
+            {
+                let cl = sqrt(c2);
+                let theta = atan2(cl, ab);
+                return theta * dot(n, c) / cl;
+            }
+            0.0
+        }
+
+        /// Unit direction from the disk centre `c` to `a`; zero if `a == c`.
+        fn aov_hardcut_dir(a: $V, c: $V) -> $V {
+            let r = a - c;
+            let l = length(r);
+            if !(l > 0.0) {
+                return $V::ZERO;
+            }
+            r / l
+        }
+
+        /// One arc term without the `1/2pi`: from the direction of `a0` to
+        /// that of `a1` about `c = -h n_P`, signed angle in (-pi, pi):
+        /// `-[h rho n.(n_P x (u0 - u1)) + rho^2 d (n.n_P)] / delta^2`.
+        fn aov_hardcut_arc(a0: $V, a1: $V, n: $V, n_p: $V, h: $f, rho: $f, inv_d2: $f) -> $f {
+            let c = -h * n_p;
+            let u0 = aov_hardcut_dir(a0, c);
+            let u1 = aov_hardcut_dir(a1, c);
+            let d = atan2(dot(n_p, cross(u0, u1)), dot(u0, u1));
+            let radial = h * rho * dot(n, cross(n_p, u0 - u1));
+            let sector = rho * rho * d * dot(n, n_p);
+            -(radial + sector) * inv_d2
+        }
+
+        /// Form factor of the tangent-clipped polygon `poly` (relative to x,
+        /// in P's plane, counter-clockwise about `n_p`) intersected with the
+        /// ball `|a| < delta`; signed, not clamped. `delta2 = delta^2`,
+        /// `rho2 = delta^2 - h^2 > 0`.
+        pub(crate) fn aov_hardcut_lambert(
+            poly: AovPolygon,
+            n: $V,
+            n_p: $V,
+            h: $f,
+            delta2: $f,
+            rho2: $f,
+        ) -> $f {
+            let v = poly.v;
+            // Every vertex inside the ball: the plain Lambert sum.
+            let mut all_in = true;
+            for j in 0..poly.count {
+                all_in = all_in && dot(v[j], v[j]) < delta2;
+            }
+            if all_in {
+                return aov_lambert(poly, n);
+            }
+            let rho = sqrt(rho2);
+            let inv_d2 = 1.0 / delta2;
+            let mut sum: $f = 0.0;
+            for j in 0..poly.count {
+                let a = v[j];
+                let b = v[select(j + 1, 0, j + 1 == poly.count)];
+                let a_in = dot(a, a) < delta2;
+                let b_in = dot(b, b) < delta2;
+                // |a + t (b - a)|^2 = delta^2: qa t^2 + 2 qb t + qc = 0.
+                let d = b - a;
+                let qa = dot(d, d);
+                let qb = dot(a, d);
+                let qc = dot(a, a) - delta2;
+                let disc = (qb * qb - qa * qc).max(0.0);
+                let root = sqrt(disc);
+                // Inside part t in [t_lo, t_hi]; wholly outside: t_lo = t_hi = 1.
+                let mut t_lo: $f = 1.0;
+                let mut t_hi: $f = 1.0;
+                let mut inside = false;
+                if a_in && b_in {
+                    t_lo = 0.0;
+                    t_hi = 1.0;
+                    inside = true;
+                } else if a_in {
+                    t_lo = 0.0;
+                    t_hi = clamp((root - qb) / qa, 0.0, 1.0);
+                    inside = true;
+                } else if b_in {
+                    t_lo = clamp((-qb - root) / qa, 0.0, 1.0);
+                    t_hi = 1.0;
+                    inside = true;
+                } else if qa > 0.0 && qb * qb - qa * qc > 0.0 && -qb > 0.0 && -qb < qa {
+                    // Both ends outside, the line's closest point on the edge
+                    // and inside the ball: the edge passes through it.
+                    t_lo = clamp((-qb - root) / qa, 0.0, 1.0);
+                    t_hi = clamp((root - qb) / qa, 0.0, 1.0);
+                    inside = true;
+                }
+                let p_lo = aov_hardcut_lerp(a, b, t_lo);
+                let p_hi = aov_hardcut_lerp(a, b, t_hi);
+                if t_lo > 0.0 {
+                    sum += aov_hardcut_arc(a, p_lo, n, n_p, h, rho, inv_d2);
+                }
+                if inside {
+                    sum += aov_hardcut_edge(p_lo, p_hi, n);
+                }
+                if t_hi < 1.0 {
+                    sum += aov_hardcut_arc(p_hi, b, n, n_p, h, rho, inv_d2);
+                }
+            }
+            sum * AOV_INV_TWO_PI
+        }
+
+        /// Hard-cut occlusion of receiver point `x` (unit normal `n`) by
+        /// triangle `(p0, p1, p2)` (front side = direction of
+        /// `(p1 - p0) x (p2 - p0)`): the form factor of the part of P within
+        /// delta of x and above x's tangent plane, clamped to [0, 1].
+        ///
+        /// Conventions as `aov_occlusion`: offset along `-n_P`, degenerate
+        /// triangle gives 0, front test `h > eps_front`, `eps_clip` rejection
+        /// and tangent-plane clip, NaN-safe. `inv_max_distance == 0`
+        /// (delta = infinity) returns exactly `aov_occlusion`'s value; a
+        /// negative or NaN `inv_max_distance`, or `h >= delta`, gives 0.
+        pub fn aov_hardcut_occlusion(x: $V, n: $V, p0: $V, p1: $V, p2: $V, params: AoParams) -> $f {
+            let e = cross(p1 - p0, p2 - p0);
+            // 2 A_P; zero or NaN area means n_P is undefined (spec 2.4).
+            let area2 = length(e);
+            if !(area2 > 0.0) {
+                return 0.0;
+            }
+            let n_p = e / area2;
+            // Offset along m_3 = -n_P (spec 6.5), as aov_occlusion.
+            let q0 = p0 - params.offset * n_p;
+            let q1 = p1 - params.offset * n_p;
+            let q2 = p2 - params.offset * n_p;
+            // One-sided occluder (spec 2.1).
+            let h = dot(x - q0, n_p);
+            if !(h > params.eps_front) {
+                return 0.0;
+            }
+            if params.inv_max_distance == 0.0 {
+                // delta = infinity: aov_occlusion's clamp(g * ff) with g = 1.
+                let ff = aov_form_factor(x, n, q0, q1, q2, params.eps_clip);
+                return clamp(ff, 0.0, 1.0);
+            }
+            if !(params.inv_max_distance > 0.0) {
+                return 0.0;
+            }
+            let delta = 1.0 / params.inv_max_distance;
+            // rho^2 = delta^2 - h^2, factored for accuracy when h ~ delta.
+            let rho2 = (delta - h) * (delta + h);
+            if !(rho2 > 0.0) {
+                return 0.0;
+            }
+            // aov_form_factor's rejection and clip, then the ball.
+            let a0 = q0 - x;
+            let a1 = q1 - x;
+            let a2 = q2 - x;
+            let s0 = dot(a0, n);
+            let s1 = dot(a1, n);
+            let s2 = dot(a2, n);
+            if !(s0 >= params.eps_clip || s1 >= params.eps_clip || s2 >= params.eps_clip) {
+                return 0.0;
+            }
+            let poly = aov_clip_polygon(a0, a1, a2, s0, s1, s2);
+            let ff = aov_hardcut_lambert(poly, n, n_p, h, delta * delta, rho2);
+            if !(ff > 0.0) {
+                return 0.0;
+            }
+            ff.min(1.0)
+        }
+    };
+}
+
+aov_hardcut!(f32, Vec3, crate::reference);
+
+/// The same hard-cut reference in f64 (`glam::DVec3`), from the same body.
+pub mod f64 {
+    aov_hardcut!(f64, DVec3, crate::reference::f64);
+}
+
+#[cfg(test)]
+#[path = "hardcut_tests.rs"]
+mod tests;
