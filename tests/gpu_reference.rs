@@ -1,9 +1,12 @@
-//! The WGSL occlusion function and its Rust reference agree on 10,000 seeded
-//! random (receiver, triangle) cases (run through `cs_eval` of test_occlusion.wgsl).
+//! The WGSL occlusion functions and their Rust references agree on 10,000
+//! seeded random (receiver, triangle) cases each: `aov_occlusion` through
+//! `cs_eval` and `aov_hardcut_occlusion` through `cs_eval_hardcut` of
+//! test_occlusion.wgsl.
 
 mod common;
 
 use aobake::Evaluator;
+use aobake_shaders::hardcut::aov_hardcut_occlusion;
 use aobake_shaders::reference::aov_occlusion;
 use aobake_shaders::{AoParams, TEST_OCCLUSION};
 use glam::Vec3;
@@ -47,7 +50,11 @@ struct EvalCase {
     params: [f32; 4],
 }
 
-fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
+type Case = (Vec3, Vec3, [Vec3; 3], AoParams);
+
+/// Seeded cases. `hardcut`: delta finite in 7 cases in 8 and comparable to
+/// the distance of the triangle.
+fn cases(count: usize, hardcut: bool) -> Vec<Case> {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     (0..count)
         .map(|k| {
@@ -66,11 +73,16 @@ fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
             if !front && k % 4 != 0 {
                 tri.swap(1, 2);
             }
+            let infinite = if hardcut { k % 8 == 0 } else { k % 2 == 0 };
+            // Hard cut: delta between 0.3 and 1.5 times the distance to the
+            // triangle's centre, so that the ball cuts most triangles.
+            let scale = if hardcut { (centre - x).length().max(0.05) } else { 1.0 };
+            let (lo, hi) = if hardcut { (0.3, 1.5) } else { (0.3, 3.0) };
             let params = AoParams {
-                inv_max_distance: if k % 2 == 0 {
+                inv_max_distance: if infinite {
                     0.0
                 } else {
-                    1.0 / rng.range(0.3, 3.0)
+                    1.0 / (scale * rng.range(lo, hi))
                 },
                 eps_front: 1e-5,
                 eps_clip: 1e-4,
@@ -81,7 +93,7 @@ fn cases(count: usize) -> Vec<(Vec3, Vec3, [Vec3; 3], AoParams)> {
         .collect()
 }
 
-fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
+fn run_gpu(evaluator: &Evaluator, entry: &str, data: &[EvalCase]) -> Vec<f32> {
     let Evaluator::Gpu { ctx, .. } = evaluator else {
         unreachable!()
     };
@@ -94,7 +106,7 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
         label: Some("gpu_reference::pipeline"),
         layout: None,
         module: &module,
-        entry_point: Some("cs_eval"),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     });
@@ -129,12 +141,8 @@ fn run_gpu(evaluator: &Evaluator, data: &[EvalCase]) -> Vec<f32> {
     bytemuck::pod_collect_to_vec(&aobake_shaders::gpu::read_buffer(device, &staging).unwrap())
 }
 
-#[test]
-#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
-fn wgsl_matches_reference_on_10k_cases() {
-    let cs = cases(10_000);
-    let data: Vec<EvalCase> = cs
-        .iter()
+fn to_gpu(cs: &[Case]) -> Vec<EvalCase> {
+    cs.iter()
         .map(|(x, n, t, p)| EvalCase {
             x: x.extend(0.0).to_array(),
             n: n.extend(0.0).to_array(),
@@ -143,39 +151,71 @@ fn wgsl_matches_reference_on_10k_cases() {
             p2: t[2].extend(0.0).to_array(),
             params: [p.inv_max_distance, p.eps_front, p.eps_clip, p.offset],
         })
-        .collect();
-    let gpu = run_gpu(common::test_gpu(), &data);
+        .collect()
+}
+
+/// Runs `entry` on the GPU and compares with `cpu` case by case: at least
+/// `min_nontrivial` cases above 1e-3, worst difference <= 1e-4.
+fn compare(entry: &str, cs: &[Case], cpu: fn(&Case) -> f32, min_nontrivial: usize) {
+    let gpu = run_gpu(common::test_gpu(), entry, &to_gpu(cs));
     let mut worst = (0.0f32, 0usize);
     let mut nonzero = 0;
-    for (k, (x, n, t, p)) in cs.iter().enumerate() {
-        let cpu = aov_occlusion(*x, *n, t[0], t[1], t[2], *p);
-        if cpu > 1e-3 {
+    for (k, c) in cs.iter().enumerate() {
+        let want = cpu(c);
+        if want > 1e-3 {
             nonzero += 1;
         }
-        let e = (cpu - gpu[k]).abs();
+        let e = (want - gpu[k]).abs();
         if !(e <= worst.0) {
             worst = (e, k);
         }
     }
     // The cases must exercise the function, not just its early outs.
     eprintln!(
-        "{nonzero} of {} cases non-trivial, worst difference {}",
+        "{entry}: {nonzero} of {} cases non-trivial, worst difference {}",
         cs.len(),
         worst.0
     );
     assert!(
-        nonzero > 3_000,
-        "only {nonzero} cases with a non-trivial value"
+        nonzero > min_nontrivial,
+        "{entry}: only {nonzero} cases with a non-trivial value"
     );
     assert!(
         worst.0 <= 1e-4,
-        "case {} differs by {} (cpu {} gpu {})",
+        "{entry}: case {} differs by {} (cpu {} gpu {})",
         worst.1,
         worst.0,
-        {
-            let (x, n, t, p) = cs[worst.1];
-            aov_occlusion(x, n, t[0], t[1], t[2], p)
-        },
+        cpu(&cs[worst.1]),
         gpu[worst.1]
     );
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn wgsl_matches_reference_on_10k_cases() {
+    let cpu = |(x, n, t, p): &Case| aov_occlusion(*x, *n, t[0], t[1], t[2], *p);
+    compare("cs_eval", &cases(10_000, false), cpu, 3_000);
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn wgsl_hardcut_matches_reference_on_10k_cases() {
+    let cs = cases(10_000, true);
+    // Most finite-delta cases must actually be cut by the ball: the hard cut
+    // differs from the uncut form factor.
+    let cut = cs
+        .iter()
+        .filter(|(x, n, t, p)| {
+            let inf = AoParams { inv_max_distance: 0.0, ..*p };
+            let (a, b) = (
+                aov_hardcut_occlusion(*x, *n, t[0], t[1], t[2], *p),
+                aov_hardcut_occlusion(*x, *n, t[0], t[1], t[2], inf),
+            );
+            a > 1e-3 && (a - b).abs() > 1e-3
+        })
+        .count();
+    eprintln!("cs_eval_hardcut: {cut} cases cut by the ball");
+    assert!(cut > 800, "only {cut} cases cut by the ball");
+    let cpu = |(x, n, t, p): &Case| aov_hardcut_occlusion(*x, *n, t[0], t[1], t[2], *p);
+    compare("cs_eval_hardcut", &cs, cpu, 1_500);
 }

@@ -1,15 +1,18 @@
-// test_occlusion.wgsl - compute entry `cs_eval` that evaluates seeded
-// (receiver, triangle) cases with `aov_occlusion`, so tests can compare the GPU
-// against the CPU reference (shaders/src/reference.rs).
+// test_occlusion.wgsl - compute entries `cs_eval` and `cs_eval_hardcut` that
+// evaluate seeded (receiver, triangle) cases with `aov_occlusion` and
+// `aov_hardcut_occlusion`, so tests can compare the GPU against the CPU
+// references (shaders/src/reference.rs, shaders/src/hardcut.rs).
 //
-// Appended after common/occlusion.wgsl (TEST_OCCLUSION in shaders/src/lib.rs);
-// uses `AoParams` and `aov_occlusion` from there.
+// Appended after common/occlusion.wgsl and common/hardcut.wgsl (TEST_OCCLUSION
+// in shaders/src/lib.rs); uses `AoParams`, `aov_occlusion` and
+// `aov_hardcut_occlusion` from there.
 //
 // Bindings (group 0):
 // | binding | resource                              | contents                                   |
 // |---------|---------------------------------------|--------------------------------------------|
 // | 0       | storage, read       array<EvalCase>   | one case per invocation (96 bytes each)    |
 // | 1       | storage, read_write array<f32>        | results[i] = aov_occlusion(case i)         |
+// |         |                                       | (cs_eval_hardcut: aov_hardcut_occlusion)   |
 //
 // Dispatch: ceil(case count / 64) workgroups in x; invocations past
 // arrayLength(&cases) do nothing. `results` must hold at least as many f32.
@@ -38,4 +41,16 @@ fn cs_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let c = cases[i];
     let params = AoParams(c.params.x, c.params.y, c.params.z, c.params.w);
     results[i] = aov_occlusion(c.x.xyz, c.n.xyz, c.p0.xyz, c.p1.xyz, c.p2.xyz, params);
+}
+
+// The same cases through the hard-cut term.
+@compute @workgroup_size(64)
+fn cs_eval_hardcut(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= arrayLength(&cases) {
+        return;
+    }
+    let c = cases[i];
+    let params = AoParams(c.params.x, c.params.y, c.params.z, c.params.w);
+    results[i] = aov_hardcut_occlusion(c.x.xyz, c.n.xyz, c.p0.xyz, c.p1.xyz, c.p2.xyz, params);
 }
