@@ -76,7 +76,11 @@ fn cases(count: usize, hardcut: bool) -> Vec<Case> {
             let infinite = if hardcut { k % 8 == 0 } else { k % 2 == 0 };
             // Hard cut: delta between 0.3 and 1.5 times the distance to the
             // triangle's centre, so that the ball cuts most triangles.
-            let scale = if hardcut { (centre - x).length().max(0.05) } else { 1.0 };
+            let scale = if hardcut {
+                (centre - x).length().max(0.05)
+            } else {
+                1.0
+            };
             let (lo, hi) = if hardcut { (0.3, 1.5) } else { (0.3, 3.0) };
             let params = AoParams {
                 inv_max_distance: if infinite {
@@ -206,7 +210,10 @@ fn wgsl_hardcut_matches_reference_on_10k_cases() {
     let cut = cs
         .iter()
         .filter(|(x, n, t, p)| {
-            let inf = AoParams { inv_max_distance: 0.0, ..*p };
+            let inf = AoParams {
+                inv_max_distance: 0.0,
+                ..*p
+            };
             let (a, b) = (
                 aov_hardcut_occlusion(*x, *n, t[0], t[1], t[2], *p),
                 aov_hardcut_occlusion(*x, *n, t[0], t[1], t[2], inf),

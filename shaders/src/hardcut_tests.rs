@@ -149,7 +149,11 @@ fn quadrature(x: DVec3, n: DVec3, t: [DVec3; 3], delta: Option<f64>) -> f64 {
         }
         if rho.is_finite() {
             // |pi + a di - c| = rho.
-            let (qa, qb, qc) = (di.dot(di), (pi_ - c).dot(di), (pi_ - c).length_squared() - rho * rho);
+            let (qa, qb, qc) = (
+                di.dot(di),
+                (pi_ - c).dot(di),
+                (pi_ - c).length_squared() - rho * rho,
+            );
             let disc = qb * qb - qa * qc;
             if disc >= 0.0 {
                 add(pi_ + (-qb + disc.sqrt()) / qa * di);
@@ -188,7 +192,11 @@ fn quadrature(x: DVec3, n: DVec3, t: [DVec3; 3], delta: Option<f64>) -> f64 {
         inner * 0.5 * (s1 - s0) / PI
     };
     let panel = |a: f64, b: f64| -> f64 {
-        gl.iter().map(|&(z, w)| w * radial(0.5 * (a + b) + 0.5 * (b - a) * z)).sum::<f64>() * 0.5 * (b - a)
+        gl.iter()
+            .map(|&(z, w)| w * radial(0.5 * (a + b) + 0.5 * (b - a) * z))
+            .sum::<f64>()
+            * 0.5
+            * (b - a)
     };
     // Adaptive bisection of each panel (the limits vary fast near
     // directions grazing an edge when h is small).
@@ -274,7 +282,8 @@ fn classify(x: DVec3, n: DVec3, t: [DVec3; 3], delta: f64, cov: &mut Coverage) {
 #[test]
 fn random_cases_match_quadrature() {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-    let (mut worst64, mut worst32, mut cov, mut nontrivial) = (0.0f64, 0.0f64, Coverage::default(), 0);
+    let (mut worst64, mut worst32, mut cov, mut nontrivial) =
+        (0.0f64, 0.0f64, Coverage::default(), 0);
     for k in 0..2000 {
         let x = rng.vec(1.0);
         let n = rng.unit();
@@ -291,21 +300,35 @@ fn random_cases_match_quadrature() {
         let got32 = hard32(x, n, t, Some(delta));
         nontrivial += (want > 1e-3) as usize;
         let (e64, e32) = ((got - want).abs(), (got32 - want).abs());
-        assert!(e64 < 1e-8, "case {k}: f64 {got} vs quadrature {want} (x {x} n {n} t {t:?} delta {delta})");
-        assert!(e32 < 1e-4, "case {k}: f32 {got32} vs quadrature {want} (x {x} n {n} t {t:?} delta {delta})");
+        assert!(
+            e64 < 1e-8,
+            "case {k}: f64 {got} vs quadrature {want} (x {x} n {n} t {t:?} delta {delta})"
+        );
+        assert!(
+            e32 < 1e-4,
+            "case {k}: f32 {got32} vs quadrature {want} (x {x} n {n} t {t:?} delta {delta})"
+        );
         worst64 = worst64.max(e64);
         worst32 = worst32.max(e32);
     }
     eprintln!("2000 random cases, {nontrivial} non-trivial, {cov:?}: worst f64 {worst64:e}, f32 {worst32:e}");
     assert!(nontrivial > 500, "{nontrivial} non-trivial cases");
     assert!(cov.partly > 200 && cov.wholly_inside > 100, "{cov:?}");
-    assert!(cov.disk_inside_triangle > 20 && cov.clip_crosses_disk > 200, "{cov:?}");
+    assert!(
+        cov.disk_inside_triangle > 20 && cov.clip_crosses_disk > 200,
+        "{cov:?}"
+    );
 }
 
 #[test]
 fn targeted_configurations_match_quadrature() {
     // x at the origin, n = +z unless stated; triangles facing x.
-    let big = |h: f64| facing([v(-10.0, -10.0, h), v(10.0, -10.0, h), v(0.0, 12.0, h)], DVec3::ZERO);
+    let big = |h: f64| {
+        facing(
+            [v(-10.0, -10.0, h), v(10.0, -10.0, h), v(0.0, 12.0, h)],
+            DVec3::ZERO,
+        )
+    };
     let tilted = |a: f64| DVec3::new(a.sin(), 0.0, a.cos());
     let cases: Vec<(&str, DVec3, [DVec3; 3], f64)> = vec![
         // The disk wholly inside the triangle, straight up and tilted.
@@ -313,17 +336,62 @@ fn targeted_configurations_match_quadrature() {
         ("disk inside, n tilted 40 deg", tilted(0.7), big(0.5), 1.0),
         // The tangent plane cuts the disk (n tilted past the disk's rim).
         ("clip crosses disk", tilted(1.3), big(0.5), 1.0),
-        ("clip crosses disk, near horizon", tilted(1.55), big(0.2), 2.0),
+        (
+            "clip crosses disk, near horizon",
+            tilted(1.55),
+            big(0.2),
+            2.0,
+        ),
         // A vertex of the triangle inside the disk, the rest outside.
-        ("vertex inside", DVec3::Z, facing([v(0.2, 0.1, 0.5), v(5.0, 0.3, 0.5), v(0.4, 5.0, 0.5)], DVec3::ZERO), 1.0),
+        (
+            "vertex inside",
+            DVec3::Z,
+            facing(
+                [v(0.2, 0.1, 0.5), v(5.0, 0.3, 0.5), v(0.4, 5.0, 0.5)],
+                DVec3::ZERO,
+            ),
+            1.0,
+        ),
         // One edge crossing the disk, both its ends outside (a cap).
-        ("cap", DVec3::Z, facing([v(-5.0, 0.3, 0.5), v(5.0, 0.3, 0.5), v(0.0, 5.0, 0.5)], DVec3::ZERO), 1.0),
+        (
+            "cap",
+            DVec3::Z,
+            facing(
+                [v(-5.0, 0.3, 0.5), v(5.0, 0.3, 0.5), v(0.0, 5.0, 0.5)],
+                DVec3::ZERO,
+            ),
+            1.0,
+        ),
         // The disk minus a cap (the centre inside): the major arc.
-        ("major arc", DVec3::Z, facing([v(-5.0, -0.3, 0.5), v(5.0, -0.3, 0.5), v(0.0, 5.0, 0.5)], DVec3::ZERO), 1.0),
+        (
+            "major arc",
+            DVec3::Z,
+            facing(
+                [v(-5.0, -0.3, 0.5), v(5.0, -0.3, 0.5), v(0.0, 5.0, 0.5)],
+                DVec3::ZERO,
+            ),
+            1.0,
+        ),
         // The foot of x outside the triangle, the disk overlapping it.
-        ("foot outside", DVec3::Z, facing([v(0.3, -2.0, 0.5), v(3.0, 0.0, 0.5), v(0.3, 2.0, 0.5)], DVec3::ZERO), 1.0),
+        (
+            "foot outside",
+            DVec3::Z,
+            facing(
+                [v(0.3, -2.0, 0.5), v(3.0, 0.0, 0.5), v(0.3, 2.0, 0.5)],
+                DVec3::ZERO,
+            ),
+            1.0,
+        ),
         // The triangle wholly inside the ball, and an almost-tangent disk.
-        ("wholly inside", DVec3::Z, facing([v(0.1, 0.0, 0.3), v(0.4, 0.2, 0.4), v(0.0, 0.3, 0.2)], DVec3::ZERO), 1.0),
+        (
+            "wholly inside",
+            DVec3::Z,
+            facing(
+                [v(0.1, 0.0, 0.3), v(0.4, 0.2, 0.4), v(0.0, 0.3, 0.2)],
+                DVec3::ZERO,
+            ),
+            1.0,
+        ),
         ("h close to delta", DVec3::Z, big(0.999), 1.0),
     ];
     for (name, n, t, delta) in cases {
@@ -343,16 +411,34 @@ fn targeted_configurations_match_quadrature() {
 fn disk_under_large_square_closed_form() {
     // A receiver under a large square at height h: the ball cuts the disk of
     // radius rho = sqrt(delta^2 - h^2), F = rho^2 / (rho^2 + h^2) = 1 - h^2/delta^2.
-    for (h, delta) in [(1.0, 1.5), (0.5, 2.0), (0.1, 0.11), (2.0, 50.0), (1e-3, 1.0)] {
+    for (h, delta) in [
+        (1.0, 1.5),
+        (0.5, 2.0),
+        (0.1, 0.11),
+        (2.0, 50.0),
+        (1e-3, 1.0),
+    ] {
         let a = 2.0 * delta;
         let sq = [v(-a, -a, h), v(-a, a, h), v(a, a, h), v(a, -a, h)];
         for split in [[[0, 1, 2], [0, 2, 3]], [[1, 2, 3], [1, 3, 0]]] {
             let tris = split.map(|i| [sq[i[0]], sq[i[1]], sq[i[2]]]);
             let want = 1.0 - h * h / (delta * delta);
-            let got: f64 = tris.iter().map(|t| hard64(DVec3::ZERO, DVec3::Z, *t, Some(delta))).sum();
-            let got32: f64 = tris.iter().map(|t| hard32(DVec3::ZERO, DVec3::Z, *t, Some(delta))).sum();
-            assert!((got - want).abs() < 1e-12, "h {h} delta {delta}: f64 {got} vs {want}");
-            assert!((got32 - want).abs() < 1e-5, "h {h} delta {delta}: f32 {got32} vs {want}");
+            let got: f64 = tris
+                .iter()
+                .map(|t| hard64(DVec3::ZERO, DVec3::Z, *t, Some(delta)))
+                .sum();
+            let got32: f64 = tris
+                .iter()
+                .map(|t| hard32(DVec3::ZERO, DVec3::Z, *t, Some(delta)))
+                .sum();
+            assert!(
+                (got - want).abs() < 1e-12,
+                "h {h} delta {delta}: f64 {got} vs {want}"
+            );
+            assert!(
+                (got32 - want).abs() < 1e-5,
+                "h {h} delta {delta}: f32 {got32} vs {want}"
+            );
         }
     }
 }
@@ -367,8 +453,12 @@ fn floor_beside_wall_finite_delta() {
         let q = [v(d, -y, z0), v(d, -y, z1), v(d, y, z1), v(d, y, z0)];
         [[q[0], q[1], q[2]], [q[0], q[2], q[3]]].map(|t| facing(t, DVec3::ZERO))
     };
-    let sum = |tris: &[[DVec3; 3]; 2], delta: f64, g: fn(DVec3, DVec3, [DVec3; 3], Option<f64>) -> f64| {
-        tris.iter().map(|t| g(DVec3::ZERO, DVec3::Z, *t, Some(delta))).sum::<f64>()
+    let sum = |tris: &[[DVec3; 3]; 2],
+               delta: f64,
+               g: fn(DVec3, DVec3, [DVec3; 3], Option<f64>) -> f64| {
+        tris.iter()
+            .map(|t| g(DVec3::ZERO, DVec3::Z, *t, Some(delta)))
+            .sum::<f64>()
     };
     for (d, delta) in [(1.0, 2.0), (0.5, 1.0), (0.1, 3.0), (1.0, 1.01)] {
         let rho = f64::sqrt(delta * delta - d * d);
@@ -381,14 +471,24 @@ fn floor_beside_wall_finite_delta() {
             let got32 = sum(&tris, delta, hard32);
             let quad = sum(&tris, delta, quadrature);
             eprintln!("wall d {d} delta {delta} z0 {z0}: closed {want:.9} f64 {got:.9} f32 {got32:.9} quadrature {quad:.9}");
-            assert!((quad - want).abs() < 1e-9, "quadrature {quad} vs closed form {want}");
+            assert!(
+                (quad - want).abs() < 1e-9,
+                "quadrature {quad} vs closed form {want}"
+            );
             assert!((got - want).abs() < 1e-9, "f64 {got} vs {want}");
             assert!((got32 - want).abs() < 1e-5, "f32 {got32} vs {want}");
         }
         // A low wall (height below rho): quadrature only.
         let tris = wall(d, 3.0 * delta, 0.0, 0.5 * rho);
-        let (got, got32, quad) = (sum(&tris, delta, hard64), sum(&tris, delta, hard32), sum(&tris, delta, quadrature));
-        assert!((got - quad).abs() < 1e-9 && (got32 - quad).abs() < 1e-5, "low wall: {got} {got32} vs {quad}");
+        let (got, got32, quad) = (
+            sum(&tris, delta, hard64),
+            sum(&tris, delta, hard32),
+            sum(&tris, delta, quadrature),
+        );
+        assert!(
+            (got - quad).abs() < 1e-9 && (got32 - quad).abs() < 1e-5,
+            "low wall: {got} {got32} vs {quad}"
+        );
         assert!(quad < want, "the low wall occludes less");
     }
 }
@@ -405,7 +505,12 @@ fn infinite_delta_is_aov_occlusion_bit_for_bit() {
         if k % 4 != 0 {
             t = facing(t, x);
         }
-        let p64 = r::AoParams { inv_max_distance: 0.0, eps_front: 1e-5, eps_clip: 1e-4, offset: [0.0, 5e-4][k % 2] };
+        let p64 = r::AoParams {
+            inv_max_distance: 0.0,
+            eps_front: 1e-5,
+            eps_clip: 1e-4,
+            offset: [0.0, 5e-4][k % 2],
+        };
         let want = r::aov_occlusion(x, n, t[0], t[1], t[2], p64);
         let got = hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p64);
         assert_eq!(got.to_bits(), want.to_bits(), "f64 case {k}");
@@ -430,12 +535,18 @@ fn large_delta_approaches_the_form_factor_and_grows_with_delta() {
         let far = hard64(x, n, t, Some(1e6));
         assert!((far - inf).abs() < 1e-12, "delta 1e6: {far} vs {inf}");
         let far32 = hard32(x, n, t, Some(1e4));
-        assert!((far32 - inf).abs() < 1e-5, "f32 delta 1e4: {far32} vs {inf}");
+        assert!(
+            (far32 - inf).abs() < 1e-5,
+            "f32 delta 1e4: {far32} vs {inf}"
+        );
         // Monotone in delta (the region only grows).
         let mut last = 0.0;
         for delta in [0.05, 0.2, 0.5, 1.0, 2.0, 4.0, 8.0] {
             let a = hard64(x, n, t, Some(delta));
-            assert!(a >= last - 1e-12 && a <= inf + 1e-12, "delta {delta}: {a} after {last} (inf {inf})");
+            assert!(
+                a >= last - 1e-12 && a <= inf + 1e-12,
+                "delta {delta}: {a} after {last} (inf {inf})"
+            );
             last = a;
         }
     }
@@ -445,7 +556,10 @@ fn large_delta_approaches_the_form_factor_and_grows_with_delta() {
 fn degenerate_and_rejected_inputs_give_zero() {
     let (x, n) = (DVec3::ZERO, DVec3::Z);
     let t = facing([v(-1.0, -1.0, 0.5), v(1.0, -1.0, 0.5), v(0.0, 1.0, 0.5)], x);
-    let p = |inv: f64| r::AoParams { inv_max_distance: inv, ..r::AoParams::exact() };
+    let p = |inv: f64| r::AoParams {
+        inv_max_distance: inv,
+        ..r::AoParams::exact()
+    };
     let eval = |x: DVec3, n: DVec3, t: [DVec3; 3], p: r::AoParams| {
         let v64 = hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p);
         let v32 = super::aov_hardcut_occlusion(f(x), f(n), f(t[0]), f(t[1]), f(t[2]), params32(p));
