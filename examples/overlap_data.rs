@@ -43,6 +43,7 @@ fn main() {
                     &Evaluator::Cpu,
                     &gbuffer,
                     &inputs.eval_inputs(&plan),
+                    Default::default(),
                     &mut |_| {},
                     &|_, _| {},
                 )

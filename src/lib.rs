@@ -53,6 +53,7 @@ pub(crate) mod test_rng;
 pub use config::{BakeConfig, OccluderScope};
 pub use distance::{Delta, MaxDistance};
 pub use error::BakeError;
+pub use aobake_shaders::Falloff;
 pub use map::{AoMap, MapSize};
 pub use pipeline::{bake, bake_with, BakeReport, ObjectReport};
 pub use progress::{NoProgress, Progress, Stage};

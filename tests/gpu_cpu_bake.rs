@@ -15,7 +15,7 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
         let texels = common::texel_positions(config.size, &inputs.receivers);
-        let run = |e: &Evaluator| common::evaluate_texels(e, &texels, &inputs);
+        let run = |e: &Evaluator| common::evaluate_texels(e, &texels, &inputs, common::falloff(config));
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
         assert_eq!(g.covered, c.covered);
         for k in 0..g.covered.len() {
@@ -160,6 +160,7 @@ fn chunked_occluders_give_identical_sums() {
                 occluders: &inputs.occluders,
                 params: inputs.params,
                 plan: &inputs.plan,
+                falloff: Default::default(),
             };
             pass.run(&ctx.device, &ctx.queue, &i, &mut |_, _| {})
                 .unwrap()

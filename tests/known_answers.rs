@@ -7,7 +7,7 @@
 mod common;
 
 use aobake::stages::evaluate::overlap::{self, OverlapMode};
-use aobake::{BakeConfig, Evaluator, MaxDistance, OccluderScope};
+use aobake::{AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, Occlusion, OccluderScope};
 use common::{
     boxed, interior_texels, map_size, quad, test_gpu, texel_positions, write_glb, MeshSpec,
     ObjectBake,
@@ -116,6 +116,69 @@ fn wall_case(evaluator: &Evaluator) {
     assert!(n > 1000, "too few interior texels: {n}");
     eprintln!("T5 wall: max error {err} over {n} texels");
     assert!(err < 0.005, "T5 wall: max error {err} over {n} texels");
+}
+
+/// A hard cut at δ = 1 (world units): floor beside a wall taller than δ and
+/// very long; the wall within δ of a floor texel at distance d is a half-disk
+/// of radius ρ = √(δ² − d²), F = (1/π)[atan(ρ/d) − dρ/δ²] (0 beyond δ). The
+/// seed's falloff g_P on the same scene is lighter, by more than 0.02.
+fn hard_cut_wall_case(evaluator: &Evaluator) {
+    let (h, delta) = (10.0f32, 1.0f32);
+    let (mut fp, mut fi) = (Vec::new(), Vec::new());
+    quad(
+        &mut fp,
+        &mut fi,
+        Vec3::new(0.1, -1.0, 0.0),
+        Vec3::new(1.5, -1.0, 0.0),
+        Vec3::new(1.5, 1.0, 0.0),
+        Vec3::new(0.1, 1.0, 0.0),
+    );
+    let (mut wp, mut wi) = (Vec::new(), Vec::new());
+    let l = 2000.0;
+    quad(
+        &mut wp,
+        &mut wi,
+        Vec3::new(0.0, -l, 0.0),
+        Vec3::new(0.0, l, 0.0),
+        Vec3::new(0.0, l, h),
+        Vec3::new(0.0, -l, h),
+    );
+    let meshes = [
+        MeshSpec {
+            name: "floor",
+            positions: fp,
+            indices: fi,
+        },
+        MeshSpec {
+            name: "wall",
+            positions: wp,
+            indices: wi,
+        },
+    ];
+    let expected = |x: Vec3| {
+        let d = x.x;
+        if d >= delta {
+            return 1.0;
+        }
+        let rho = (delta * delta - d * d).sqrt();
+        1.0 - ((rho / d).atan() - d * rho / (delta * delta)) / std::f32::consts::PI
+    };
+    let with = |falloff| BakeConfig {
+        occlusion: Occlusion::Analytic(AnalyticOptions {
+            falloff,
+            ..Default::default()
+        }),
+        ..scene_config(128, MaxDistance::World(delta))
+    };
+    let hard = bake_scene(&meshes, with(Falloff::HardCut), evaluator);
+    let (err, n) = max_error_with(&hard, "floor", OverlapMode::None, expected);
+    assert!(n > 1000, "too few interior texels: {n}");
+    eprintln!("hard-cut wall at δ = {delta}: max error {err} over {n} texels");
+    assert!(err < 0.002, "hard-cut wall: max error {err} over {n} texels");
+    let linear = bake_scene(&meshes, with(Falloff::Linear), evaluator);
+    let (gap, _) = max_error_with(&linear, "floor", OverlapMode::None, expected);
+    eprintln!("the seed's g_P on the same wall: max difference {gap}");
+    assert!(gap > 0.02, "g_P should be lighter than the hard cut: {gap}");
 }
 
 /// T6: floor in a crease with an infinite plane at dihedral angle α; F = cos²(α/2).
@@ -348,6 +411,17 @@ fn cube_on_ground_case(evaluator: &Evaluator) {
 #[test]
 fn cpu_wall_t5() {
     wall_case(&Evaluator::Cpu);
+}
+
+#[test]
+fn cpu_hard_cut_wall() {
+    hard_cut_wall_case(&Evaluator::Cpu);
+}
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn gpu_hard_cut_wall() {
+    hard_cut_wall_case(test_gpu());
 }
 
 #[test]

@@ -583,3 +583,28 @@ fn degenerate_and_rejected_inputs_give_zero() {
         assert_eq!(eval(x, n, t, p), (0.0, 0.0), "{name}");
     }
 }
+
+/// Long, thin triangles (a wall 4000 long and 10 high, δ = 1) in f32: the
+/// edge-sphere intersection used to cancel to noise there (0.043 for a true
+/// 0.016); the f32 term now stays within 5e-5 of the f64 one (1.9e-5 measured).
+#[test]
+fn long_edges_keep_f32_precision() {
+    let (l, h) = (2000.0, 10.0);
+    let c = [v(0.0, -l, 0.0), v(0.0, l, 0.0), v(0.0, l, h), v(0.0, -l, h)];
+    let wall = [[c[0], c[1], c[2]], [c[0], c[2], c[3]]];
+    let mut worst = 0.0f64;
+    for k in 0..40 {
+        let d = 0.05 + 0.025 * k as f64;
+        let x = v(d, 0.37 * (k as f64 - 20.0) / 20.0, 0.0);
+        let n = v(0.0, 0.0, 1.0);
+        let (mut a32, mut a64) = (0.0, 0.0);
+        for t in wall {
+            let t = facing(t, x);
+            a32 += hard32(x, n, t, Some(1.0));
+            a64 += hard64(x, n, t, Some(1.0));
+        }
+        worst = worst.max((a32 - a64).abs());
+    }
+    eprintln!("long edges: worst f32 - f64 {worst:e}");
+    assert!(worst < 5e-5, "long edges: f32 off by {worst}");
+}

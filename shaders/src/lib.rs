@@ -18,6 +18,18 @@ pub mod reference;
 
 pub use reference::AoParams;
 
+/// Which per-occluder term an analytic bake sums. Default: [`Falloff::Linear`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Falloff {
+    /// McGuire's falloff g_P times the clipped form factor (`aov_occlusion`):
+    /// the seed's method, softer than a cut at δ.
+    #[default]
+    Linear,
+    /// Binary visibility cut at δ (`aov_hardcut_occlusion`): what Blender,
+    /// Substance and the ray tracer mean by a max distance.
+    HardCut,
+}
+
 /// The shared occlusion function: structs and pure functions, no bindings.
 pub const OCCLUSION_COMMON: &str = include_str!("../wgsl/common/occlusion.wgsl");
 

@@ -113,6 +113,28 @@ fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
     return out;
 }
 
+// fs_occlusion with the hard-cut term (common/hardcut.wgsl) instead of g_P.
+@fragment
+fn fs_occlusion_hardcut(f: FullscreenOut) -> OcclusionOut {
+    let texel = vec2<i32>(f.clip.xy);
+    let p = textureLoad(gbuf_position, texel, 0);
+    if (p.w == 0.0) {
+        discard;
+    }
+    let n = textureLoad(gbuf_normal, texel, 0).xyz;
+    var group = 0.0;
+    var bits = f.mask;
+    while (bits != 0u) {
+        let base = 3u * (f.triangle + firstTrailingBit(bits));
+        bits = bits & (bits - 1u);
+        group += aov_hardcut_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
+    }
+    var out: OcclusionOut;
+    out.sum = vec4<f32>(group, 0.0, 0.0, 0.0);
+    out.max = out.sum;
+    return out;
+}
+
 @fragment
 fn fs_resolve(f: FullscreenOut) -> @location(0) vec4<f32> {
     let texel = vec2<i32>(f.clip.xy);

@@ -12,8 +12,9 @@ use aobake::batch::Shard;
 use aobake::distance::DistanceError;
 use aobake::io::maps::PngDepth;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
+
 use aobake::{
-    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, GlbOptions, MapSize, MaxDistance,
+    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, MapSize, MaxDistance,
     OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions, UnwrapOptions,
     UvSource, VertexAo, WriteOptions,
 };
@@ -279,6 +280,9 @@ pub(crate) struct BakeArgs {
     /// AOV: how occluders that hide one another combine. none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum, as fitted against ray-traced references (closer on single objects at --max-distance inf, farther in furnished rooms and at finite distances: README "Accuracy").
     #[arg(long, value_enum, default_value_t = OverlapArg::None)]
     pub(crate) overlap: OverlapArg,
+    /// AOV: the per-occluder term. linear: McGuire's falloff g_P, the seed's method; hard: the exact term for a hard cut at the max distance (binary visibility within δ, what Blender and the ray tracer compute; overlapping occluders are still summed).
+    #[arg(long, value_enum, default_value_t = FalloffArg::Linear)]
+    pub(crate) falloff: FalloffArg,
     /// Occlusion method: analytic AOV, or a ray-traced reference on the same texels (for comparison with `aobake compare`).
     #[arg(long, value_enum, default_value_t = MethodArg::Aov)]
     pub(crate) method: MethodArg,
@@ -336,6 +340,15 @@ pub(crate) enum PackArg {
     Orm,
 }
 
+/// Falloff on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FalloffArg {
+    /// McGuire's linear falloff g_P (the seed's AOV).
+    Linear,
+    /// A hard cut at the max distance, exact per occluder.
+    Hard,
+}
+
 /// Overlap rule on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub(crate) enum OverlapArg {
@@ -373,6 +386,10 @@ impl BakeArgs {
     pub(crate) fn to_config(&self) -> BakeConfig {
         let occlusion = match self.method {
             MethodArg::Aov => Occlusion::Analytic(AnalyticOptions {
+                falloff: match self.falloff {
+                    FalloffArg::Linear => Falloff::Linear,
+                    FalloffArg::Hard => Falloff::HardCut,
+                },
                 overlap: match self.overlap {
                     OverlapArg::Compensate => OverlapMode::compensate(),
                     OverlapArg::None => OverlapMode::None,

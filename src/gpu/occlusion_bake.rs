@@ -16,6 +16,8 @@ use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 use super::context::GpuError;
+use aobake_shaders::Falloff;
+
 use super::occlusion_pass::{OcclusionInputs, OcclusionPass, TexelSums};
 
 /// Fragment invocations per batch (instances × texels).
@@ -229,7 +231,10 @@ impl OcclusionPass {
                 "OcclusionPass::pass",
             );
             if b.end > b.start {
-                pass.set_pipeline(&self.occlusion);
+                pass.set_pipeline(match bake.inputs.falloff {
+                    Falloff::Linear => &self.occlusion,
+                    Falloff::HardCut => &self.occlusion_hardcut,
+                });
                 pass.set_stencil_reference(1);
                 pass.set_bind_group(0, bind, &[]);
                 pass.set_vertex_buffer(0, pair_buf.slice(..));

@@ -15,7 +15,7 @@
 use aobake_shaders::gpu::{
     pipeline_layout, storage_entry, texture_entry, unfilterable_float, uniform_entry, wgsl_module,
 };
-use aobake_shaders::{AoParams, BAKE_OCCLUSION};
+use aobake_shaders::{AoParams, Falloff, BAKE_OCCLUSION};
 use glam::Vec3;
 
 use super::context::{finish_scope, GpuError};
@@ -34,6 +34,8 @@ pub struct OcclusionInputs<'a> {
     pub params: AoParams,
     /// Which occluders to draw over which tiles.
     pub plan: &'a CullPlan,
+    /// Which per-occluder term to sum.
+    pub falloff: Falloff,
 }
 
 /// Pipelines and layouts of the occlusion and resolve passes, built once per device.
@@ -41,6 +43,7 @@ pub struct OcclusionInputs<'a> {
 pub struct OcclusionPass {
     pub(super) coverage: wgpu::RenderPipeline,
     pub(super) occlusion: wgpu::RenderPipeline,
+    pub(super) occlusion_hardcut: wgpu::RenderPipeline,
     pub(super) resolve: wgpu::RenderPipeline,
     pub(super) group0: wgpu::BindGroupLayout,
     /// At most this many occluder triangles per storage binding (None: the device limit).
@@ -159,22 +162,27 @@ impl OcclusionPass {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
-        let occlusion = make(
-            "OcclusionPass::occlusion",
-            &[&group0],
-            "vs_tile",
-            &pair_layout,
-            "fs_occlusion",
-            &[
-                target(ACCUM_FORMAT, Some(add)),
-                target(ACCUM_FORMAT, Some(largest)),
-            ],
-            Some(coverage_stencil(
-                wgpu::CompareFunction::Equal,
-                wgpu::StencilOperation::Keep,
-                false,
-            )),
-        );
+        let occlusion_with = |label, fs| {
+            make(
+                label,
+                &[&group0],
+                "vs_tile",
+                &pair_layout,
+                fs,
+                &[
+                    target(ACCUM_FORMAT, Some(add)),
+                    target(ACCUM_FORMAT, Some(largest)),
+                ],
+                Some(coverage_stencil(
+                    wgpu::CompareFunction::Equal,
+                    wgpu::StencilOperation::Keep,
+                    false,
+                )),
+            )
+        };
+        let occlusion = occlusion_with("OcclusionPass::occlusion", "fs_occlusion");
+        let occlusion_hardcut =
+            occlusion_with("OcclusionPass::occlusion_hardcut", "fs_occlusion_hardcut");
         let coverage = make(
             "OcclusionPass::coverage",
             &[&group0],
@@ -200,6 +208,7 @@ impl OcclusionPass {
         OcclusionPass {
             coverage,
             occlusion,
+            occlusion_hardcut,
             resolve,
             group0,
             group1,

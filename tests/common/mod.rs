@@ -12,6 +12,7 @@ use aobake::stages::evaluate::TexelGBuffer;
 use aobake::stages::gbuffer::{self, TexelBuffer, UvTriangle};
 use aobake::stages::plan::CullPlan;
 use aobake::{BakeConfig, Evaluator, MapSize};
+use aobake_shaders::Falloff;
 use glam::Vec3;
 
 /// One mesh of a generated scene: positions, triangle indices, one node at identity.
@@ -241,6 +242,14 @@ impl ObjectBake {
     }
 }
 
+/// The analytic method's falloff in `config` (the default for a ray-traced config).
+pub fn falloff(config: &BakeConfig) -> Falloff {
+    match &config.occlusion {
+        aobake::Occlusion::Analytic(a) => a.falloff,
+        aobake::Occlusion::Raytrace(_) => Falloff::default(),
+    }
+}
+
 /// The analytic sums of `prepared` on `evaluator`, with its own G-buffer pass.
 pub fn evaluate(evaluator: &Evaluator, config: &BakeConfig, prepared: &Prepared) -> ObjectBake {
     let gbuffer = config
@@ -250,6 +259,7 @@ pub fn evaluate(evaluator: &Evaluator, config: &BakeConfig, prepared: &Prepared)
         evaluator,
         &gbuffer,
         &prepared.eval_inputs(&prepared.plan),
+        falloff(config),
         &mut |_| {},
         &|_, _| {},
     )
@@ -263,12 +273,14 @@ pub fn evaluate_texels(
     evaluator: &Evaluator,
     texels: &TexelBuffer,
     prepared: &Prepared,
+    falloff: Falloff,
 ) -> ObjectBake {
     let gbuffer = TexelGBuffer::try_from(texels.clone()).unwrap();
     let sums = analytic_sums(
         evaluator,
         &gbuffer,
         &prepared.eval_inputs(&prepared.plan),
+        falloff,
         &mut |_| {},
         &|_, _| {},
     )

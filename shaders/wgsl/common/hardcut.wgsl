@@ -127,13 +127,22 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
         let b = v[select(j + 1u, 0u, j + 1u == poly.count)];
         let a_in = dot(a, a) < delta2;
         let b_in = dot(b, b) < delta2;
-        // |a + t (b - a)|^2 = delta^2: qa t^2 + 2 qb t + qc = 0.
+        // |a + t (b - a)|^2 = delta^2, solved about the line's point
+        // m closest to x (t = tc): t = tc -+ sqrt((delta^2 - |m|^2) / |d|^2).
+        // Not the textbook discriminant qb^2 - qa qc: on long edges
+        // (a wall 4000 long, delta 1) it cancels to noise in f32.
         let d = b - a;
         let qa = dot(d, d);
-        let qb = dot(a, d);
-        let qc = dot(a, a) - delta2;
-        let disc = max(qb * qb - qa * qc, 0.0);
-        let root = sqrt(disc);
+        var tc = 0.0;
+        if qa > 0.0 {
+            tc = -dot(a, d) / qa;
+        }
+        let m = a + tc * d;
+        let chord2 = delta2 - dot(m, m);
+        var half = 0.0;
+        if qa > 0.0 {
+            half = sqrt(max(chord2, 0.0) / qa);
+        }
         // The part of the edge inside the ball, t in [t_lo, t_hi]; an edge
         // wholly outside gets t_lo = t_hi = 1 (one outside part, [0, 1]).
         var t_lo = 1.0;
@@ -145,17 +154,17 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
             inside = true;
         } else if a_in {
             t_lo = 0.0;
-            t_hi = clamp((root - qb) / qa, 0.0, 1.0);
+            t_hi = clamp(tc + half, 0.0, 1.0);
             inside = true;
         } else if b_in {
-            t_lo = clamp((-qb - root) / qa, 0.0, 1.0);
+            t_lo = clamp(tc - half, 0.0, 1.0);
             t_hi = 1.0;
             inside = true;
-        } else if qa > 0.0 && qb * qb - qa * qc > 0.0 && -qb > 0.0 && -qb < qa {
-            // Both ends outside, the closest point of the line (t = -qb/qa)
+        } else if qa > 0.0 && chord2 > 0.0 && tc > 0.0 && tc < 1.0 {
+            // Both ends outside, the closest point of the line (t = tc)
             // on the edge and inside the ball: the edge passes through it.
-            t_lo = clamp((-qb - root) / qa, 0.0, 1.0);
-            t_hi = clamp((root - qb) / qa, 0.0, 1.0);
+            t_lo = clamp(tc - half, 0.0, 1.0);
+            t_hi = clamp(tc + half, 0.0, 1.0);
             inside = true;
         }
         let p_lo = aov_hardcut_lerp(a, b, t_lo);

@@ -8,7 +8,9 @@
 //! same order as the GPU's blend (occluder order) so the two agree closely.
 
 use aobake_shaders::prepared::PreparedOccluder;
+use aobake_shaders::hardcut::aov_hardcut_occlusion;
 use aobake_shaders::reference::aov_occlusion;
+use aobake_shaders::Falloff;
 use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -32,6 +34,7 @@ pub fn occlusion_sum(
     occluders: &[[Vec3; 3]],
     params: AoParams,
     plan: &CullPlan,
+    falloff: Falloff,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> TexelSums {
     let per_tile = plan.per_tile();
@@ -69,7 +72,11 @@ pub fn occlusion_sum(
                     while bits != 0 {
                         let ti = (first + bits.trailing_zeros()) as usize;
                         bits &= bits - 1;
-                        let ao = if exhaustive {
+                        let ao = if falloff == Falloff::HardCut {
+                            row_evaluated += 1;
+                            let t = &occluders[ti];
+                            aov_hardcut_occlusion(x, n, t[0], t[1], t[2], params)
+                        } else if exhaustive {
                             row_evaluated += 1;
                             let t = &occluders[ti];
                             aov_occlusion(x, n, t[0], t[1], t[2], params)

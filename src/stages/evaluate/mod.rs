@@ -16,7 +16,7 @@ pub mod raytrace;
 
 pub use backend::{encode_gpu, Backend, Evaluator, TexelGBuffer};
 
-use aobake_shaders::AoParams;
+use aobake_shaders::{AoParams, Falloff};
 use glam::Vec3;
 
 use crate::distance::Delta;
@@ -46,6 +46,9 @@ impl Default for Occlusion {
 /// Options of the analytic method.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AnalyticOptions {
+    /// The per-occluder term: McGuire's falloff g_P (the seed's, the default
+    /// for now) or the exact hard cut at δ.
+    pub falloff: Falloff,
     /// How occluders that hide one another combine. Default: the seed's sum.
     pub overlap: OverlapMode,
     /// Where the sum is evaluated. Default: [`Backend::Auto`].
@@ -170,7 +173,7 @@ impl Occlusion {
     ) -> Result<Evaluated, EvalError> {
         match self {
             Occlusion::Analytic(a) => {
-                let sums = analytic_sums(evaluator, gbuffer, inputs, on_start, progress)?;
+                let sums = analytic_sums(evaluator, gbuffer, inputs, a.falloff, on_start, progress)?;
                 let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
                 Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()))
             }
@@ -205,6 +208,7 @@ pub fn analytic_sums(
     evaluator: &Evaluator,
     gbuffer: &TexelGBuffer,
     inputs: &EvalInputs<'_>,
+    falloff: Falloff,
     on_start: &mut dyn FnMut(u64),
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<TexelSums, EvalError> {
@@ -224,6 +228,7 @@ pub fn analytic_sums(
                 occluders: inputs.occluders,
                 params: inputs.params,
                 plan: inputs.plan,
+                falloff,
             };
             Ok(
                 occlusion.run(&ctx.device, &ctx.queue, &pass_inputs, &mut |d, t| {
@@ -239,6 +244,7 @@ pub fn analytic_sums(
                 inputs.occluders,
                 inputs.params,
                 inputs.plan,
+                falloff,
                 progress,
             ))
         }
