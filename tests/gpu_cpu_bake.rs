@@ -6,7 +6,7 @@
 
 mod common;
 
-use aobake::{BakeConfig, Evaluator, MaxDistance, OccluderScope};
+use aobake::{AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, Occlusion, OccluderScope};
 use common::{map_size, shared};
 use std::path::Path;
 
@@ -82,6 +82,20 @@ fn occlusion_pass_matches_cpu_on_identical_texels() {
         &config,
     );
     check("bunny, shared g-buffer", &pairs, 1e-4, 1e-4);
+    // The hard-cut term, at a finite distance where the cut matters.
+    let hard = BakeConfig {
+        max_distance: MaxDistance::SceneFraction(0.1),
+        occlusion: Occlusion::Analytic(AnalyticOptions {
+            falloff: Falloff::HardCut,
+            ..Default::default()
+        }),
+        ..config.clone()
+    };
+    let pairs = occlusion_both(
+        &shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"),
+        &hard,
+    );
+    check("bunny hard cut, shared g-buffer", &pairs, 1e-4, 1e-4);
     let config = BakeConfig {
         size: map_size(64),
         occluders: OccluderScope::Scene,
