@@ -13,7 +13,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use aobake::{AnalyticOptions, Backend, BakeConfig, Evaluator, MaxDistance, Occlusion};
+use aobake::{AnalyticOptions, Backend, BakeConfig, Evaluator, Falloff, MaxDistance, Occlusion};
 use aobake_runtime as rt;
 use common::{quad, write_glb, MeshSpec};
 use glam::{Mat4, Vec3};
@@ -52,13 +52,14 @@ struct Baked {
     object_size: f32,
 }
 
-fn bake_scene(path: &Path, delta: f32) -> Vec<Baked> {
+fn bake_scene(path: &Path, delta: f32, falloff: Falloff) -> Vec<Baked> {
     let config = BakeConfig {
         input: path.to_path_buf(),
         size: common::map_size(MAP_SIZE),
         max_distance: MaxDistance::World(delta),
         occlusion: Occlusion::Analytic(AnalyticOptions {
             backend: Backend::Cpu,
+            falloff,
             ..Default::default()
         }),
         ..Default::default()
@@ -358,9 +359,10 @@ fn stairs_scene() -> PathBuf {
     path
 }
 
-fn options(delta: f32, size: f32, mode: rt::Mode) -> rt::RuntimeOptions {
+fn options(delta: f32, size: f32, mode: rt::Mode, falloff: Falloff) -> rt::RuntimeOptions {
     rt::RuntimeOptions {
         max_distance: delta,
+        falloff,
         epsilon_size: size,
         mode,
         ..Default::default()
@@ -372,19 +374,25 @@ fn cam(eye: Vec3, target: Vec3) -> rt::Camera {
 }
 
 /// Composite vs live reference and half vs full on one scene.
-fn check_scene(name: &str, baked: &[Baked], delta: f32, camera: &rt::Camera) -> Image {
+fn check_scene(
+    name: &str,
+    baked: &[Baked],
+    delta: f32,
+    falloff: Falloff,
+    camera: &rt::Camera,
+) -> (Image, Image) {
     let gpu = gpu();
     let size = baked.iter().map(|b| b.object_size).fold(0.0, f32::max);
     let reference = render(
         &gpu,
         baked,
-        &options(delta, size, rt::Mode::LiveReference),
+        &options(delta, size, rt::Mode::LiveReference, falloff),
         camera,
     );
     let composite = render(
         &gpu,
         baked,
-        &options(delta, size, rt::Mode::Composite),
+        &options(delta, size, rt::Mode::Composite, falloff),
         camera,
     );
     let half = render(
@@ -392,7 +400,7 @@ fn check_scene(name: &str, baked: &[Baked], delta: f32, camera: &rt::Camera) -> 
         baked,
         &rt::RuntimeOptions {
             resolution: rt::Resolution::Half,
-            ..options(delta, size, rt::Mode::Composite)
+            ..options(delta, size, rt::Mode::Composite, falloff)
         },
         camera,
     );
@@ -411,7 +419,7 @@ fn check_scene(name: &str, baked: &[Baked], delta: f32, camera: &rt::Camera) -> 
     let without_maps = render(
         &gpu,
         &open,
-        &options(delta, size, rt::Mode::Composite),
+        &options(delta, size, rt::Mode::Composite, falloff),
         camera,
     );
     let (self_mean, self_p99, _) = diff(&without_maps, &reference);
@@ -440,32 +448,54 @@ fn check_scene(name: &str, baked: &[Baked], delta: f32, camera: &rt::Camera) -> 
         "{name}: composite vs reference mean {mean}, p99 {p99}"
     );
     assert!(hmean < 0.02, "{name}: half vs full mean {hmean}");
-    composite
+    (composite, reference)
 }
 
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn boxes_on_floor_composite_matches_live_reference_and_golden() {
     let delta = 0.5;
-    let baked = bake_scene(&boxes_scene(), delta);
-    let image = check_scene(
+    let baked = bake_scene(&boxes_scene(), delta, Falloff::Linear);
+    let (image, _) = check_scene(
         "boxes on a floor",
         &baked,
         delta,
+        Falloff::Linear,
         &cam(Vec3::new(2.2, 2.4, 3.2), Vec3::new(0.0, 0.3, 0.0)),
     );
     golden("runtime_boxes", &image.color);
+}
+
+/// The hard cut in both halves: maps baked with `Falloff::HardCut` composite
+/// onto the runtime's live hard-cut term as the linear ones do onto g_P, and
+/// the hard cut is darker than g_P on the same scene (it is not a no-op).
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn boxes_on_floor_hard_cut_composite_matches_live_reference() {
+    let delta = 0.5;
+    let camera = cam(Vec3::new(2.2, 2.4, 3.2), Vec3::new(0.0, 0.3, 0.0));
+    let hard = bake_scene(&boxes_scene(), delta, Falloff::HardCut);
+    let (_, hard_reference) =
+        check_scene("boxes on a floor, hard cut", &hard, delta, Falloff::HardCut, &camera);
+    let linear = bake_scene(&boxes_scene(), delta, Falloff::Linear);
+    let (_, linear_reference) =
+        check_scene("boxes on a floor", &linear, delta, Falloff::Linear, &camera);
+    let mean = |i: &Image| i.ao.iter().map(|&v| v as f64).sum::<f64>() / i.ao.len() as f64;
+    let (h, l) = (mean(&hard_reference), mean(&linear_reference));
+    eprintln!("mean live accessibility: hard cut {h:.4}, g_P {l:.4}");
+    assert!(h < l - 0.002, "the hard cut should be darker than g_P: {h} vs {l}");
 }
 
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn staircase_composite_matches_live_reference() {
     let delta = 0.4;
-    let baked = bake_scene(&stairs_scene(), delta);
+    let baked = bake_scene(&stairs_scene(), delta, Falloff::Linear);
     check_scene(
         "staircase",
         &baked,
         delta,
+        Falloff::Linear,
         &cam(Vec3::new(-1.2, 2.2, 2.6), Vec3::new(1.0, 0.6, 0.0)),
     );
 }
@@ -481,7 +511,7 @@ fn cornell_box_composite_matches_live_reference() {
         scene.objects.len()
     );
     let delta = 1.0;
-    let baked = bake_scene(&path, delta);
+    let baked = bake_scene(&path, delta, Falloff::Linear);
     let c = (lo + hi) * 0.5;
     // From in front of the open side (+z).
     let eye = Vec3::new(c.x, c.y + 0.1, hi.z + 1.8);
@@ -489,6 +519,7 @@ fn cornell_box_composite_matches_live_reference() {
         "cornell box",
         &baked,
         delta,
+        Falloff::Linear,
         &cam(eye, Vec3::new(c.x, c.y - 0.1, lo.z)),
     );
 }
@@ -504,7 +535,7 @@ fn sample_room_composite_matches_live_reference() {
         scene.objects.len()
     );
     let delta = 2.0;
-    let baked = bake_scene(&path, delta);
+    let baked = bake_scene(&path, delta, Falloff::Linear);
     let c = (lo + hi) * 0.5;
     let e = hi - lo;
     let eye = c + Vec3::new(0.35 * e.x, -0.2 * e.y, 0.35 * e.z);
@@ -512,6 +543,7 @@ fn sample_room_composite_matches_live_reference() {
         "sample room",
         &baked,
         delta,
+        Falloff::Linear,
         &cam(eye, Vec3::new(c.x, lo.y, c.z)),
     );
 }

@@ -83,6 +83,7 @@ pub mod upsample;
 mod volume_pass;
 pub mod volumes;
 
+pub use aobake_shaders::Falloff;
 pub use composite_pass::AO_FORMAT;
 pub use maps::MapData;
 pub use object_id::ObjectId;

@@ -1,6 +1,7 @@
 //! Options, camera and render targets of the runtime (style: option structs
 //! with `Default`, each field documented with unit and default).
 
+use aobake_shaders::Falloff;
 use glam::{Mat4, Vec3};
 
 /// Resolution of the inter-object AOV pass relative to the output (thesis §3.3).
@@ -82,6 +83,10 @@ pub struct RuntimeOptions {
     /// Falloff distance δ, world units. Must equal the bake's `--max-distance`
     /// (a map recorded with another δ is accepted with a warning). Default 1.0.
     pub max_distance: f32,
+    /// The live inter-object term: McGuire's g_P (the default, as the baker's
+    /// default), or the hard cut at δ, to match maps baked with `--falloff
+    /// hard`.
+    pub falloff: Falloff,
     /// Size the epsilons and the occluder offset scale with, world units
     /// (`AoParams::for_scene(epsilon_size, δ)`, as the baker does per object).
     /// Default 1.0.
@@ -114,6 +119,7 @@ impl Default for RuntimeOptions {
     fn default() -> Self {
         RuntimeOptions {
             max_distance: 1.0,
+            falloff: Falloff::Linear,
             epsilon_size: 1.0,
             resolution: Resolution::Full,
             volume_source: VolumeSource::Precomputed,

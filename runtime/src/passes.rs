@@ -49,7 +49,7 @@ impl Passes {
         });
         Passes {
             gbuffer: GBufferPass::new(device, &layouts, accum_format),
-            volume: VolumePass::new(device, &layouts, accum_format),
+            volume: VolumePass::new(device, &layouts, accum_format, options.falloff),
             composite: CompositePass::new(device, &layouts, options.color_format),
             stats: options.collect_stats.then(|| StatsQueries::new(device)),
             layouts,

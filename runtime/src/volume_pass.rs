@@ -15,7 +15,7 @@
 //! the live reference use compare Always.
 
 use aobake_shaders::gpu::{clear_or_load, color_attachment, pipeline_layout, wgsl_module};
-use aobake_shaders::RUNTIME_VOLUME;
+use aobake_shaders::{Falloff, RUNTIME_VOLUME};
 
 use crate::gbuffer_pass::{GBufferLevel, DEPTH_FORMAT};
 use crate::layouts::Layouts;
@@ -57,6 +57,7 @@ impl VolumePass {
         device: &wgpu::Device,
         layouts: &Layouts,
         accum_format: wgpu::TextureFormat,
+        falloff: Falloff,
     ) -> Self {
         let early_tests = device
             .features()
@@ -95,6 +96,8 @@ impl VolumePass {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32],
         })];
+        let hard_cut = if falloff == Falloff::HardCut { 1.0 } else { 0.0 };
+        let constants = [("hard_cut", hard_cut)];
         let mut pipelines = Vec::new();
         for overdraw in [false, true] {
             for pulled in [false, true] {
@@ -149,7 +152,10 @@ impl VolumePass {
                                 } else {
                                     "fs_volume"
                                 }),
-                                compilation_options: Default::default(),
+                                compilation_options: wgpu::PipelineCompilationOptions {
+                                    constants: &constants,
+                                    ..Default::default()
+                                },
                                 targets: &targets,
                             }),
                             multiview_mask: None,

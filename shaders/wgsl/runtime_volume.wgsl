@@ -63,6 +63,10 @@ fn vs_volume_pulled(@builtin(vertex_index) vi: u32, @builtin(instance_index) tri
     return out;
 }
 
+// Pipeline constant: sum the hard-cut term (common/hardcut.wgsl) instead of
+// McGuire's g_P (RuntimeOptions::falloff); false by default.
+override hard_cut: bool = false;
+
 // Early depth and stencil tests are forced (naga's `early_depth_test`,
 // SPIR-V EarlyFragmentTests): the stencil id test must reject fragments
 // before the shader runs, which is where the culling gain comes from (spec
@@ -79,7 +83,12 @@ fn fs_volume(v: VolumeVertex) -> @location(0) vec4<f32> {
     let p0 = rt_world_corner(v.triangle, 0u);
     let p1 = rt_world_corner(v.triangle, 1u);
     let p2 = rt_world_corner(v.triangle, 2u);
-    let ao = aov_occlusion(x.xyz, n, p0, p1, p2, frame.params);
+    var ao: f32;
+    if hard_cut {
+        ao = aov_hardcut_occlusion(x.xyz, n, p0, p1, p2, frame.params);
+    } else {
+        ao = aov_occlusion(x.xyz, n, p0, p1, p2, frame.params);
+    }
     return vec4<f32>(ao, 0.0, 0.0, 0.0);
 }
 
