@@ -101,7 +101,15 @@ pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
     out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
-    std::fs::write(path, out).unwrap();
+    // Atomically: tests running in parallel may write and read one scene file.
+    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+    let tmp = tmp.with_file_name(format!(
+        "{}.{:?}",
+        tmp.file_name().unwrap().to_string_lossy(),
+        std::thread::current().id()
+    ));
+    std::fs::write(&tmp, out).unwrap();
+    std::fs::rename(&tmp, path).unwrap();
 }
 
 /// A quad (two triangles) with corners a, b, c, d in order; front side = (b-a)×(d-a).
