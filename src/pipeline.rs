@@ -32,6 +32,11 @@ use crate::stages::plan::{self, CullPlan};
 use crate::stages::unwrap::{self, ObjectUvs};
 use crate::stages::{pad, write};
 
+/// The share of a map's texels below which a bake warns that the map is
+/// mostly gutter (UVs from a dense unwrap, or an existing set that uses a
+/// small part of the texture).
+pub const LOW_COVERAGE: f64 = 0.3;
+
 /// What was baked for one object.
 #[derive(Clone, Debug)]
 pub struct ObjectReport {
@@ -43,6 +48,8 @@ pub struct ObjectReport {
     pub occluders: usize,
     /// Texels covered by the object's UVs.
     pub texels_covered: usize,
+    /// `texels_covered` as a share of the map's texels.
+    pub coverage: f64,
     /// (covered texel, triangle) pairs evaluated after culling.
     pub pairs: u64,
     /// (covered texel, triangle) pairs of the exhaustive method.
@@ -308,6 +315,18 @@ pub fn bake_with(
             texels_covered,
             counts,
         } = baked;
+        let coverage = texels_covered as f64 / config.size.texels() as f64;
+        if coverage < LOW_COVERAGE {
+            let w = format!(
+                "mesh {:?} covers {:.1}% of its {} map's texels (below {:.0}%): most of the map is gutter",
+                object.name,
+                (1000.0 * coverage).floor() / 10.0,
+                config.size,
+                100.0 * LOW_COVERAGE
+            );
+            log::warn!("{w}: {}", config.input.display());
+            warnings.push(w);
+        }
         stage(&mut clock, Stage::Write, 0);
         let maps = write::write_maps(
             &config.output_dir,
@@ -325,6 +344,7 @@ pub fn bake_with(
             triangles: object.triangle_count(),
             occluders: inputs.occluders.len(),
             texels_covered,
+            coverage,
             pairs: plan.texel_pairs(),
             counts,
             pairs_exhaustive: texels_covered as u64 * occluders,

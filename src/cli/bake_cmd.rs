@@ -198,6 +198,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "triangles": ob.triangles,
                                 "occluders": ob.occluders,
                                 "texels_covered": ob.texels_covered,
+                                "coverage": ob.coverage,
                                 "charts": ob.charts,
                                 "pairs": ob.pairs,
                                 "pairs_exhaustive": ob.pairs_exhaustive,

@@ -238,13 +238,18 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
     };
     eprintln!("backend: {}   max distance: {delta}", report.backend);
     eprintln!(
-        "{:<28} {:>9} {:>10} {:>11} {:>8}",
-        "object", "triangles", "occluders", "texels", "charts"
+        "{:<28} {:>9} {:>10} {:>11} {:>9} {:>8}",
+        "object", "triangles", "occluders", "texels", "coverage", "charts"
     );
     for o in &report.objects {
         eprintln!(
-            "{:<28} {:>9} {:>10} {:>11} {:>8}",
-            o.name, o.triangles, o.occluders, o.texels_covered, o.charts
+            "{:<28} {:>9} {:>10} {:>11} {:>8.1}% {:>8}",
+            o.name,
+            o.triangles,
+            o.occluders,
+            o.texels_covered,
+            100.0 * o.coverage,
+            o.charts
         );
     }
     let pairs: u64 = report.objects.iter().map(|o| o.pairs).sum();
