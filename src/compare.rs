@@ -443,16 +443,12 @@ fn write_png_atomic(
     height: u32,
     colour: image::ExtendedColorType,
 ) -> Result<(), CompareError> {
-    use image::codecs::png::PngEncoder;
-    use image::ImageEncoder;
-
-    let mut bytes = Vec::new();
-    PngEncoder::new(&mut bytes)
-        .write_image(texels, width, height, colour)
-        .map_err(|source| CompareError::EncodePng {
+    let bytes = crate::io::maps::png_bytes(texels, width, height, colour).map_err(|source| {
+        CompareError::EncodePng {
             path: path.to_path_buf(),
             source,
-        })?;
+        }
+    })?;
     write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| CompareError::WritePng {
         path: path.to_path_buf(),
         source,

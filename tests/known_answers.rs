@@ -73,30 +73,29 @@ fn max_error(baked: &[Baked], name: &str, expected: impl Fn(Vec3) -> f32) -> (f3
         .fold((0.0, 0), |a, b| (a.0.max(b.0), b.1))
 }
 
-/// T5: floor beside a tall, very long wall at x = 0; F = ½(1 − d/√(d² + H²)).
-fn wall_case(evaluator: &Evaluator) {
-    let h = 1.0f32;
+/// A floor from x = 0.1 to `floor_end` (|y| ≤ 1) beside a wall in the plane
+/// x = 0, facing +x, `height` tall and 4000 long.
+fn floor_and_wall(floor_end: f32, height: f32) -> [MeshSpec; 2] {
     let (mut fp, mut fi) = (Vec::new(), Vec::new());
     quad(
         &mut fp,
         &mut fi,
         Vec3::new(0.1, -1.0, 0.0),
-        Vec3::new(2.0, -1.0, 0.0),
-        Vec3::new(2.0, 1.0, 0.0),
+        Vec3::new(floor_end, -1.0, 0.0),
+        Vec3::new(floor_end, 1.0, 0.0),
         Vec3::new(0.1, 1.0, 0.0),
     );
     let (mut wp, mut wi) = (Vec::new(), Vec::new());
-    // Wall in the plane x = 0, facing +x, y in ±2000.
     let l = 2000.0;
     quad(
         &mut wp,
         &mut wi,
         Vec3::new(0.0, -l, 0.0),
         Vec3::new(0.0, l, 0.0),
-        Vec3::new(0.0, l, h),
-        Vec3::new(0.0, -l, h),
+        Vec3::new(0.0, l, height),
+        Vec3::new(0.0, -l, height),
     );
-    let meshes = [
+    [
         MeshSpec {
             name: "floor",
             positions: fp,
@@ -107,7 +106,13 @@ fn wall_case(evaluator: &Evaluator) {
             positions: wp,
             indices: wi,
         },
-    ];
+    ]
+}
+
+/// T5: floor beside a tall, very long wall at x = 0; F = ½(1 − d/√(d² + H²)).
+fn wall_case(evaluator: &Evaluator) {
+    let h = 1.0f32;
+    let meshes = floor_and_wall(2.0, h);
     let baked = bake_scene(&meshes, scene_config(128, MaxDistance::Infinite), evaluator);
     let (err, n) = max_error(&baked, "floor", |x| {
         let d = x.x;
@@ -124,37 +129,7 @@ fn wall_case(evaluator: &Evaluator) {
 /// seed's falloff g_P on the same scene is lighter, by more than 0.02.
 fn hard_cut_wall_case(evaluator: &Evaluator) {
     let (h, delta) = (10.0f32, 1.0f32);
-    let (mut fp, mut fi) = (Vec::new(), Vec::new());
-    quad(
-        &mut fp,
-        &mut fi,
-        Vec3::new(0.1, -1.0, 0.0),
-        Vec3::new(1.5, -1.0, 0.0),
-        Vec3::new(1.5, 1.0, 0.0),
-        Vec3::new(0.1, 1.0, 0.0),
-    );
-    let (mut wp, mut wi) = (Vec::new(), Vec::new());
-    let l = 2000.0;
-    quad(
-        &mut wp,
-        &mut wi,
-        Vec3::new(0.0, -l, 0.0),
-        Vec3::new(0.0, l, 0.0),
-        Vec3::new(0.0, l, h),
-        Vec3::new(0.0, -l, h),
-    );
-    let meshes = [
-        MeshSpec {
-            name: "floor",
-            positions: fp,
-            indices: fi,
-        },
-        MeshSpec {
-            name: "wall",
-            positions: wp,
-            indices: wi,
-        },
-    ];
+    let meshes = floor_and_wall(1.5, h);
     let expected = |x: Vec3| {
         let d = x.x;
         if d >= delta {

@@ -92,8 +92,10 @@ fn fs_coverage(f: FullscreenOut) {
     }
 }
 
-@fragment
-fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
+// The group sum of one (group, tile) fragment: `aov_occlusion` (g_P), or
+// with `hard_cut` the hard-cut term (common/hardcut.wgsl), over the masked
+// occluders in order.
+fn group_occlusion(f: FullscreenOut, hard_cut: bool) -> OcclusionOut {
     let texel = vec2<i32>(f.clip.xy);
     let p = textureLoad(gbuf_position, texel, 0);
     if (p.w == 0.0) {
@@ -105,7 +107,14 @@ fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
     while (bits != 0u) {
         let base = 3u * (f.triangle + firstTrailingBit(bits));
         bits = bits & (bits - 1u);
-        group += aov_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
+        let p0 = occluders[base].xyz;
+        let p1 = occluders[base + 1u].xyz;
+        let p2 = occluders[base + 2u].xyz;
+        if (hard_cut) {
+            group += aov_hardcut_occlusion(p.xyz, n, p0, p1, p2, params);
+        } else {
+            group += aov_occlusion(p.xyz, n, p0, p1, p2, params);
+        }
     }
     var out: OcclusionOut;
     out.sum = vec4<f32>(group, 0.0, 0.0, 0.0);
@@ -113,26 +122,14 @@ fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
     return out;
 }
 
-// fs_occlusion with the hard-cut term (common/hardcut.wgsl) instead of g_P.
+@fragment
+fn fs_occlusion(f: FullscreenOut) -> OcclusionOut {
+    return group_occlusion(f, false);
+}
+
 @fragment
 fn fs_occlusion_hardcut(f: FullscreenOut) -> OcclusionOut {
-    let texel = vec2<i32>(f.clip.xy);
-    let p = textureLoad(gbuf_position, texel, 0);
-    if (p.w == 0.0) {
-        discard;
-    }
-    let n = textureLoad(gbuf_normal, texel, 0).xyz;
-    var group = 0.0;
-    var bits = f.mask;
-    while (bits != 0u) {
-        let base = 3u * (f.triangle + firstTrailingBit(bits));
-        bits = bits & (bits - 1u);
-        group += aov_hardcut_occlusion(p.xyz, n, occluders[base].xyz, occluders[base + 1u].xyz, occluders[base + 2u].xyz, params);
-    }
-    var out: OcclusionOut;
-    out.sum = vec4<f32>(group, 0.0, 0.0, 0.0);
-    out.max = out.sum;
-    return out;
+    return group_occlusion(f, true);
 }
 
 @fragment

@@ -134,7 +134,8 @@ impl AoMap {
             .map(|&c| if c { 255 } else { 0 })
             .collect();
         let n = self.size.get();
-        let bytes = encode_grey(&grey, n, n)?;
+        let bytes = png_bytes(&grey, n, n, image::ExtendedColorType::L8)
+            .map_err(|source| MapWriteError::EncodePng { source })?;
         write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| MapWriteError::WritePng {
             path: path.to_path_buf(),
             source,
@@ -222,8 +223,7 @@ pub fn encode_png(
     height: usize,
     depth: PngDepth,
 ) -> Result<Vec<u8>, MapWriteError> {
-    use image::codecs::png::PngEncoder;
-    use image::{ExtendedColorType, ImageEncoder};
+    use image::ExtendedColorType;
 
     check_size(values.len(), width, height)?;
     let (Ok(w), Ok(h)) = (u32::try_from(width), u32::try_from(height)) else {
@@ -250,22 +250,22 @@ pub fn encode_png(
             ExtendedColorType::L16,
         ),
     };
-    let mut bytes = Vec::new();
-    PngEncoder::new(&mut bytes)
-        .write_image(&texels, w, h, color)
-        .map_err(|source| MapWriteError::EncodePng { source })?;
-    Ok(bytes)
+    png_bytes(&texels, w, h, color).map_err(|source| MapWriteError::EncodePng { source })
 }
 
-/// An 8-bit greyscale PNG of `width × height` bytes, in memory.
-fn encode_grey(texels: &[u8], width: u32, height: u32) -> Result<Vec<u8>, MapWriteError> {
+/// PNG bytes of raw samples: the one encoder call behind every PNG aobake
+/// writes (maps, coverage masks, `compare`'s difference images).
+pub(crate) fn png_bytes(
+    samples: &[u8],
+    width: u32,
+    height: u32,
+    colour: image::ExtendedColorType,
+) -> Result<Vec<u8>, image::ImageError> {
     use image::codecs::png::PngEncoder;
-    use image::{ExtendedColorType, ImageEncoder};
+    use image::ImageEncoder;
 
     let mut bytes = Vec::new();
-    PngEncoder::new(&mut bytes)
-        .write_image(texels, width, height, ExtendedColorType::L8)
-        .map_err(|source| MapWriteError::EncodePng { source })?;
+    PngEncoder::new(&mut bytes).write_image(samples, width, height, colour)?;
     Ok(bytes)
 }
 
