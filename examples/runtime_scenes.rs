@@ -12,9 +12,9 @@
 
 use std::path::{Path, PathBuf};
 
-use aobake::{AnalyticOptions, Backend, Evaluator, MapSize, MaxDistance, Occlusion};
 use aobake::scene::{Aabb, LoadWarnings, Object, Primitive, Scene};
 use aobake::BakeConfig;
+use aobake::{AnalyticOptions, Backend, Evaluator, MapSize, MaxDistance, Occlusion};
 use glam::{Mat4, Vec3};
 
 struct Aort {

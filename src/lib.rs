@@ -50,15 +50,16 @@ pub mod stages;
 #[cfg(test)]
 pub(crate) mod test_rng;
 
+pub use aobake_shaders::Falloff;
 pub use config::{BakeConfig, OccluderScope};
 pub use distance::{Delta, MaxDistance};
 pub use error::BakeError;
-pub use aobake_shaders::Falloff;
 pub use map::{AoMap, MapSize};
 pub use pipeline::{bake, bake_with, BakeReport, ObjectReport};
 pub use progress::{NoProgress, Progress, Stage};
 pub use stages::evaluate::overlap::OverlapMode;
 pub use stages::evaluate::raytrace::{Backfaces, RayOptions};
+pub use stages::evaluate::union::UnionRays;
 pub use stages::evaluate::{AnalyticOptions, Backend, Evaluator, Occlusion, PairCounts};
 pub use stages::pad::Padding;
 pub use stages::plan::CullMode;

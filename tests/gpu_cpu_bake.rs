@@ -6,7 +6,9 @@
 
 mod common;
 
-use aobake::{AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, Occlusion, OccluderScope};
+use aobake::{
+    AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, OccluderScope, Occlusion,
+};
 use common::{map_size, shared};
 use std::path::Path;
 
@@ -15,7 +17,8 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
         let texels = common::texel_positions(config.size, &inputs.receivers);
-        let run = |e: &Evaluator| common::evaluate_texels(e, &texels, &inputs, common::falloff(config));
+        let run =
+            |e: &Evaluator| common::evaluate_texels(e, &texels, &inputs, common::falloff(config));
         let (g, c) = (run(common::test_gpu()), run(&Evaluator::Cpu));
         assert_eq!(g.covered, c.covered);
         for k in 0..g.covered.len() {

@@ -7,7 +7,9 @@
 mod common;
 
 use aobake::stages::evaluate::overlap::{self, OverlapMode};
-use aobake::{AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, Occlusion, OccluderScope};
+use aobake::{
+    AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, OccluderScope, Occlusion,
+};
 use common::{
     boxed, interior_texels, map_size, quad, test_gpu, texel_positions, write_glb, MeshSpec,
     ObjectBake,
@@ -149,7 +151,10 @@ fn hard_cut_wall_case(evaluator: &Evaluator) {
     let (err, n) = max_error_with(&hard, "floor", OverlapMode::None, expected);
     assert!(n > 1000, "too few interior texels: {n}");
     eprintln!("hard-cut wall at δ = {delta}: max error {err} over {n} texels");
-    assert!(err < 0.002, "hard-cut wall: max error {err} over {n} texels");
+    assert!(
+        err < 0.002,
+        "hard-cut wall: max error {err} over {n} texels"
+    );
     let linear = bake_scene(&meshes, with(Falloff::Linear), evaluator);
     let (gap, _) = max_error_with(&linear, "floor", OverlapMode::None, expected);
     eprintln!("the seed's g_P on the same wall: max difference {gap}");

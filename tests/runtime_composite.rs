@@ -475,15 +475,23 @@ fn boxes_on_floor_hard_cut_composite_matches_live_reference() {
     let delta = 0.5;
     let camera = cam(Vec3::new(2.2, 2.4, 3.2), Vec3::new(0.0, 0.3, 0.0));
     let hard = bake_scene(&boxes_scene(), delta, Falloff::HardCut);
-    let (_, hard_reference) =
-        check_scene("boxes on a floor, hard cut", &hard, delta, Falloff::HardCut, &camera);
+    let (_, hard_reference) = check_scene(
+        "boxes on a floor, hard cut",
+        &hard,
+        delta,
+        Falloff::HardCut,
+        &camera,
+    );
     let linear = bake_scene(&boxes_scene(), delta, Falloff::Linear);
     let (_, linear_reference) =
         check_scene("boxes on a floor", &linear, delta, Falloff::Linear, &camera);
     let mean = |i: &Image| i.ao.iter().map(|&v| v as f64).sum::<f64>() / i.ao.len() as f64;
     let (h, l) = (mean(&hard_reference), mean(&linear_reference));
     eprintln!("mean live accessibility: hard cut {h:.4}, g_P {l:.4}");
-    assert!(h < l - 0.002, "the hard cut should be darker than g_P: {h} vs {l}");
+    assert!(
+        h < l - 0.002,
+        "the hard cut should be darker than g_P: {h} vs {l}"
+    );
 }
 
 #[test]

@@ -96,7 +96,11 @@ impl VolumePass {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32],
         })];
-        let hard_cut = if falloff == Falloff::HardCut { 1.0 } else { 0.0 };
+        let hard_cut = if falloff == Falloff::HardCut {
+            1.0
+        } else {
+            0.0
+        };
         let constants = [("hard_cut", hard_cut)];
         let mut pipelines = Vec::new();
         for overdraw in [false, true] {

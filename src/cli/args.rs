@@ -14,9 +14,9 @@ use aobake::io::maps::PngDepth;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
-    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, MapSize, MaxDistance,
-    OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions, UnwrapOptions,
-    UvSource, VertexAo, WriteOptions,
+    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, MapSize,
+    MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions,
+    UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
 };
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
@@ -277,9 +277,12 @@ pub(crate) struct BakeArgs {
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
-    /// AOV: how occluders that hide one another combine. none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum, as fitted against ray-traced references (closer on single objects at --max-distance inf, farther in furnished rooms and at finite distances: README "Accuracy").
+    /// AOV: how occluders that hide one another combine. none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum, as fitted against ray-traced references (closer on single objects at --max-distance inf, farther in furnished rooms and at finite distances: README "Accuracy"); union: the union of their projections, exact wherever no two can overlap as seen from the texel, elsewhere the sum less what --overlap-rays rays find it counts twice.
     #[arg(long, value_enum, default_value_t = OverlapArg::None)]
     pub(crate) overlap: OverlapArg,
+    /// AOV with --overlap union: rays per texel where occluders may overlap, to measure what the sum counts twice (texels where none can overlap take none) [range: 1..=65536].
+    #[arg(long, default_value_t = UnionRays::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub(crate) overlap_rays: u32,
     /// AOV: the per-occluder term. linear: McGuire's falloff g_P, the seed's method; hard: the exact term for a hard cut at the max distance (binary visibility within δ, what Blender and the ray tracer compute; overlapping occluders are still summed).
     #[arg(long, value_enum, default_value_t = FalloffArg::Linear)]
     pub(crate) falloff: FalloffArg,
@@ -289,7 +292,7 @@ pub(crate) struct BakeArgs {
     /// Raytrace: rays per texel; the standard error of a texel is at most 0.5/sqrt(N) (0.031 at 256; stratified sampling keeps it near a quarter of that) [range: 1..=65536].
     #[arg(long, default_value_t = RayOptions::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) rays: u32,
-    /// Raytrace: seed of the deterministic per-texel sample sequences.
+    /// Raytrace and --overlap union: seed of the deterministic per-texel sample sequences.
     #[arg(long, default_value_t = RayOptions::default().seed)]
     pub(crate) seed: u64,
     /// Raytrace: whether hits on a triangle's back side block.
@@ -356,6 +359,8 @@ pub(crate) enum OverlapArg {
     None,
     /// Compensated: inside the bracket [largest disjoint group, sum].
     Compensate,
+    /// The union: exact where no two occluders can overlap, rays for the double count elsewhere.
+    Union,
 }
 
 /// Culling on the command line.
@@ -393,6 +398,10 @@ impl BakeArgs {
                 overlap: match self.overlap {
                     OverlapArg::Compensate => OverlapMode::compensate(),
                     OverlapArg::None => OverlapMode::None,
+                    OverlapArg::Union => OverlapMode::Union(UnionRays {
+                        rays: self.overlap_rays,
+                        seed: self.seed,
+                    }),
                 },
                 backend: match self.backend {
                     BackendArg::Auto => Backend::Auto,

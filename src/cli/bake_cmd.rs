@@ -206,6 +206,10 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "pairs_seed_quads": ob.pairs_seed_quads,
                                 "useful_pairs": ob.counts.useful,
                                 "evaluated_pairs": ob.counts.evaluated,
+                                "texels_traced": ob.counts.traced_texels,
+                                "analytic_share": ob.counts.traced_texels.map(|t| {
+                                    1.0 - t as f64 / ob.texels_covered.max(1) as f64
+                                }),
                                 "exr": ob.maps.exr,
                                 "png": ob.maps.png,
                                 "coverage": ob.maps.coverage,

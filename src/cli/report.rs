@@ -287,6 +287,14 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         pairs as f64 / occ.max(1e-9),
         wall.as_secs_f64()
     );
+    let traced: Option<u64> = report.objects.iter().map(|o| o.counts.traced_texels).sum();
+    if let Some(t) = traced {
+        let covered: usize = report.objects.iter().map(|o| o.texels_covered).sum();
+        eprintln!(
+            "overlap: {:.1}% of {covered} covered texels solved analytically, {t} took rays for the double count",
+            100.0 * (1.0 - t as f64 / covered.max(1) as f64)
+        );
+    }
     let quads: u64 = report.objects.iter().map(|o| o.pairs_quads).sum();
     let seed: u64 = report.objects.iter().map(|o| o.pairs_seed_quads).sum();
     eprintln!(

@@ -8,8 +8,8 @@
 use glam::{Vec2, Vec3};
 
 use crate::map::MapSize;
-use crate::stages::gbuffer::{coverage_stats, UvTriangle};
 use crate::scene::Object;
+use crate::stages::gbuffer::{coverage_stats, UvTriangle};
 
 /// Options of the unwrap stage.
 #[derive(Clone, Debug, PartialEq)]

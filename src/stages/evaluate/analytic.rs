@@ -7,11 +7,11 @@
 //! (covered texel, occluder) pair, rayon-parallel over rows, summing in the
 //! same order as the GPU's blend (occluder order) so the two agree closely.
 
-use aobake_shaders::prepared::PreparedOccluder;
 use aobake_shaders::hardcut::aov_hardcut_occlusion;
+use aobake_shaders::prepared::PreparedOccluder;
 use aobake_shaders::reference::aov_occlusion;
-use aobake_shaders::Falloff;
 use aobake_shaders::AoParams;
+use aobake_shaders::Falloff;
 use glam::Vec3;
 use rayon::prelude::*;
 

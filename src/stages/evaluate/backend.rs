@@ -25,7 +25,10 @@ pub enum Backend {
 }
 
 /// A backend made ready once: the wgpu device with its passes, or the CPU.
-#[allow(clippy::large_enum_variant, reason = "one evaluator per run, never moved in a loop")]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one evaluator per run, never moved in a loop"
+)]
 pub enum Evaluator {
     /// wgpu device and passes.
     Gpu {
@@ -159,4 +162,3 @@ pub fn encode_gpu(
     ctx.queue.submit([encoder.finish()]);
     TexelGBuffer::Gpu { textures, size }
 }
-

@@ -13,6 +13,7 @@ pub mod analytic;
 mod backend;
 pub mod overlap;
 pub mod raytrace;
+pub mod union;
 
 pub use backend::{encode_gpu, Backend, Evaluator, TexelGBuffer};
 
@@ -91,6 +92,10 @@ pub struct PairCounts {
     /// falloff, tangent-plane clip) to the clipped Lambert sum, the expensive
     /// part (with exhaustive culling, every pair).
     pub evaluated: Option<u64>,
+    /// Covered texels whose occluders may overlap, so that rays measured
+    /// what the sum counts twice ([`OverlapMode::Union`]; the rest were
+    /// solved analytically).
+    pub traced_texels: Option<u64>,
 }
 
 /// Why the evaluate stage failed.
@@ -145,7 +150,8 @@ impl Occlusion {
     }
 
     /// The texel G-buffer this method reads: on the GPU for the analytic sum
-    /// on a GPU evaluator, else rasterised on the CPU.
+    /// on a GPU evaluator (unless the union's rays need it on the CPU), else
+    /// rasterised on the CPU.
     pub fn gbuffer(
         &self,
         evaluator: &Evaluator,
@@ -153,7 +159,10 @@ impl Occlusion {
         receivers: &[UvTriangle],
     ) -> TexelGBuffer {
         match (self, evaluator) {
-            (Occlusion::Analytic(_), Evaluator::Gpu { ctx, raster, .. }) => {
+            // The union's rays read the G-buffer on the CPU.
+            (Occlusion::Analytic(a), Evaluator::Gpu { ctx, raster, .. })
+                if !matches!(a.overlap, OverlapMode::Union(_)) =>
+            {
                 encode_gpu(ctx, raster, size, receivers)
             }
             _ => TexelGBuffer::Cpu(gbuffer::rasterize_map(size, receivers)),
@@ -173,9 +182,30 @@ impl Occlusion {
     ) -> Result<Evaluated, EvalError> {
         match self {
             Occlusion::Analytic(a) => {
-                let sums = analytic_sums(evaluator, gbuffer, inputs, a.falloff, on_start, progress)?;
-                let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
-                Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()))
+                let sums =
+                    analytic_sums(evaluator, gbuffer, inputs, a.falloff, on_start, progress)?;
+                let OverlapMode::Union(rays) = a.overlap else {
+                    let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
+                    return Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()));
+                };
+                let resolved = union::resolve(
+                    gbuffer.cpu_texels()?,
+                    inputs.occluders,
+                    &sums.sum,
+                    &sums.max,
+                    rays,
+                    inputs.delta,
+                    inputs.object_size,
+                    progress,
+                );
+                let texels = resolved
+                    .occlusion
+                    .iter()
+                    .map(|&o| 1.0 - o.clamp(0.0, 1.0))
+                    .collect();
+                let mut evaluated = Evaluated::from_sums(texels, &sums, gbuffer.size());
+                evaluated.counts.traced_texels = Some(resolved.traced);
+                Ok(evaluated)
             }
             Occlusion::Raytrace(options) => {
                 let texels = gbuffer.cpu_texels()?;
@@ -263,6 +293,7 @@ impl Evaluated {
             counts: PairCounts {
                 useful: sums.useful_pairs,
                 evaluated: sums.evaluated_pairs,
+                traced_texels: None,
             },
         }
     }

@@ -62,6 +62,10 @@ pub enum OverlapMode {
         /// k ≥ 0: how much of the rest the group's coverage hides (1 = independent).
         hiding: f32,
     },
+    /// The union of the occluders' projections: exact where the analytic
+    /// bracket [L, min(1, Σ)] is closed, stratified rays for the double count
+    /// elsewhere ([`super::union`]).
+    Union(super::union::UnionRays),
 }
 
 impl OverlapMode {
@@ -77,7 +81,8 @@ impl OverlapMode {
     pub fn occlusion(self, sum: f32, largest: f32) -> f32 {
         let upper = sum.clamp(0.0, 1.0);
         match self {
-            OverlapMode::None => upper,
+            // The union's rays run after the sum (`union::resolve`).
+            OverlapMode::None | OverlapMode::Union(_) => upper,
             OverlapMode::Compensate { hiding } => {
                 let lower = largest.clamp(0.0, upper);
                 lower + (upper - lower) * (1.0 - hiding * lower).max(0.0)

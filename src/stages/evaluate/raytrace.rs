@@ -128,11 +128,7 @@ pub fn occlusion_fraction(
     let rays = options.rays.max(1);
     // A Delta is finite and > 0, or infinite.
     let t_max = delta.finite().unwrap_or(f32::INFINITY);
-    let offset = if object_size.is_finite() && object_size > 0.0 {
-        1e-4 * object_size
-    } else {
-        0.0
-    };
+    let offset = ray_offset(object_size);
     let sides = match options.backfaces {
         Backfaces::Ignore => Sides::Front,
         Backfaces::Count => Sides::Both,
@@ -158,33 +154,43 @@ pub fn occlusion_fraction(
                 continue;
             }
             let origin = x + offset * nrm;
-            // Contact: a triangle facing the receiver within the offset of x
-            // (a cube resting on a floor, seen from either face) covers the
-            // whole hemisphere, but the offset origin has passed it and no ray
-            // would meet it. A probe back along −n finds it; its front side
-            // faces the receiver, so the probe meets its back (det < 0).
-            if offset > 0.0 && scene.any_hit(origin, -nrm, 1.5 * offset, Sides::Back) {
+            if scene.contact(origin, nrm, offset) {
                 *o = 1.0;
                 continue;
             }
-            let (tangent, bitangent) = orthonormal_basis(nrm);
-            let (sx, sy) = texel_shift(options.seed, k as u64);
-            let mut hits = 0u32;
-            for i in 0..rays {
-                let (u, v) = hammersley(i, rays, sx, sy);
-                let (dx, dy) = concentric_disk(u, v);
-                let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
-                let dir = (dx * tangent + dy * bitangent + dz * nrm).normalize();
-                if scene.any_hit(origin, dir, t_max, sides) {
-                    hits += 1;
-                }
-            }
+            let hits = directions(nrm, options.seed, k as u64, rays)
+                .filter(|&dir| scene.any_hit(origin, dir, t_max, sides))
+                .count();
             *o = hits as f32 / rays as f32;
         }
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         progress(d, total);
     });
     out
+}
+
+/// The ray offset along the texel normal for a receiver of `object_size`
+/// (world units): 1e-4 of it, 0 when the size is not a positive number.
+pub(super) fn ray_offset(object_size: f32) -> f32 {
+    if object_size.is_finite() && object_size > 0.0 {
+        1e-4 * object_size
+    } else {
+        0.0
+    }
+}
+
+/// The `rays` cosine-weighted unit directions of texel `k` around unit
+/// `nrm`: the texel's shifted Hammersley set (module docs), from
+/// (`seed`, `k`) alone.
+pub(super) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
+    let (tangent, bitangent) = orthonormal_basis(nrm);
+    let (sx, sy) = texel_shift(seed, k);
+    (0..rays).map(move |i| {
+        let (u, v) = hammersley(i, rays, sx, sy);
+        let (dx, dy) = concentric_disk(u, v);
+        let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+        (dx * tangent + dy * bitangent + dz * nrm).normalize()
+    })
 }
 
 /// The standard error of one texel's estimate with `rays` independent rays at
@@ -248,14 +254,14 @@ impl Tri {
 
 /// Which sides of a triangle a ray test accepts.
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Sides {
+pub(super) enum Sides {
     Front,
     Back,
     Both,
 }
 
 /// The occluders and their BVH, built once per call.
-struct Scene {
+pub(super) struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
     tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
@@ -263,7 +269,7 @@ struct Scene {
 
 impl Scene {
     /// Drops degenerate triangles and builds the BVH over the rest.
-    fn new(occluders: &[[Vec3; 3]]) -> Self {
+    pub(super) fn new(occluders: &[[Vec3; 3]]) -> Self {
         let kept: Vec<Tri> = occluders
             .iter()
             .map(|&[p0, p1, p2]| Tri {
@@ -305,13 +311,42 @@ impl Scene {
     }
 
     /// Whether no triangle can block.
-    fn is_empty(&self) -> bool {
+    pub(super) fn is_empty(&self) -> bool {
         self.bvh.is_none()
+    }
+
+    /// Whether the texel at offset origin `origin` (normal `nrm`, offset
+    /// `offset` from the surface) touches a triangle facing it. Such a
+    /// triangle (a cube resting on a floor, seen from either face) covers the
+    /// whole hemisphere, but the offset origin has passed it and no ray would
+    /// meet it. A probe back along −n, up to 1.5 offsets, finds it; its front
+    /// side faces the receiver, so the probe meets its back (det < 0).
+    pub(super) fn contact(&self, origin: Vec3, nrm: Vec3, offset: f32) -> bool {
+        offset > 0.0 && self.any_hit(origin, -nrm, 1.5 * offset, Sides::Back)
+    }
+
+    /// The number of front sides (det > 0) the ray o + t·d (d unit) meets for
+    /// 0 < t <= t_max, every one, not only the first.
+    pub(super) fn front_hits(&self, o: Vec3, d: Vec3, t_max: f32) -> u32 {
+        let Some(bvh) = &self.bvh else {
+            return 0;
+        };
+        let d = d + Vec3::ZERO; // as in any_hit
+        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let tris = &self.tris;
+        let mut hits = 0;
+        bvh.ray_traverse_miss(ray, |_, slot| {
+            if tris[slot].hit(o, d, t_max, Sides::Front) {
+                hits += 1;
+            }
+            f32::INFINITY // never stop: count them all
+        });
+        hits
     }
 
     /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max
     /// on a side `sides` accepts.
-    fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
+    pub(super) fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
         let Some(bvh) = &self.bvh else {
             return false;
         };

@@ -535,11 +535,24 @@ fn contact_faces_are_fully_occluded() {
             let corner = |a: f32, b: f32| {
                 let mut p = Vec3::ZERO;
                 p[axis] = side[axis];
-                p[(axis + 1) % 3] = if a < 0.5 { lo[(axis + 1) % 3] } else { hi[(axis + 1) % 3] };
-                p[(axis + 2) % 3] = if b < 0.5 { lo[(axis + 2) % 3] } else { hi[(axis + 2) % 3] };
+                p[(axis + 1) % 3] = if a < 0.5 {
+                    lo[(axis + 1) % 3]
+                } else {
+                    hi[(axis + 1) % 3]
+                };
+                p[(axis + 2) % 3] = if b < 0.5 {
+                    lo[(axis + 2) % 3]
+                } else {
+                    hi[(axis + 2) % 3]
+                };
                 p
             };
-            let c = [corner(0.0, 0.0), corner(1.0, 0.0), corner(1.0, 1.0), corner(0.0, 1.0)];
+            let c = [
+                corner(0.0, 0.0),
+                corner(1.0, 0.0),
+                corner(1.0, 1.0),
+                corner(0.0, 1.0),
+            ];
             // Outward: the front side faces away from the centre.
             let eye = 2.0 * c[0] - centre + (side - centre) * 4.0;
             cube.extend(quad_facing(c, eye));
@@ -558,13 +571,22 @@ fn contact_faces_are_fully_occluded() {
         };
         // The floor under the cube.
         let under = run_at(vec3(0.1, -0.2, 0.0), Vec3::Z, 10.0);
-        assert!(under.iter().all(|&v| v == 1.0), "{backfaces:?} under: {under:?}");
+        assert!(
+            under.iter().all(|&v| v == 1.0),
+            "{backfaces:?} under: {under:?}"
+        );
         // The cube's bottom face, looking down at the floor.
         let bottom = run_at(vec3(0.1, -0.2, 0.0), -Vec3::Z, 1.7);
-        assert!(bottom.iter().all(|&v| v == 1.0), "{backfaces:?} bottom: {bottom:?}");
+        assert!(
+            bottom.iter().all(|&v| v == 1.0),
+            "{backfaces:?} bottom: {bottom:?}"
+        );
         // Beside the cube: the cube blocks part of the sky, not all of it.
         let beside = run_at(vec3(0.7, 0.0, 0.0), Vec3::Z, 10.0);
-        assert!(beside.iter().all(|&v| v > 0.05 && v < 0.6), "{backfaces:?} beside: {beside:?}");
+        assert!(
+            beside.iter().all(|&v| v > 0.05 && v < 0.6),
+            "{backfaces:?} beside: {beside:?}"
+        );
         // The cube's top: open sky.
         let top = run_at(vec3(0.0, 0.0, 1.0), Vec3::Z, 1.7);
         assert!(top.iter().all(|&v| v == 0.0), "{backfaces:?} top: {top:?}");
@@ -579,5 +601,8 @@ fn negative_zero_directions_hit() {
     let o = vec3(0.1, -0.2, 2.0);
     assert!(below.any_hit(o, -Vec3::Z, 3.0, Sides::Both));
     assert!(below.any_hit(o, vec3(0.0, 0.0, -1.0), 3.0, Sides::Both));
-    assert!(!below.any_hit(o, -Vec3::Z, 1.0, Sides::Both), "beyond t_max");
+    assert!(
+        !below.any_hit(o, -Vec3::Z, 1.0, Sides::Both),
+        "beyond t_max"
+    );
 }

@@ -26,8 +26,8 @@ pub use tiles::{tile_bounds, tile_size, NormalCone, TileBounds};
 
 use crate::distance::Delta;
 use crate::map::MapSize;
-use crate::stages::gbuffer::UvTriangle;
 use crate::scene::Aabb;
+use crate::stages::gbuffer::UvTriangle;
 use rules::{max_height, overlaps};
 
 /// Whether to cull (texel, occluder) pairs.

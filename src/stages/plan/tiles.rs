@@ -4,8 +4,8 @@
 
 use glam::{DVec2, Vec2, Vec3};
 
-use crate::stages::gbuffer::UvTriangle;
 use crate::scene::Aabb;
+use crate::stages::gbuffer::UvTriangle;
 
 /// Tile edge for a map: 8 texels up to 1024², then size/128 (16 at 2048², at most
 /// 128×128 tiles). Smaller tiles cull more pairs (Sponza 1024²: 11.2% of the

@@ -1,0 +1,169 @@
+//! Overlap resolved, not summed: the union of the occluders a texel sees,
+//! exact wherever the analytic terms prove it, with stratified rays only for
+//! the part the sum counts twice.
+//!
+//! Why: the analytic sum S = Σᵢ Fᵢ adds each occluder's cosine-weighted solid
+//! angle, so an occluder hidden behind another counts again (spec T14: two
+//! stacked squares sum to 0.794, the truth is 0.555). The occlusion users
+//! compare against is the measure of the union, O = (1/π)∫ [k(ω) ≥ 1] cos θ dω,
+//! where k(ω) is the number of occluders the direction ω meets within δ. The
+//! sum is S = (1/π)∫ k(ω) cos θ dω, so
+//!
+//!   O = S − (1/π)∫ (k(ω) − 1)₊ cos θ dω = S − D,
+//!
+//! and only the double count D needs rays. D is zero wherever no two
+//! occluders overlap as seen from the texel, and there its estimate is zero
+//! too, with no noise: every ray meets at most one occluder. Where occluders
+//! do overlap, the noise is that of D alone, over the overlapping part of the
+//! hemisphere, not that of the whole occlusion.
+//!
+//! Which texels need rays: the analytic pass also gives L, the largest sum
+//! over one disjoint group of triangles (no two of which can hide one another,
+//! [`super::overlap`]). L is exact for its group, so L ≤ O ≤ min(1, S). Where
+//! S − L ≤ [`EXACT_GAP`] (a lone occluder, a room seen from inside, a convex
+//! solid of one group, or L ≥ 1) the bracket already pins O, and no ray is
+//! cast: those texels are solved analytically. Elsewhere each texel traces
+//! [`UnionRays::rays`] cosine-weighted rays (a set [`REFINE`] times larger
+//! where they find a double count) from the ray tracer's shifted Hammersley set (deterministic per texel, so two runs agree bit for bit),
+//! counts every front face each meets within δ, and subtracts the mean of
+//! (k − 1)₊ from S. The rays see front faces only: AOV's one-sided rule, so
+//! the sum and the count describe the same occluders.
+//!
+//! The rays start where the ray tracer's do (offset 1e-4 of the object's
+//! size along the normal) and use its contact probe: a texel touching a
+//! triangle that faces it is fully occluded, as in `--method raytrace`.
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::raytrace::{directions, ray_offset, Scene};
+use crate::distance::Delta;
+use crate::stages::gbuffer::TexelBuffer;
+
+/// Largest S − L (occlusion units) at which a texel is taken as solved by the
+/// analytic bracket: its sum is then within this of the union.
+pub const EXACT_GAP: f32 = 1e-4;
+
+/// How many times [`UnionRays::rays`] a texel traces once its first rays
+/// have found occluders that overlap.
+pub const REFINE: u32 = 8;
+
+/// Rays of the overlap correction. Default: 64 rays, seed 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnionRays {
+    /// Cosine-weighted rays per texel whose bracket is open, a first look
+    /// (≥ 1; 0 is treated as 1). Where one of them meets two occluders, the
+    /// texel traces a new set of [`REFINE`] × `rays` rays, whose estimate of
+    /// the double count D has a standard error of at most sqrt(D/(8·rays))
+    /// for D ≤ 1 (stratification keeps it near a quarter of that).
+    pub rays: u32,
+    /// Seed of the per-texel ray sets.
+    pub seed: u64,
+}
+
+impl Default for UnionRays {
+    fn default() -> Self {
+        UnionRays { rays: 64, seed: 0 }
+    }
+}
+
+/// Per texel occlusion in [0, 1] (−1 where uncovered) and how many texels
+/// took rays.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resolved {
+    /// Occlusion per texel, the union of the occluders' projections.
+    pub occlusion: Vec<f32>,
+    /// Covered texels whose bracket was open, so rays measured the double count.
+    pub traced: u64,
+}
+
+/// Resolves the union from the unclamped sums `sum` (−1: uncovered) and the
+/// largest disjoint-group sums `largest` of an analytic evaluation over
+/// `occluders` (world space, the same triangles), on the G-buffer `gbuffer`.
+/// δ is measured from the offset ray origin. `progress(done_rows,
+/// total_rows)` as rows finish (from worker threads).
+///
+/// # Panics
+/// If `sum`, `largest` or a G-buffer plane does not hold `width * height` entries.
+pub fn resolve(
+    gbuffer: &TexelBuffer,
+    occluders: &[[glam::Vec3; 3]],
+    sum: &[f32],
+    largest: &[f32],
+    options: UnionRays,
+    delta: Delta,
+    object_size: f32,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Resolved {
+    let (w, h) = (gbuffer.width, gbuffer.height);
+    assert_eq!(sum.len(), w * h, "sum length");
+    assert_eq!(largest.len(), w * h, "largest length");
+    assert_eq!(gbuffer.position.len(), w * h, "TexelBuffer.position length");
+    assert_eq!(gbuffer.normal.len(), w * h, "TexelBuffer.normal length");
+    let open = |k: usize| sum[k] >= 0.0 && largest[k] < 1.0 && sum[k] - largest[k] > EXACT_GAP;
+    let mut occlusion: Vec<f32> = sum
+        .iter()
+        .map(|&s| if s < 0.0 { -1.0 } else { s.min(1.0) })
+        .collect();
+    if w == 0 || !(0..w * h).any(open) {
+        return Resolved {
+            occlusion,
+            traced: 0,
+        };
+    }
+    let scene = Scene::new(occluders);
+    let rays = options.rays.max(1);
+    let t_max = delta.finite().unwrap_or(f32::INFINITY);
+    let offset = ray_offset(object_size);
+    let (done, traced) = (AtomicU64::new(0), AtomicU64::new(0));
+    occlusion
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(row, texels)| {
+            if crate::cancel::requested() {
+                return;
+            }
+            let mut row_traced = 0;
+            for (col, o) in texels.iter_mut().enumerate() {
+                let k = row * w + col;
+                if !open(k) {
+                    continue;
+                }
+                let (x, nrm) = (gbuffer.position[k], gbuffer.normal[k].normalize_or_zero());
+                if !x.is_finite() || nrm == glam::Vec3::ZERO || scene.is_empty() {
+                    continue;
+                }
+                row_traced += 1;
+                let origin = x + offset * nrm;
+                if scene.contact(origin, nrm, offset) {
+                    *o = 1.0;
+                    continue;
+                }
+                let twice = |n: u32| -> f32 {
+                    let t: u32 = directions(nrm, options.seed, k as u64, n)
+                        .map(|dir| scene.front_hits(origin, dir, t_max).saturating_sub(1))
+                        .sum();
+                    t as f32 / n as f32
+                };
+                // A first look; where it finds a double count, a set REFINE
+                // times larger measures it (the first set is not reused: one
+                // stratified set keeps its strata).
+                let mut d = twice(rays);
+                if d > 0.0 {
+                    d = twice(rays.saturating_mul(REFINE));
+                }
+                *o = (sum[k] - d).clamp(largest[k].clamp(0.0, 1.0), 1.0);
+            }
+            traced.fetch_add(row_traced, Ordering::Relaxed);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(d, h as u64);
+        });
+    Resolved {
+        occlusion,
+        traced: traced.into_inner(),
+    }
+}
+
+#[cfg(test)]
+#[path = "union_tests.rs"]
+mod tests;

@@ -1,0 +1,204 @@
+//! Tests of [`super::resolve`]: the stacked squares of spec T14, a partial
+//! overlap against many rays, a lone occluder solved with no ray, and two
+//! runs that agree bit for bit.
+
+use super::*;
+use crate::stages::evaluate::raytrace::{occlusion_fraction, Backfaces, RayOptions};
+use aobake_shaders::{reference::aov_occlusion, AoParams};
+use glam::{vec3, Vec3};
+
+/// A row of `w` covered texels on the floor z = 0, facing +z, at x from
+/// −`span` to `span`.
+fn floor_row(w: usize, span: f32) -> TexelBuffer {
+    let position = (0..w)
+        .map(|i| vec3(span * (2.0 * (i as f32 + 0.5) / w as f32 - 1.0), 0.1, 0.0))
+        .collect();
+    TexelBuffer {
+        width: w,
+        height: 1,
+        position,
+        normal: vec![Vec3::Z; w],
+        covered: vec![true; w],
+    }
+}
+
+/// The square of half-side `a` centred at (`cx`, 0, `h`), facing the floor.
+fn square(a: f32, cx: f32, h: f32) -> [[Vec3; 3]; 2] {
+    let c = [
+        vec3(cx - a, -a, h),
+        vec3(cx - a, a, h),
+        vec3(cx + a, a, h),
+        vec3(cx + a, -a, h),
+    ];
+    [[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+}
+
+/// Per texel, the sum of the terms of `tris` at δ = ∞ (both falloffs agree there).
+fn sums(g: &TexelBuffer, tris: &[[Vec3; 3]], params: AoParams) -> Vec<f32> {
+    (0..g.width)
+        .map(|k| {
+            let (x, n) = (g.position[k], g.normal[k]);
+            tris.iter()
+                .map(|t| aov_occlusion(x, n, t[0], t[1], t[2], params))
+                .sum()
+        })
+        .collect()
+}
+
+fn no_progress(_: u64, _: u64) {}
+
+/// T14: the lower square hides the upper one from every texel under it, so
+/// the union is the lower square's term (0.5546 at the centre), not the sum
+/// (0.7936).
+#[test]
+fn stacked_squares_t14() {
+    let g = floor_row(16, 0.5);
+    let (lower, upper) = (square(1.0, 0.0, 1.0), square(1.0, 0.0, 2.0));
+    let all: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
+    let params = AoParams::for_scene(3.0, None);
+    let (sum, truth) = (sums(&g, &all, params), sums(&g, &lower, params));
+    let (mut worst64, mut worst1k) = (0.0f32, 0.0f32);
+    for (rays, worst) in [(64, &mut worst64), (1024, &mut worst1k)] {
+        let r = resolve(
+            &g,
+            &all,
+            &sum,
+            &truth,
+            UnionRays { rays, seed: 7 },
+            Delta::INFINITE,
+            3.0,
+            &no_progress,
+        );
+        assert_eq!(r.traced, 16, "every texel's bracket is open");
+        for k in 0..16 {
+            assert!(sum[k] - truth[k] > 0.2, "the sum over-occludes at {k}");
+            *worst = worst.max((r.occlusion[k] - truth[k]).abs());
+        }
+    }
+    eprintln!("T14 union: worst error {worst64:.4} at 64 rays, {worst1k:.4} at 1024");
+    assert!(worst64 < 0.012, "64 rays: {worst64}");
+    assert!(worst1k < 0.005, "1024 rays: {worst1k}");
+    // At the centre: the spec's T14 values (the sum 0.7936, the truth 0.5546
+    // by Monte Carlo), the truth being the lower square's term.
+    let mut centre = floor_row(1, 0.0);
+    centre.position[0] = Vec3::ZERO;
+    let (s, l) = (sums(&centre, &all, params), sums(&centre, &lower, params));
+    let r = resolve(
+        &centre,
+        &all,
+        &s,
+        &l,
+        UnionRays { rays: 512, seed: 1 },
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    eprintln!(
+        "T14 centre: sum {}, lower {}, union {}",
+        s[0], l[0], r.occlusion[0]
+    );
+    assert!((s[0] - 0.7936).abs() < 0.001, "sum {}", s[0]);
+    assert!((l[0] - 0.5546).abs() < 0.002, "lower {}", l[0]);
+    assert!(
+        (r.occlusion[0] - l[0]).abs() < 0.001,
+        "union {}",
+        r.occlusion[0]
+    );
+}
+
+/// Two squares that overlap in part (the upper one shifted sideways): the
+/// union against 16384 rays of the ray tracer on the same texels.
+#[test]
+fn partial_overlap_matches_rays() {
+    let g = floor_row(12, 1.0);
+    let (lower, upper) = (square(0.6, -0.3, 0.8), square(0.7, 0.6, 1.4));
+    let all: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
+    let params = AoParams::for_scene(3.0, None);
+    let sum = sums(&g, &all, params);
+    let largest: Vec<f32> = sums(&g, &lower, params)
+        .iter()
+        .zip(sums(&g, &upper, params))
+        .map(|(a, b)| a.max(b))
+        .collect();
+    let r = resolve(
+        &g,
+        &all,
+        &sum,
+        &largest,
+        UnionRays { rays: 256, seed: 3 },
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    let rays = RayOptions {
+        rays: 16384,
+        backfaces: Backfaces::Ignore,
+        seed: 11,
+    };
+    let reference = occlusion_fraction(&g, &all, &rays, Delta::INFINITE, 3.0, &no_progress);
+    let mut worst = 0.0f32;
+    for k in 0..g.width {
+        worst = worst.max((r.occlusion[k] - reference[k]).abs());
+    }
+    let gap = (0..g.width)
+        .map(|k| sum[k] - reference[k])
+        .fold(0.0, f32::max);
+    eprintln!("partial overlap: worst {worst:.4}, the sum's worst excess {gap:.4}");
+    assert!(gap > 0.05, "the scene must overlap: {gap}");
+    assert!(worst < 0.01, "union vs rays: {worst}");
+}
+
+/// A lone square: its sum is its group's, so no ray is cast and the result
+/// is the sum itself, bit for bit.
+#[test]
+fn lone_occluder_takes_no_ray() {
+    let g = floor_row(8, 0.5);
+    let tris = square(1.0, 0.0, 1.0);
+    let sum = sums(&g, &tris, AoParams::for_scene(3.0, None));
+    let r = resolve(
+        &g,
+        &tris,
+        &sum,
+        &sum,
+        UnionRays::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    assert_eq!(r.traced, 0);
+    assert_eq!(r.occlusion, sum);
+}
+
+/// The same inputs give the same map bit for bit; another seed another one;
+/// uncovered texels stay −1.
+#[test]
+fn deterministic() {
+    let mut g = floor_row(32, 0.9);
+    g.covered[5] = false;
+    let (lower, upper) = (square(1.0, 0.0, 1.0), square(1.0, 0.2, 1.5));
+    let all: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
+    let params = AoParams::for_scene(3.0, None);
+    let mut sum = sums(&g, &all, params);
+    sum[5] = -1.0;
+    let largest = sums(&g, &lower, params);
+    let run = |seed| {
+        resolve(
+            &g,
+            &all,
+            &sum,
+            &largest,
+            UnionRays { rays: 64, seed },
+            Delta::INFINITE,
+            3.0,
+            &no_progress,
+        )
+    };
+    let (a, b, c) = (run(0), run(0), run(1));
+    assert_eq!(
+        a.occlusion.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.occlusion.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_ne!(a.occlusion, c.occlusion);
+    assert_eq!(a.occlusion[5], -1.0);
+    assert_eq!(a.traced, 31);
+}
