@@ -13,11 +13,16 @@
 //! its plane. A culled pair contributes exactly 0.0 in the exhaustive method,
 //! and tiles keep occluders in ascending order, so culled and exhaustive bakes
 //! sum the same terms in the same order. No wgpu types here.
+//!
+//! An occluder's candidate tiles come from a BVH over the live tiles' boxes
+//! ([`index`]) rather than from every tile: the rules are applied to the same
+//! tiles that could pass them, in the same order, so the plan is unchanged.
 
 use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
+mod index;
 mod rules;
 mod tiles;
 
@@ -28,6 +33,7 @@ use crate::distance::Delta;
 use crate::map::MapSize;
 use crate::scene::Aabb;
 use crate::stages::gbuffer::UvTriangle;
+use index::TileIndex;
 use rules::{max_height, overlaps};
 
 /// Whether to cull (texel, occluder) pairs.
@@ -119,10 +125,13 @@ pub fn plan(
         .enumerate()
         .filter_map(|(k, (b, p))| Some((k as u32, (*b)?, &p[..])))
         .collect();
+    // δ = ∞ or no culling: every live tile is a candidate, as without the index.
+    let index = (mode == CullMode::Tiles && delta.finite().is_some())
+        .then(|| TileIndex::new(live.iter().map(|(_, b, _)| b)));
     let pairs: Vec<[u32; 2]> = occluders
         .par_iter()
         .enumerate()
-        .flat_map_iter(|(ti, t)| {
+        .map_init(Vec::new, |candidates, (ti, t)| {
             let vol = match mode {
                 CullMode::Tiles => volume_bounds(t, params, delta),
                 CullMode::None => None,
@@ -132,31 +141,40 @@ pub fn plan(
             let q = t.map(|p| p - params.offset * n);
             let m = edge_normals(&q, n);
             let delta = delta.finite();
-            live.iter()
-                .filter(move |(_, b, parts)| {
-                    if mode == CullMode::None {
-                        return true;
+            let keep = |(_, b, parts): &&(u32, Aabb, &[(Aabb, NormalCone)])| {
+                if mode == CullMode::None {
+                    return true;
+                }
+                if let Some(v) = vol {
+                    if !overlaps(&v, b) {
+                        return false;
                     }
-                    if let Some(v) = vol {
-                        if !overlaps(&v, b) {
-                            return false;
-                        }
-                    }
-                    // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-                    let in_front =
-                        |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
-                    // Some part of the tile's receivers must be above the
-                    // occluder's horizon test and inside its falloff region.
-                    n != Vec3::ZERO
-                        && in_front(b)
-                        && parts.iter().any(|(pb, cone)| {
-                            in_front(pb)
-                                && !below_horizon(&q, pb, cone, params.eps_clip)
-                                && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
-                        })
-                })
-                .map(move |(k, _, _)| [ti as u32, *k])
+                }
+                // Wholly behind the (offset) plane: the one-sided test rejects every texel.
+                let in_front =
+                    |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
+                // Some part of the tile's receivers must be above the
+                // occluder's horizon test and inside its falloff region.
+                n != Vec3::ZERO
+                    && in_front(b)
+                    && parts.iter().any(|(pb, cone)| {
+                        in_front(pb)
+                            && !below_horizon(&q, pb, cone, params.eps_clip)
+                            && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
+                    })
+            };
+            let pair = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| [ti as u32, *k];
+            match (vol, &index) {
+                // Only the tiles whose box may meet the volume, ascending.
+                (Some(v), Some(index)) => {
+                    index.candidates(&v, candidates);
+                    let tiles = candidates.iter().map(|&i| &live[i as usize]);
+                    tiles.filter(keep).map(pair).collect::<Vec<_>>()
+                }
+                _ => live.iter().filter(keep).map(pair).collect(),
+            }
         })
+        .flatten_iter()
         .collect();
     let groups = crate::stages::evaluate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
     CullPlan {
@@ -217,3 +235,6 @@ mod tests {
         assert_eq!(plan(20, 1, vec![[0, 0, 0b111]]).quad_pairs(20), 400 * 3);
     }
 }
+
+#[cfg(test)]
+mod identity_tests;
