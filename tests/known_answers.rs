@@ -282,7 +282,7 @@ fn stacked_squares_case(evaluator: &Evaluator) {
         },
     ];
     let config = scene_config(64, MaxDistance::Infinite);
-    let baked = bake_scene(&meshes, config, evaluator);
+    let baked = bake_scene(&meshes, config.clone(), evaluator);
     let b = baked.iter().find(|b| b.name == "floor").unwrap();
     let params = aobake_shaders::AoParams::for_scene(
         (Vec3::new(1.0, 1.0, 2.0) - Vec3::new(-1.0, -1.0, 0.0)).length(),
@@ -326,6 +326,55 @@ fn stacked_squares_case(evaluator: &Evaluator) {
         err_comp < 0.6 * err_none,
         "compensation must cut the T14 error"
     );
+    // The union resolves the overlap: the truth within the noise of its rays.
+    let config = BakeConfig {
+        occlusion: union_occlusion(),
+        ..config
+    };
+    let (_, floor) = common::scene_inputs(&scene_path(&meshes), &config)
+        .into_iter()
+        .find(|(name, _)| name == "floor")
+        .unwrap();
+    let union = common::evaluate_map(evaluator, &config, &floor);
+    let (mut worst, mut mean, mut sq) = (0.0f32, 0.0f64, 0.0f64);
+    for &k in &texels {
+        let (x, n) = (b.positions.position[k], b.positions.normal[k]);
+        let truth = 1.0
+            - lower_tris
+                .iter()
+                .map(|t| aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], params))
+                .sum::<f32>();
+        worst = worst.max((union.texels[k] - truth).abs());
+        mean += (union.texels[k] - truth) as f64;
+        sq += ((union.texels[k] - truth) as f64).powi(2);
+    }
+    let n = texels.len() as f64;
+    let (mean, rmse) = (mean / n, (sq / n).sqrt());
+    // The truth lies on the bracket's lower end here (the lower square's
+    // own term), and the union is clamped into the bracket, so its noise
+    // shows as a small darkening on average.
+    eprintln!("T14 union: worst {worst:.4}, rmse {rmse:.4}, mean {mean:+.5}");
+    assert!(
+        worst < 0.015 && rmse < 0.004,
+        "T14 union: worst {worst}, rmse {rmse}"
+    );
+}
+
+/// The hard cut with the union, the quantity users compare against.
+fn union_occlusion() -> aobake::Occlusion {
+    aobake::Occlusion::Analytic(aobake::AnalyticOptions {
+        falloff: aobake::Falloff::HardCut,
+        overlap: OverlapMode::Union(Default::default()),
+        ..Default::default()
+    })
+}
+
+/// `meshes` written to a glb in a fresh temporary folder (kept for the test run).
+fn scene_path(meshes: &[MeshSpec]) -> std::path::PathBuf {
+    let dir = tempfile::tempdir().unwrap().keep();
+    let path = dir.join("scene.glb");
+    write_glb(&path, meshes);
+    path
 }
 
 /// A cube resting on a ground plane: the ground under it and its bottom face are fully
@@ -353,14 +402,18 @@ fn cube_on_ground_case(evaluator: &Evaluator) {
             indices: ci,
         },
     ];
-    let baked = bake_scene(
-        &meshes,
-        scene_config(256, MaxDistance::SceneFraction(0.1)),
-        evaluator,
-    );
+    let config = scene_config(256, MaxDistance::SceneFraction(0.1));
+    let baked = bake_scene(&meshes, config.clone(), evaluator);
+    let union_config = BakeConfig {
+        occlusion: union_occlusion(),
+        ..config
+    };
+    let union = common::scene_inputs(&scene_path(&meshes), &union_config);
     let inside = |x: Vec3| x.x.abs() < 0.4 && x.y.abs() < 0.4 && x.z.abs() < 1e-4;
     for name in ["ground", "cube"] {
         let b = baked.iter().find(|b| b.name == name).unwrap();
+        let (_, u) = union.iter().find(|(n, _)| n == name).unwrap();
+        let union_map = common::evaluate_map(evaluator, &union_config, u);
         let texels: Vec<usize> = interior_texels(&b.bake, &b.positions)
             .into_iter()
             .filter(|&k| {
@@ -384,6 +437,14 @@ fn cube_on_ground_case(evaluator: &Evaluator) {
         assert!(
             worst < 0.01,
             "{name}: contact texels not fully occluded, max accessibility {worst}"
+        );
+        let worst_union = texels
+            .iter()
+            .map(|&k| union_map.texels[k])
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst_union < 0.01,
+            "{name}: union: contact texels not fully occluded, max accessibility {worst_union}"
         );
     }
 }

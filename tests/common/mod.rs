@@ -275,6 +275,29 @@ pub fn evaluate(evaluator: &Evaluator, config: &BakeConfig, prepared: &Prepared)
     ObjectBake::from_sums(sums, config.size.get())
 }
 
+/// The accessibility map of `prepared` by the whole evaluate stage of
+/// `config`'s method (the union's rays included), before padding.
+pub fn evaluate_map(
+    evaluator: &Evaluator,
+    config: &BakeConfig,
+    prepared: &Prepared,
+) -> aobake::AoMap {
+    let gbuffer = config
+        .occlusion
+        .gbuffer(evaluator, config.size, &prepared.receivers);
+    config
+        .occlusion
+        .evaluate(
+            evaluator,
+            &gbuffer,
+            &prepared.eval_inputs(&prepared.plan),
+            &mut |_| {},
+            &|_, _| {},
+        )
+        .unwrap()
+        .map
+}
+
 /// The analytic sums over a given CPU texel G-buffer (both backends then see
 /// identical receivers: the GPU-vs-CPU test of the occlusion pass alone).
 pub fn evaluate_texels(
