@@ -52,6 +52,8 @@ fn help_lists_every_option_with_default_and_range() {
         "--shard",
         "--report",
         "--overlap",
+        "--overlap-rays",
+        "--falloff",
     ] {
         assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
     }
@@ -67,7 +69,10 @@ fn help_lists_every_option_with_default_and_range() {
         "[default: 8]",
         "possible values: 8, 16",
         "1..=64",
-        "[default: none]",
+        "[default: union]",
+        "[default: hard]",
+        "[default: 64]",
+        "1..=65536",
     ] {
         assert!(help.contains(shown), "--help lacks {shown:?}:\n{help}");
     }

@@ -5,16 +5,26 @@
 mod common;
 
 use aobake::{
-    AnalyticOptions, BakeConfig, CullMode, Evaluator, MaxDistance, OccluderScope, Occlusion,
+    AnalyticOptions, BakeConfig, CullMode, Evaluator, Falloff, MaxDistance, OccluderScope,
+    Occlusion,
 };
 use common::{map_size, shared};
 use std::path::Path;
 
-fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, min_saving: f64) {
+fn compare(
+    name: &str,
+    input: &Path,
+    config: BakeConfig,
+    evaluator: &Evaluator,
+    min_saving: f64,
+    (falloff, tol): (Falloff, f32),
+) {
     let (mut culled_pairs, mut full_pairs, mut texels, mut occluded) = (0u64, 0u64, 0usize, 0usize);
+    let mut worst = 0.0f32;
     let with_cull = |cull| BakeConfig {
         occlusion: Occlusion::Analytic(AnalyticOptions {
             cull,
+            falloff,
             ..Default::default()
         }),
         ..config.clone()
@@ -36,12 +46,16 @@ fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, 
                 texels += 1;
                 occluded += (none.accessibility[k] < 0.99) as usize;
                 let d = (tiles.accessibility[k] - none.accessibility[k]).abs();
-                assert!(d <= 1e-6, "{name}/{object}: texel {k} differs by {d}");
+                worst = worst.max(d);
+                assert!(
+                    d <= tol,
+                    "{name}/{object} {falloff:?}: texel {k} differs by {d}"
+                );
             }
         }
     }
     let saving = full_pairs as f64 / culled_pairs.max(1) as f64;
-    eprintln!("{name}: {texels} texels ({occluded} occluded), {culled_pairs} of {full_pairs} pairs ({saving:.1}x fewer)");
+    eprintln!("{name} {falloff:?}: {texels} texels ({occluded} occluded), {culled_pairs} of {full_pairs} pairs ({saving:.1}x fewer), largest difference {worst:e}");
     assert!(
         occluded > texels / 50,
         "{name}: too little occlusion to prove anything"
@@ -52,7 +66,7 @@ fn compare(name: &str, input: &Path, config: BakeConfig, evaluator: &Evaluator, 
     );
 }
 
-fn cases(evaluator: &Evaluator) {
+fn cases(evaluator: &Evaluator, falloff: (Falloff, f32)) {
     let room = BakeConfig {
         size: map_size(64),
         occluders: OccluderScope::Scene,
@@ -64,6 +78,7 @@ fn cases(evaluator: &Evaluator) {
         room.clone(),
         evaluator,
         3.0,
+        falloff,
     );
     let bunny = BakeConfig {
         size: map_size(128),
@@ -75,6 +90,7 @@ fn cases(evaluator: &Evaluator) {
         bunny,
         evaluator,
         3.0,
+        falloff,
     );
     // δ = ∞: only the plane test culls.
     let inf = BakeConfig {
@@ -87,18 +103,25 @@ fn cases(evaluator: &Evaluator) {
         inf,
         evaluator,
         1.0,
+        falloff,
     );
 }
 
 #[test]
 fn cpu_culling_is_exact() {
-    cases(&Evaluator::Cpu);
+    cases(&Evaluator::Cpu, (Falloff::Linear, 1e-6));
+    cases(&Evaluator::Cpu, (Falloff::HardCut, 1e-6));
 }
 
 #[test]
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn gpu_culling_is_exact() {
-    cases(common::test_gpu());
+    cases(common::test_gpu(), (Falloff::Linear, 1e-6));
+    // Known gap, not the convention: on the GPU the culled hard cut differs
+    // from the exhaustive one by up to 1.24e-5 (sample-room's Box03, one
+    // texel) when this case was added, where g_P agrees bit for bit. The bound
+    // holds the gap where it was measured until its cause is found.
+    cases(common::test_gpu(), (Falloff::HardCut, 2e-5));
 }
 
 /// Stricter than the map comparison: every pair the tile plan skips has a

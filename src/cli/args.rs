@@ -277,14 +277,14 @@ pub(crate) struct BakeArgs {
     /// Pair culling: tiles (evaluate an occluder only over map tiles its occlusion volume reaches and that face it; exact) or none (the seed's exhaustive method).
     #[arg(long, value_enum, default_value_t = CullArg::Tiles)]
     pub(crate) cull: CullArg,
-    /// AOV: how occluders that hide one another combine. none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum, as fitted against ray-traced references (closer on single objects at --max-distance inf, farther in furnished rooms and at finite distances: README "Accuracy"); union: the union of their projections, exact wherever no two can overlap as seen from the texel, elsewhere the sum less what --overlap-rays rays find it counts twice.
-    #[arg(long, value_enum, default_value_t = OverlapArg::None)]
+    /// AOV: how occluders that hide one another combine. union (default): the union of their projections, exact wherever no two can overlap as seen from the texel, elsewhere the sum less what --overlap-rays rays find it counts twice; none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum (docs/accuracy.md). The seed's method is --falloff linear --overlap none.
+    #[arg(long, value_enum, default_value_t = OverlapArg::Union)]
     pub(crate) overlap: OverlapArg,
     /// AOV with --overlap union: rays per texel where occluders may overlap, to measure what the sum counts twice (texels where none can overlap take none) [range: 1..=65536].
     #[arg(long, default_value_t = UnionRays::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) overlap_rays: u32,
-    /// AOV: the per-occluder term. linear: McGuire's falloff g_P, the seed's method; hard: the exact term for a hard cut at the max distance (binary visibility within δ, what Blender and the ray tracer compute; overlapping occluders are still summed).
-    #[arg(long, value_enum, default_value_t = FalloffArg::Linear)]
+    /// AOV: the per-occluder term. hard (default): the exact term for a hard cut at the max distance (binary visibility within δ, what Blender and the ray tracer compute); linear: McGuire's falloff g_P, the seed's method, lighter at any finite distance.
+    #[arg(long, value_enum, default_value_t = FalloffArg::Hard)]
     pub(crate) falloff: FalloffArg,
     /// Occlusion method: analytic AOV, or a ray-traced reference on the same texels (for comparison with `aobake compare`).
     #[arg(long, value_enum, default_value_t = MethodArg::Aov)]

@@ -44,18 +44,44 @@ impl Default for Occlusion {
     }
 }
 
-/// Options of the analytic method.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Options of the analytic method. Default: the hard cut at δ and the union
+/// of the occluders (accessibility with binary visibility, what Blender and
+/// the ray tracer compute), on [`Backend::Auto`], tile culling. The seed's
+/// method is `falloff: Falloff::Linear, overlap: OverlapMode::None`.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnalyticOptions {
-    /// The per-occluder term: McGuire's falloff g_P (the seed's, the default
-    /// for now) or the exact hard cut at δ.
+    /// The per-occluder term: the exact hard cut at δ (default) or McGuire's
+    /// falloff g_P (the seed's).
     pub falloff: Falloff,
-    /// How occluders that hide one another combine. Default: the seed's sum.
+    /// How occluders that hide one another combine. Default: their union
+    /// ([`OverlapMode::Union`] with [`union::UnionRays::default`]).
     pub overlap: OverlapMode,
     /// Where the sum is evaluated. Default: [`Backend::Auto`].
     pub backend: Backend,
     /// Pair culling. Default: tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
+}
+
+impl Default for AnalyticOptions {
+    fn default() -> Self {
+        AnalyticOptions {
+            falloff: Falloff::HardCut,
+            overlap: OverlapMode::Union(union::UnionRays::default()),
+            backend: Backend::default(),
+            cull: CullMode::default(),
+        }
+    }
+}
+
+impl AnalyticOptions {
+    /// The seed's method, bit for bit: McGuire's g_P, summed.
+    pub fn seed() -> Self {
+        AnalyticOptions {
+            falloff: Falloff::Linear,
+            overlap: OverlapMode::None,
+            ..Default::default()
+        }
+    }
 }
 
 /// What the evaluate stage reads for one object (besides its G-buffer).

@@ -91,15 +91,6 @@ impl OverlapMode {
     }
 }
 
-/// The default is the seed's sum: it measured closer to ray-traced references
-/// than compensation on the quality report's held-out models at the default
-/// finite δ, and on average at δ = ∞ (README "Accuracy").
-impl Default for OverlapMode {
-    fn default() -> Self {
-        OverlapMode::None
-    }
-}
-
 /// Accessibility per texel, 1 − occlusion, from the unclamped sums (−1 where
 /// uncovered: then 1) and largest group sums of an AOV evaluation.
 pub fn accessibility(mode: OverlapMode, sum: &[f32], largest: &[f32]) -> Vec<f32> {

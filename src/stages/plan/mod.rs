@@ -33,7 +33,7 @@ use crate::distance::Delta;
 use crate::map::MapSize;
 use crate::scene::Aabb;
 use crate::stages::gbuffer::UvTriangle;
-use index::TileIndex;
+use index::{Scratch, TileIndex};
 use rules::{max_height, overlaps};
 
 /// Whether to cull (texel, occluder) pairs.
@@ -131,7 +131,7 @@ pub fn plan(
     let pairs: Vec<[u32; 2]> = occluders
         .par_iter()
         .enumerate()
-        .map_init(Vec::new, |candidates, (ti, t)| {
+        .map_init(Scratch::default, |scratch, (ti, t)| {
             let vol = match mode {
                 CullMode::Tiles => volume_bounds(t, params, delta),
                 CullMode::None => None,
@@ -167,8 +167,8 @@ pub fn plan(
             match (vol, &index) {
                 // Only the tiles whose box may meet the volume, ascending.
                 (Some(v), Some(index)) => {
-                    index.candidates(&v, candidates);
-                    let tiles = candidates.iter().map(|&i| &live[i as usize]);
+                    index.candidates(|node| overlaps(&v, node), scratch);
+                    let tiles = scratch.drain().map(|i| &live[i as usize]);
                     tiles.filter(keep).map(pair).collect::<Vec<_>>()
                 }
                 _ => live.iter().filter(keep).map(pair).collect(),
