@@ -295,14 +295,17 @@ fn stacked_squares_case(evaluator: &Evaluator) {
         "too few interior texels: {}",
         texels.len()
     );
+    // The lower square's term alone.
+    let truth_at = |k: usize| {
+        let (x, n) = (b.positions.position[k], b.positions.normal[k]);
+        1.0 - lower_tris
+            .iter()
+            .map(|t| aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], params))
+            .sum::<f32>()
+    };
     let (mut err_none, mut err_comp) = (0.0f64, 0.0f64);
     for &k in &texels {
-        let (x, n) = (b.positions.position[k], b.positions.normal[k]);
-        let truth = 1.0
-            - lower_tris
-                .iter()
-                .map(|t| aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], params))
-                .sum::<f32>();
+        let truth = truth_at(k);
         let (none, comp) = (b.bake.accessibility[k], compensated[k]);
         // The seed over-occludes; the compensation stays between it and the truth.
         assert!(
@@ -311,7 +314,7 @@ fn stacked_squares_case(evaluator: &Evaluator) {
         );
         assert!(
             comp > none + 0.05 && comp <= truth + 1e-5,
-            "compensated {comp} outside ({none}, {truth}] at {x}"
+            "compensated {comp} outside ({none}, {truth}] at texel {k}"
         );
         err_none += (truth - none) as f64;
         err_comp += (truth - comp) as f64;
@@ -338,12 +341,7 @@ fn stacked_squares_case(evaluator: &Evaluator) {
     let union = common::evaluate_map(evaluator, &config, &floor);
     let (mut worst, mut mean, mut sq) = (0.0f32, 0.0f64, 0.0f64);
     for &k in &texels {
-        let (x, n) = (b.positions.position[k], b.positions.normal[k]);
-        let truth = 1.0
-            - lower_tris
-                .iter()
-                .map(|t| aobake_shaders::reference::aov_occlusion(x, n, t[0], t[1], t[2], params))
-                .sum::<f32>();
+        let truth = truth_at(k);
         worst = worst.max((union.texels[k] - truth).abs());
         mean += (union.texels[k] - truth) as f64;
         sq += ((union.texels[k] - truth) as f64).powi(2);
