@@ -36,6 +36,7 @@ fn main() {
             &inputs.occluders,
             inputs.params,
             &plan,
+            aobake::Falloff::HardCut,
         );
         println!(
             "{}: {} skipped pairs with a non-zero term",

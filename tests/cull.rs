@@ -117,11 +117,7 @@ fn cpu_culling_is_exact() {
 #[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
 fn gpu_culling_is_exact() {
     cases(common::test_gpu(), (Falloff::Linear, 1e-6));
-    // Known gap, not the convention: on the GPU the culled hard cut differs
-    // from the exhaustive one by up to 1.24e-5 (sample-room's Box03, one
-    // texel) when this case was added, where g_P agrees bit for bit. The bound
-    // holds the gap where it was measured until its cause is found.
-    cases(common::test_gpu(), (Falloff::HardCut, 2e-5));
+    cases(common::test_gpu(), (Falloff::HardCut, 1e-6));
 }
 
 /// Stricter than the map comparison: every pair the tile plan skips has a
@@ -137,18 +133,21 @@ fn no_skipped_pair_contributes() {
                 continue;
             }
             let gbuffer = common::texel_positions(config.size, &inputs.receivers);
-            let skipped = aobake::stages::evaluate::analytic::skipped_contributions(
-                &gbuffer,
-                &inputs.occluders,
-                inputs.params,
-                &inputs.plan,
-            );
-            assert!(
-                skipped.is_empty(),
-                "{name}/{object}: {} skipped pairs contribute, first {:?}",
-                skipped.len(),
-                skipped[0]
-            );
+            for falloff in [Falloff::Linear, Falloff::HardCut] {
+                let skipped = aobake::stages::evaluate::analytic::skipped_contributions(
+                    &gbuffer,
+                    &inputs.occluders,
+                    inputs.params,
+                    &inputs.plan,
+                    falloff,
+                );
+                assert!(
+                    skipped.is_empty(),
+                    "{name}/{object} {falloff:?}: {} skipped pairs contribute, first {:?}",
+                    skipped.len(),
+                    skipped[0]
+                );
+            }
             pairs += gbuffer.covered.iter().filter(|c| **c).count() as u64
                 * inputs.occluders.len() as u64;
         }

@@ -138,6 +138,8 @@ macro_rules! aov_hardcut {
             let rho = sqrt(rho2);
             let inv_d2 = 1.0 / delta2;
             let mut sum: $f = 0.0;
+            // Whether some edge meets the ball (see the end).
+            let mut met = false;
             for j in 0..poly.count {
                 let a = v[j];
                 let b = v[select(j + 1, 0, j + 1 == poly.count)];
@@ -190,11 +192,34 @@ macro_rules! aov_hardcut {
                 if inside {
                     sum += aov_hardcut_edge(p_lo, p_hi, n);
                 }
+                met = met || inside;
                 if t_hi < 1.0 {
                     sum += aov_hardcut_arc(p_hi, b, n, n_p, h, rho, inv_d2);
                 }
             }
+            // No edge meets the ball: the disk lies wholly inside the polygon
+            // (the arcs wind once about its centre and sum to the whole cap)
+            // or wholly outside, where they cancel to 0 only up to rounding
+            // (1e-9 in f32 on the CPU, more on GPUs), which tile culling
+            // would then drop: make that case exactly 0.
+            if !met && !aov_hardcut_winds(poly, -h * n_p, n_p) {
+                return 0.0;
+            }
             sum * AOV_INV_TWO_PI
+        }
+
+        /// Whether the polygon `poly` (in P's plane) winds about its point
+        /// `c`: the signed angles between the directions from `c` to
+        /// consecutive vertices sum to about ±2pi, not about 0.
+        fn aov_hardcut_winds(poly: AovPolygon, c: $V, n_p: $V) -> bool {
+            let v = poly.v;
+            let mut turn: $f = 0.0;
+            for j in 0..poly.count {
+                let u0 = aov_hardcut_dir(v[j], c);
+                let u1 = aov_hardcut_dir(v[select(j + 1, 0, j + 1 == poly.count)], c);
+                turn += atan2(dot(n_p, cross(u0, u1)), dot(u0, u1));
+            }
+            turn.abs() > core::$f::consts::PI
         }
 
         /// Hard-cut occlusion of receiver point `x` (unit normal `n`) by

@@ -608,3 +608,64 @@ fn long_edges_keep_f32_precision() {
     eprintln!("long edges: worst f32 - f64 {worst:e}");
     assert!(worst < 5e-5, "long edges: f32 off by {worst}");
 }
+
+/// A triangle that the δ-ball misses (every point of it farther than δ from
+/// x, though its plane is nearer than δ) gives exactly 0 in f32 and f64: the
+/// arcs around it used to cancel only to rounding (3.6e-9 on sample-room's
+/// teapot, more on a GPU), which tile culling then dropped. The distance is
+/// measured in f64 to the offset triangle, with a margin of 1e-4 δ.
+#[test]
+fn triangles_the_ball_misses_give_exactly_zero() {
+    let mut rng = Rng(0x5EED_0F_BA11);
+    let (mut missed, mut inside) = (0, 0);
+    for _ in 0..20000 {
+        let x = rng.vec(1.0);
+        let n = rng.unit();
+        let delta = rng.range(0.1, 3.0);
+        let c = x + rng.vec(2.0 * delta);
+        let s = rng.range(0.05, 4.0) * delta;
+        let t = facing([c + rng.vec(s), c + rng.vec(s), c + rng.vec(s)], x);
+        let e = (t[1] - t[0]).cross(t[2] - t[0]);
+        if e.length() < 1e-6 {
+            continue;
+        }
+        let p = r::AoParams::for_scene(4.0, Some(delta));
+        let q = t.map(|v| v - p.offset * e.normalize());
+        let dist = closest_distance(x, q);
+        let got64 = hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p);
+        let got32 =
+            super::aov_hardcut_occlusion(f(x), f(n), f(t[0]), f(t[1]), f(t[2]), params32(p));
+        if dist > delta * (1.0 + 1e-4) {
+            missed += 1;
+            assert_eq!(
+                (got64, got32),
+                (0.0, 0.0),
+                "x {x} t {t:?} δ {delta}: distance {dist}"
+            );
+        } else if got64 > 0.0 {
+            inside += 1;
+        }
+    }
+    assert!(
+        missed > 2000 && inside > 2000,
+        "missed {missed}, inside {inside}"
+    );
+}
+
+/// Distance from `x` to the triangle `t` (f64, by its closest point).
+fn closest_distance(x: DVec3, t: [DVec3; 3]) -> f64 {
+    let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+    let foot = x - n * n.dot(x - t[0]);
+    let inside = (0..3).all(|i| (t[(i + 1) % 3] - t[i]).cross(foot - t[i]).dot(n) >= 0.0);
+    if inside {
+        return (x - foot).length();
+    }
+    (0..3)
+        .map(|i| {
+            let (a, b) = (t[i], t[(i + 1) % 3]);
+            let d = b - a;
+            let s = ((x - a).dot(d) / d.dot(d)).clamp(0.0, 1.0);
+            (x - (a + s * d)).length()
+        })
+        .fold(f64::INFINITY, f64::min)
+}

@@ -122,6 +122,8 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
     let rho = sqrt(rho2);
     let inv_d2 = 1.0 / delta2;
     var sum = 0.0;
+    // Whether some edge meets the ball (see the end).
+    var met = false;
     for (var j = 0u; j < poly.count; j++) {
         let a = v[j];
         let b = v[select(j + 1u, 0u, j + 1u == poly.count)];
@@ -175,11 +177,33 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
         if inside {
             sum += aov_hardcut_edge(p_lo, p_hi, n);
         }
+        met = met || inside;
         if t_hi < 1.0 {
             sum += aov_hardcut_arc(p_hi, b, n, n_p, h, rho, inv_d2);
         }
     }
+    // No edge meets the ball: the disk lies wholly inside the polygon (the
+    // arcs wind once about its centre and sum to the whole cap) or wholly
+    // outside, where they cancel to 0 only up to rounding, which tile culling
+    // would then drop: make that case exactly 0.
+    if !met && !aov_hardcut_winds(poly, -h * n_p, n_p) {
+        return 0.0;
+    }
     return sum * AOV_INV_TWO_PI;
+}
+
+// Whether the polygon `poly` (in P's plane) winds about its point `c`: the
+// signed angles between the directions from `c` to consecutive vertices sum
+// to about +-2pi, not about 0.
+fn aov_hardcut_winds(poly: AovPolygon, c: vec3<f32>, n_p: vec3<f32>) -> bool {
+    var v = poly.v;
+    var turn = 0.0;
+    for (var j = 0u; j < poly.count; j++) {
+        let u0 = aov_hardcut_dir(v[j], c);
+        let u1 = aov_hardcut_dir(v[select(j + 1u, 0u, j + 1u == poly.count)], c);
+        turn += atan2(dot(n_p, cross(u0, u1)), dot(u0, u1));
+    }
+    return abs(turn) > 3.14159265;
 }
 
 // Hard-cut occlusion of receiver point x (unit normal n) by triangle

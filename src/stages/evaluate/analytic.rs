@@ -127,7 +127,7 @@ pub struct SkippedPair {
 }
 
 /// Audit of the tile plan on a real input: evaluates every (covered texel,
-/// occluder) pair with the reference and lists those the plan does not assign
+/// occluder) pair with the reference term of `falloff` and lists those the plan does not assign
 /// to the texel's tile whose term is not 0.0 (none, if culling is exact). The
 /// per-pair early outs need no audit: they are the reference's own tests
 /// ([`PreparedOccluder`] is bit-identical to it). Costs an exhaustive bake.
@@ -136,6 +136,7 @@ pub fn skipped_contributions(
     occluders: &[[Vec3; 3]],
     params: AoParams,
     plan: &CullPlan,
+    falloff: Falloff,
 ) -> Vec<SkippedPair> {
     let per_tile = plan.per_tile();
     let (tile, per_row, w) = (
@@ -161,7 +162,10 @@ pub fn skipped_contributions(
                 if planned[ti] {
                     return None;
                 }
-                let value = aov_occlusion(x, n, t[0], t[1], t[2], params);
+                let value = match falloff {
+                    Falloff::HardCut => aov_hardcut_occlusion(x, n, t[0], t[1], t[2], params),
+                    Falloff::Linear => aov_occlusion(x, n, t[0], t[1], t[2], params),
+                };
                 (value != 0.0).then_some(SkippedPair {
                     texel: k,
                     occluder: ti,
