@@ -214,11 +214,13 @@ impl Occlusion {
                     let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
                     return Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()));
                 };
+                let texels = gbuffer.cpu_texels()?;
+                // The rays' rows are a second long part.
+                on_start(texels.height as u64);
                 let resolved = union::resolve(
-                    gbuffer.cpu_texels()?,
+                    texels,
                     inputs.occluders,
-                    &sums.sum,
-                    &sums.max,
+                    (&sums.sum, &sums.max),
                     rays,
                     inputs.delta,
                     inputs.object_size,

@@ -78,7 +78,7 @@ pub struct Resolved {
 }
 
 /// Resolves the union from the unclamped sums `sum` (−1: uncovered) and the
-/// largest disjoint-group sums `largest` of an analytic evaluation over
+/// largest disjoint-group sums `largest`, given as `(sum, largest)`, of an analytic evaluation over
 /// `occluders` (world space, the same triangles), on the G-buffer `gbuffer`.
 /// δ is measured from the offset ray origin. `progress(done_rows,
 /// total_rows)` as rows finish (from worker threads).
@@ -88,8 +88,7 @@ pub struct Resolved {
 pub fn resolve(
     gbuffer: &TexelBuffer,
     occluders: &[[glam::Vec3; 3]],
-    sum: &[f32],
-    largest: &[f32],
+    (sum, largest): (&[f32], &[f32]),
     options: UnionRays,
     delta: Delta,
     object_size: f32,

@@ -62,8 +62,7 @@ fn stacked_squares_t14() {
         let r = resolve(
             &g,
             &all,
-            &sum,
-            &truth,
+            (&sum, &truth),
             UnionRays { rays, seed: 7 },
             Delta::INFINITE,
             3.0,
@@ -86,8 +85,7 @@ fn stacked_squares_t14() {
     let r = resolve(
         &centre,
         &all,
-        &s,
-        &l,
+        (&s, &l),
         UnionRays { rays: 512, seed: 1 },
         Delta::INFINITE,
         3.0,
@@ -123,8 +121,7 @@ fn partial_overlap_matches_rays() {
     let r = resolve(
         &g,
         &all,
-        &sum,
-        &largest,
+        (&sum, &largest),
         UnionRays { rays: 256, seed: 3 },
         Delta::INFINITE,
         3.0,
@@ -158,8 +155,7 @@ fn lone_occluder_takes_no_ray() {
     let r = resolve(
         &g,
         &tris,
-        &sum,
-        &sum,
+        (&sum, &sum),
         UnionRays::default(),
         Delta::INFINITE,
         3.0,
@@ -185,8 +181,7 @@ fn deterministic() {
         resolve(
             &g,
             &all,
-            &sum,
-            &largest,
+            (&sum, &largest),
             UnionRays { rays: 64, seed },
             Delta::INFINITE,
             3.0,
