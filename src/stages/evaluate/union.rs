@@ -138,20 +138,21 @@ pub fn resolve(
                     *o = 1.0;
                     continue;
                 }
-                let twice = |n: u32| -> f32 {
-                    let t: u32 = directions(nrm, options.seed, k as u64, n)
-                        .map(|dir| scene.front_hits(origin, dir, t_max).saturating_sub(1))
-                        .sum();
-                    t as f32 / n as f32
+                let scene = &scene;
+                let hits = |n: u32| {
+                    directions(nrm, options.seed, k as u64, n)
+                        .map(move |dir| scene.front_hits(origin, dir, t_max))
                 };
-                // A first look; where it finds a double count, a set REFINE
-                // times larger measures it (the first set is not reused: one
-                // stratified set keeps its strata).
-                let mut d = twice(rays);
-                if d > 0.0 {
-                    d = twice(rays.saturating_mul(REFINE));
+                // A first look: where no ray meets two occluders the texel
+                // keeps its sum. Elsewhere a set REFINE times larger (the
+                // first is not reused: one stratified set keeps its strata)
+                // measures the union with the sum as control variate.
+                if hits(rays).all(|h| h <= 1) {
+                    continue;
                 }
-                *o = (sum[k] - d).clamp(largest[k].clamp(0.0, 1.0), 1.0);
+                let mut m = Moments::default();
+                hits(rays.saturating_mul(REFINE)).for_each(|h| m.add(h));
+                *o = m.union(sum[k]).clamp(largest[k].clamp(0.0, 1.0), 1.0);
             }
             traced.fetch_add(row_traced, Ordering::Relaxed);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -160,6 +161,48 @@ pub fn resolve(
     Resolved {
         occlusion,
         traced: traced.into_inner(),
+    }
+}
+
+/// Sums over one texel's rays of v = [k ≥ 1] (the ray is blocked) and of k
+/// (the front faces it meets within δ), for the control-variate estimate.
+#[derive(Default)]
+struct Moments {
+    n: f64,
+    v: f64,
+    k: f64,
+    kk: f64,
+    vk: f64,
+}
+
+impl Moments {
+    fn add(&mut self, k: u32) {
+        let (v, k) = ((k >= 1) as u32 as f64, k as f64);
+        self.n += 1.0;
+        self.v += v;
+        self.k += k;
+        self.kk += k * k;
+        self.vk += v * k;
+    }
+
+    /// The union from these rays and the exact sum `s`, whose ray estimate
+    /// is the mean of k: mean(v) + c·(s − mean(k)), with c = Cov(v, k) /
+    /// Var(k) from the same rays (clamped to [0, 1]), the coefficient of
+    /// least variance. c = 1 is the sum less the mean double count
+    /// mean((k − 1)₊), exact where no two occluders overlap; c = 0 is plain
+    /// ray tracing, better where layers cover the same directions again and
+    /// again (then v hardly varies while k does).
+    fn union(&self, s: f32) -> f32 {
+        let n = self.n.max(1.0);
+        let (mv, mk) = (self.v / n, self.k / n);
+        let var_k = self.kk / n - mk * mk;
+        let cov = self.vk / n - mv * mk;
+        let c = if var_k > 1e-12 {
+            (cov / var_k).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        (mv + c * (s as f64 - mk)) as f32
     }
 }
 
