@@ -23,11 +23,20 @@
 //! S − L ≤ [`EXACT_GAP`] (a lone occluder, a room seen from inside, a convex
 //! solid of one group, or L ≥ 1) the bracket already pins O, and no ray is
 //! cast: those texels are solved analytically. Elsewhere each texel traces
-//! [`UnionRays::rays`] cosine-weighted rays (a set [`REFINE`] times larger
-//! where they find a double count) from the ray tracer's shifted Hammersley set (deterministic per texel, so two runs agree bit for bit),
-//! counts every front face each meets within δ, and subtracts the mean of
-//! (k − 1)₊ from S. The rays see front faces only: AOV's one-sided rule, so
-//! the sum and the count describe the same occluders.
+//! [`UnionRays::rays`] cosine-weighted rays from the ray tracer's shifted
+//! Hammersley set (deterministic per texel, so two runs agree bit for bit)
+//! and counts every front face k each meets within δ. If none meets two, D
+//! is taken as 0 and the texel keeps S. Otherwise a new set [`REFINE`] times
+//! larger measures the union with S as a control variate: mean([k ≥ 1]) +
+//! c·(S − mean(k)), c = Cov/Var from the same rays. With c = 1 that is S less
+//! the mean double count, exact where nothing overlaps; where layers cover
+//! the same directions again and again c falls toward 0, plain ray tracing,
+//! whose indicator hardly varies there. The rays see front faces only: AOV's
+//! one-sided rule, so the sum and the count describe the same occluders.
+//!
+//! The first look can miss a small overlap (a region of measure 0.03 escapes
+//! 64 stratified rays now and then); such a texel keeps S, too dark by that
+//! measure.
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal) and use its contact probe: a texel touching a
