@@ -181,7 +181,6 @@ struct Moments {
     v: f64,
     k: f64,
     kk: f64,
-    vk: f64,
 }
 
 impl Moments {
@@ -191,7 +190,6 @@ impl Moments {
         self.v += v;
         self.k += k;
         self.kk += k * k;
-        self.vk += v * k;
     }
 
     /// The union from these rays and the exact sum `s`, whose ray estimate
@@ -205,7 +203,8 @@ impl Moments {
         let n = self.n.max(1.0);
         let (mv, mk) = (self.v / n, self.k / n);
         let var_k = self.kk / n - mk * mk;
-        let cov = self.vk / n - mv * mk;
+        // v·k = k on every ray (v = 1 wherever k ≥ 1), so Σ v·k = Σ k.
+        let cov = self.k / n - mv * mk;
         let c = if var_k > 1e-12 {
             (cov / var_k).clamp(0.0, 1.0)
         } else {
