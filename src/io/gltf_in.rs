@@ -12,6 +12,7 @@ use std::collections::HashSet;
 use glam::{Mat4, Vec3};
 use gltf::mesh::Mode;
 
+use crate::io::accessor::{read_indices, read_vectors};
 use crate::scene::{LoadWarnings, Primitive};
 
 pub(crate) fn describe_import_error(e: &gltf::Error) -> String {
@@ -139,14 +140,17 @@ pub(crate) fn load_primitive(
         warnings.skipped_line_point_primitives += 1;
         return Ok(None);
     }
-    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let positions: Vec<Vec3> = match reader.read_positions() {
-        Some(it) => it.map(|p| world.transform_point3(Vec3::from(p))).collect(),
+    let accessor = |semantic: gltf::Semantic| prim.get(&semantic);
+    let positions: Vec<Vec3> = match accessor(gltf::Semantic::Positions) {
+        Some(acc) => read_vectors::<3>(&acc, buffers)?
+            .into_iter()
+            .map(|p| world.transform_point3(Vec3::from(p)))
+            .collect(),
         None => return Err("it has no POSITION attribute".into()),
     };
     let n = positions.len();
-    let indices: Vec<u32> = match reader.read_indices() {
-        Some(it) => it.into_u32().collect(),
+    let indices: Vec<u32> = match prim.indices() {
+        Some(acc) => read_indices(&acc, buffers)?,
         None => (0..n as u32).collect(),
     };
     if let Some(&bad) = indices.iter().find(|&&i| i as usize >= n) {
@@ -155,11 +159,9 @@ pub(crate) fn load_primitive(
     let raw = assemble_triangles(&indices, mode);
     let mut texcoords = Vec::new();
     for set in 0..8u32 {
-        if prim.get(&gltf::Semantic::TexCoords(set)).is_some() {
-            let uv: Vec<[f32; 2]> = reader
-                .read_tex_coords(set)
-                .map(|t| t.into_f32().collect())
-                .unwrap_or_default();
+        if let Some(acc) = accessor(gltf::Semantic::TexCoords(set)) {
+            let uv =
+                read_vectors::<2>(&acc, buffers).map_err(|e| format!("TEXCOORD_{set}: {e}"))?;
             if uv.len() != n {
                 return Err(format!(
                     "TEXCOORD_{set} has {} entries for {n} vertices",

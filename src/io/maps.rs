@@ -86,6 +86,16 @@ pub enum MapWriteError {
         #[source]
         source: exr::error::Error,
     },
+    /// The EXR header declares a layer larger than any map.
+    #[error("exr map declares {width}x{height} texels, more than any map holds: {path}")]
+    ExrTooLarge {
+        /// Declared width, texels.
+        width: usize,
+        /// Declared height, texels.
+        height: usize,
+        /// The file that was read.
+        path: PathBuf,
+    },
     /// The EXR file is readable but is not a single-channel float map.
     #[error("exr map is not a single float channel ({found}): {path}")]
     NotSingleChannel {
@@ -277,19 +287,46 @@ pub(crate) fn png_bytes(
 /// which are widened to `f32` losslessly; anything else is
 /// [`MapWriteError::NotSingleChannel`].
 pub fn read_exr(path: &Path) -> Result<(Vec<f32>, usize, usize), MapWriteError> {
+    let bytes = std::fs::read(path).map_err(|e| MapWriteError::ReadExr {
+        path: path.to_path_buf(),
+        source: e.into(),
+    })?;
+    decode_exr(&bytes, path)
+}
+
+/// [`read_exr`] of a file's bytes already in memory (`path` names it in
+/// errors). The header is read first, and a layer of more texels than the
+/// largest map ([`crate::map::MapSize::MAX`] squared) is refused before its
+/// samples are allocated: a few header bytes must not make the decoder ask
+/// for gigabytes. The fuzz target `exr` calls this.
+pub fn decode_exr(bytes: &[u8], path: &Path) -> Result<(Vec<f32>, usize, usize), MapWriteError> {
     use exr::prelude::*;
 
+    let read_error = |source| MapWriteError::ReadExr {
+        path: path.to_path_buf(),
+        source,
+    };
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(read_error)?;
+    let max = crate::map::MapSize::MAX as usize;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.width(), header.layer_size.height());
+        if w.saturating_mul(h) > max * max {
+            return Err(MapWriteError::ExrTooLarge {
+                width: w,
+                height: h,
+                path: path.to_path_buf(),
+            });
+        }
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
-        .map_err(|source| MapWriteError::ReadExr {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(read_error)?;
     let layer = image.layer_data;
     let (width, height) = (layer.size.width(), layer.size.height());
     let not_single = |found: String| MapWriteError::NotSingleChannel {

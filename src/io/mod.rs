@@ -5,6 +5,7 @@
 //! that the load and write stages, `compare`, the preview and the stamps share;
 //! none of them knows what a bake is.
 
+pub(crate) mod accessor;
 pub mod glb_out;
 pub mod gltf_in;
 pub mod maps;

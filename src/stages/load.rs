@@ -54,6 +54,14 @@ pub enum LoadError {
         /// What is wrong.
         reason: String,
     },
+    /// The file requires a glTF extension the loader does not decode.
+    #[error("unsupported gltf extension ({reason}): {path}")]
+    Extension {
+        /// The input file.
+        path: PathBuf,
+        /// Which extension, and what to do.
+        reason: String,
+    },
     /// Nothing to bake: no scene, no mesh instances, or no valid triangles.
     #[error("nothing to bake ({reason}): {path}")]
     Empty {
@@ -70,11 +78,27 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         path: path.to_owned(),
         reason,
     })?;
+    load_slice(path, &bytes)
+}
+
+/// [`load`] of a file's bytes already in memory: `path` names the file in
+/// errors and its folder is where relative buffer URIs are looked up. The
+/// fuzz targets (`fuzz/`) call this.
+pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
     let malformed = |reason: String| LoadError::Malformed {
         path: path.to_owned(),
         reason,
     };
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| malformed(e.to_string()))?;
+    let mut gltf =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| malformed(e.to_string()))?;
+    let mut json = gltf.document.into_json();
+    check_required_extensions(&mut json.extensions_required).map_err(|reason| {
+        LoadError::Extension {
+            path: path.to_owned(),
+            reason,
+        }
+    })?;
+    gltf.document = gltf::Document::from_json(json).map_err(|e| malformed(e.to_string()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers =
         gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone()).map_err(|e| {
@@ -178,6 +202,33 @@ pub fn load(path: &Path) -> Result<Scene, LoadError> {
         bounds,
         warnings,
     })
+}
+
+/// Required extensions the loader decodes itself (the accessor reader takes
+/// every component type): taken off the list, so that the `gltf` crate's
+/// validation, which knows only its own, passes the rest.
+const DECODED_EXTENSIONS: &[&str] = &["KHR_mesh_quantization"];
+
+/// Refuses a required extension that neither the loader nor the `gltf` crate
+/// decodes, naming it; drops the ones the loader decodes.
+fn check_required_extensions(required: &mut Vec<String>) -> Result<(), String> {
+    required.retain(|e| !DECODED_EXTENSIONS.contains(&e.as_str()));
+    for ext in required.iter() {
+        let hint = match ext.as_str() {
+            "EXT_meshopt_compression" | "KHR_meshopt_compression" => {
+                " (meshopt-compressed buffers, as gltfpack writes them): export the mesh without compression, or decompress it first"
+            }
+            "KHR_draco_mesh_compression" => {
+                " (Draco-compressed geometry): export the mesh without Draco compression, or decompress it first"
+            }
+            _ if gltf::json::extensions::ENABLED_EXTENSIONS.contains(&ext.as_str()) => continue,
+            _ => "",
+        };
+        return Err(format!(
+            "the file requires {ext}{hint}, which aobake does not decode"
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
