@@ -43,6 +43,7 @@ pub mod fuzzing;
 pub mod gpu;
 pub mod io;
 pub mod map;
+pub mod memory;
 pub mod pipeline;
 pub mod preview;
 pub mod progress;

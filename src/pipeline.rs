@@ -450,6 +450,10 @@ struct Clock {
 impl Clock {
     fn start(&mut self, stage: Stage) {
         self.stop();
+        if let (Some(now), Some(peak)) = (crate::memory::resident(), crate::memory::peak_resident())
+        {
+            log::debug!("memory before {stage:?}: resident {now}, peak so far {peak}");
+        }
         self.current = Some((stage, Instant::now()));
     }
 

@@ -38,7 +38,8 @@ fn load_gltf_corpus() {
     for f in files("load_gltf") {
         if f.parent().unwrap().ends_with("corpus/load_gltf") {
             let bytes = std::fs::read(&f).unwrap();
-            let scene = load_slice(&f, &bytes).unwrap_or_else(|e| panic!("seed {}: {e}", f.display()));
+            let scene =
+                load_slice(&f, &bytes).unwrap_or_else(|e| panic!("seed {}: {e}", f.display()));
             assert!(!scene.objects.is_empty());
         }
     }

@@ -199,3 +199,29 @@ fn object_plans_are_the_exhaustive_plans() {
         None,
     );
 }
+
+/// The plan's triples as the stage built them before it went group by
+/// group: every (occluder, tile) pair first, sorted by occluder then tile,
+/// then merged per group.
+fn group_pairs(pairs: &[[u32; 2]], groups: &[u32]) -> Vec<[u32; 3]> {
+    groups
+        .windows(2)
+        .flat_map(|g| {
+            let lo = pairs.partition_point(|p| p[0] < g[0]);
+            let hi = pairs.partition_point(|p| p[0] < g[1]);
+            let mut tiles: Vec<(u32, u32)> = pairs[lo..hi]
+                .iter()
+                .map(|p| (p[1], 1u32 << (p[0] - g[0])))
+                .collect();
+            tiles.sort_unstable_by_key(|t| t.0);
+            let mut out: Vec<[u32; 3]> = Vec::new();
+            for (tile, bit) in tiles {
+                match out.last_mut() {
+                    Some(last) if last[1] == tile => last[2] |= bit,
+                    _ => out.push([g[0], tile, bit]),
+                }
+            }
+            out
+        })
+        .collect()
+}

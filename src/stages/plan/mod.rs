@@ -128,88 +128,89 @@ pub fn plan(
     // δ = ∞ or no culling: every live tile is a candidate, as without the index.
     let index = (mode == CullMode::Tiles && delta.finite().is_some())
         .then(|| TileIndex::new(live.iter().map(|(_, b, _)| b)));
-    let pairs: Vec<[u32; 2]> = occluders
-        .par_iter()
-        .enumerate()
-        .map_init(Scratch::default, |scratch, (ti, t)| {
-            let vol = match mode {
-                CullMode::Tiles => volume_bounds(t, params, delta),
-                CullMode::None => None,
-            };
-            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
-            let p0 = t[0];
-            let q = t.map(|p| p - params.offset * n);
-            let m = edge_normals(&q, n);
-            let delta = delta.finite();
-            let keep = |(_, b, parts): &&(u32, Aabb, &[(Aabb, NormalCone)])| {
-                if mode == CullMode::None {
-                    return true;
-                }
-                if let Some(v) = vol {
-                    if !overlaps(&v, b) {
-                        return false;
-                    }
-                }
-                // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-                let in_front =
-                    |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
-                // Some part of the tile's receivers must be above the
-                // occluder's horizon test and inside its falloff region.
-                n != Vec3::ZERO
-                    && in_front(b)
-                    && parts.iter().any(|(pb, cone)| {
-                        in_front(pb)
-                            && !below_horizon(&q, pb, cone, params.eps_clip)
-                            && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
-                    })
-            };
-            let pair = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| [ti as u32, *k];
-            match (vol, &index) {
-                // Only the tiles whose box may meet the volume, ascending.
-                (Some(v), Some(index)) => {
-                    index.candidates(|node| overlaps(&v, node), scratch);
-                    let tiles = scratch.drain().map(|i| &live[i as usize]);
-                    tiles.filter(keep).map(pair).collect::<Vec<_>>()
-                }
-                _ => live.iter().filter(keep).map(pair).collect(),
+    // One occluder's tiles, ascending, appended to `out` with its bit in the group.
+    let tiles_of = |ti: usize, bit: u32, scratch: &mut Scratch, out: &mut Vec<(u32, u32)>| {
+        let t = &occluders[ti];
+        let vol = match mode {
+            CullMode::Tiles => volume_bounds(t, params, delta),
+            CullMode::None => None,
+        };
+        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+        let p0 = t[0];
+        let q = t.map(|p| p - params.offset * n);
+        let m = edge_normals(&q, n);
+        let delta = delta.finite();
+        let keep = |(_, b, parts): &&(u32, Aabb, &[(Aabb, NormalCone)])| {
+            if mode == CullMode::None {
+                return true;
             }
-        })
+            if let Some(v) = vol {
+                if !overlaps(&v, b) {
+                    return false;
+                }
+            }
+            // Wholly behind the (offset) plane: the one-sided test rejects every texel.
+            let in_front = |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
+            // Some part of the tile's receivers must be above the
+            // occluder's horizon test and inside its falloff region.
+            n != Vec3::ZERO
+                && in_front(b)
+                && parts.iter().any(|(pb, cone)| {
+                    in_front(pb)
+                        && !below_horizon(&q, pb, cone, params.eps_clip)
+                        && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
+                })
+        };
+        let tile = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| (*k, bit);
+        match (vol, &index) {
+            // Only the tiles whose box may meet the volume, ascending.
+            (Some(v), Some(index)) => {
+                index.candidates(|node| overlaps(&v, node), scratch);
+                let tiles = scratch.drain().map(|i| &live[i as usize]);
+                out.extend(tiles.filter(keep).map(tile));
+            }
+            _ => out.extend(live.iter().filter(keep).map(tile)),
+        }
+    };
+    let groups = crate::stages::evaluate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
+    // Group by group, so that no (occluder, tile) list of the whole scene is
+    // ever held: the plan's memory is its triples.
+    let pairs: Vec<[u32; 3]> = groups
+        .par_windows(2)
+        .map_init(
+            || (Scratch::default(), Vec::new()),
+            |(scratch, tiles), g| {
+                tiles.clear();
+                for ti in g[0]..g[1] {
+                    tiles_of(ti as usize, 1u32 << (ti - g[0]), scratch, tiles);
+                }
+                group_triples(g[0], tiles)
+            },
+        )
         .flatten_iter()
         .collect();
-    let groups = crate::stages::evaluate::overlap::disjoint_groups(occluders, 2.0 * params.offset);
     CullPlan {
         tile,
         tiles_per_row: per_row,
-        pairs: group_pairs(&pairs, &groups),
+        pairs,
         groups,
         covered_per_tile,
         exhaustive: mode == CullMode::None,
     }
 }
 
-/// Merges (occluder, tile) pairs, sorted by occluder then tile, into (group's
-/// first occluder, tile, mask) triples sorted by group then tile.
-fn group_pairs(pairs: &[[u32; 2]], groups: &[u32]) -> Vec<[u32; 3]> {
-    groups
-        .par_windows(2)
-        .flat_map_iter(|g| {
-            let lo = pairs.partition_point(|p| p[0] < g[0]);
-            let hi = pairs.partition_point(|p| p[0] < g[1]);
-            let mut tiles: Vec<(u32, u32)> = pairs[lo..hi]
-                .iter()
-                .map(|p| (p[1], 1u32 << (p[0] - g[0])))
-                .collect();
-            tiles.sort_unstable_by_key(|t| t.0);
-            let mut out: Vec<[u32; 3]> = Vec::new();
-            for (tile, bit) in tiles {
-                match out.last_mut() {
-                    Some(last) if last[1] == tile => last[2] |= bit,
-                    _ => out.push([g[0], tile, bit]),
-                }
-            }
-            out
-        })
-        .collect()
+/// Merges one group's (tile, occluder bit) pairs into (group's first
+/// occluder, tile, mask) triples sorted by tile.
+fn group_triples(first: u32, tiles: &mut [(u32, u32)]) -> Vec<[u32; 3]> {
+    tiles.sort_unstable_by_key(|t| t.0);
+    let mut out: Vec<[u32; 3]> = Vec::new();
+    for &(tile, bit) in tiles.iter() {
+        match out.last_mut() {
+            Some(last) if last[1] == tile => last[2] |= bit,
+            _ => out.push([first, tile, bit]),
+        }
+    }
+    out
 }
 
 #[cfg(test)]
