@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use crate::distance::MaxDistance;
 use crate::map::MapSize;
+use crate::memory::MemoryLimit;
 use crate::stages::evaluate::Occlusion;
 use crate::stages::pad::Padding;
 use crate::stages::unwrap::UvSource;
@@ -47,6 +48,9 @@ pub struct BakeConfig {
     pub padding: Padding,
     /// Write stage: file formats and the baked glTF.
     pub write: WriteOptions,
+    /// The memory the bake may use; checked against its estimate before
+    /// the large allocations. Default: a share of the memory available.
+    pub memory: MemoryLimit,
 }
 
 impl Default for BakeConfig {
@@ -61,6 +65,7 @@ impl Default for BakeConfig {
             occlusion: Occlusion::default(),
             padding: Padding::default(),
             write: WriteOptions::default(),
+            memory: MemoryLimit::default(),
         }
     }
 }

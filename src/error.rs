@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use crate::distance::DistanceError;
 use crate::io::glb_out::GlbError;
 use crate::io::maps::MapWriteError;
+use crate::memory::{Budget, Bytes};
 use crate::stages::evaluate::EvalError;
 use crate::stages::load::LoadError;
 use crate::stages::unwrap::UvError;
@@ -59,6 +60,20 @@ pub enum BakeError {
     OverwritesInput {
         /// The input file.
         path: PathBuf,
+    },
+    /// The bake's estimated peak exceeds the memory budget.
+    #[error("this bake needs about {estimate} of memory at its peak ({parts}), more than the budget of {budget}; {advice}: {}", .path.display())]
+    Memory {
+        /// The input file.
+        path: PathBuf,
+        /// The estimated peak.
+        estimate: Bytes,
+        /// Its largest parts.
+        parts: String,
+        /// The budget.
+        budget: Budget,
+        /// What to lower.
+        advice: &'static str,
     },
     /// The bake was interrupted (Ctrl-C); what it had written was removed.
     #[error("bake cancelled, no output kept")]

@@ -39,6 +39,7 @@ pub mod compare;
 pub mod config;
 pub mod distance;
 pub mod error;
+pub mod estimate;
 pub mod fuzzing;
 pub mod gpu;
 pub mod io;

@@ -112,6 +112,57 @@ impl Budget {
     }
 }
 
+/// How much memory a bake may use. Default: [`MemoryLimit::Os`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MemoryLimit {
+    /// [`DEFAULT_SHARE`] of the memory available when the bake starts.
+    #[default]
+    Os,
+    /// At most this much (`--max-memory`).
+    Limit(Bytes),
+    /// No check (`--max-memory none`).
+    Unlimited,
+}
+
+impl MemoryLimit {
+    /// The budget this limit gives now (`None`: no check).
+    pub fn budget(&self) -> Option<Budget> {
+        match self {
+            MemoryLimit::Os => Budget::from_os(),
+            MemoryLimit::Limit(b) => Some(Budget::explicit(*b)),
+            MemoryLimit::Unlimited => None,
+        }
+    }
+}
+
+impl FromStr for MemoryLimit {
+    type Err = BytesError;
+
+    /// `none`, `auto` (the default share of available memory) or a size.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "none" => Ok(MemoryLimit::Unlimited),
+            "auto" => Ok(MemoryLimit::Os),
+            _ => s.parse().map(MemoryLimit::Limit),
+        }
+    }
+}
+
+impl fmt::Display for Budget {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.explicit {
+            write!(f, "{} (the limit given)", self.limit)
+        } else {
+            write!(
+                f,
+                "{} ({:.0}% of the memory available)",
+                self.limit,
+                100.0 * DEFAULT_SHARE
+            )
+        }
+    }
+}
+
 /// The resident set of this process now, where the OS reports it (Linux).
 pub fn resident() -> Option<Bytes> {
     proc_status_kib("VmRSS:").map(|k| Bytes(k * 1024))

@@ -22,7 +22,9 @@ use glam::Vec3;
 use crate::config::{BakeConfig, OccluderScope};
 use crate::distance::Delta;
 use crate::error::BakeError;
+use crate::estimate::{MemoryEstimate, ObjectCounts};
 use crate::map::AoMap;
+use crate::memory::{self, Budget, Bytes};
 use crate::progress::{Progress, Stage};
 use crate::scene::{Aabb, Object, Scene};
 use crate::stages::evaluate::{EvalInputs, Evaluated, Evaluator, PairCounts};
@@ -68,6 +70,9 @@ pub struct ObjectReport {
     pub maps: write::MapFiles,
     /// Wall time per stage for this object (load and the glTF are counted in the bake's totals only).
     pub stage_times: Vec<(Stage, Duration)>,
+    /// The estimated peak resident memory of the bake while this object
+    /// was baked (None: no memory check).
+    pub memory_estimate: Option<Bytes>,
 }
 
 /// What a bake did.
@@ -87,6 +92,10 @@ pub struct BakeReport {
     pub warnings: Vec<String>,
     /// Every file this bake wrote, in the order written.
     pub files: Vec<PathBuf>,
+    /// The memory budget the estimates were checked against.
+    pub memory_budget: Option<Budget>,
+    /// The process's peak resident memory when the bake ended (Linux).
+    pub peak_resident: Option<Bytes>,
 }
 
 /// One object's inputs to the gbuffer, plan and evaluate stages.
@@ -118,6 +127,18 @@ impl ObjectInputs {
         }
     }
 
+    /// The number of plan triples [`ObjectInputs::plan`] will make, sampled.
+    pub fn estimate_triples(&self, config: &BakeConfig) -> u64 {
+        plan::estimate_triples(
+            config.size,
+            &self.receivers,
+            &self.occluders,
+            &self.params,
+            self.delta,
+            config.occlusion.cull(),
+        )
+    }
+
     /// The plan stage for these inputs, culling as `config`'s method asks.
     pub fn plan(&self, config: &BakeConfig) -> CullPlan {
         plan::plan(
@@ -144,6 +165,8 @@ pub struct SceneBake<'a> {
     pub delta: Delta,
     /// Every triangle of every instance (only for [`OccluderScope::Scene`]).
     scene_occluders: Vec<[Vec3; 3]>,
+    /// The memory the bake may use (None: no check).
+    pub budget: Option<Budget>,
 }
 
 impl<'a> SceneBake<'a> {
@@ -174,7 +197,52 @@ impl<'a> SceneBake<'a> {
             evaluator,
             delta,
             scene_occluders,
+            budget: config.memory.budget(),
         })
+    }
+
+    /// What `object`'s stages will allocate (`triples`: the plan's size, 0
+    /// when not yet known).
+    pub fn counts(&self, object: &Object, triples: u64) -> ObjectCounts {
+        let triangles = object.triangle_count() as u64;
+        ObjectCounts {
+            triangles,
+            unwrap: !matches!(self.config.uv, crate::stages::unwrap::UvSource::Existing(_)),
+            occluders: match self.config.occluders {
+                OccluderScope::Scene => self.scene_occluders.len() as u64,
+                OccluderScope::SelfOnly => triangles,
+            },
+            texels: self.config.size.texels() as u64,
+            triples,
+            cpu_sum: matches!(self.evaluator, Evaluator::Cpu),
+            rays: self.config.occlusion.traces_rays(),
+        }
+    }
+
+    /// The estimated peak of baking an object with `counts` on top of
+    /// `resident` bytes, refused when it exceeds the budget.
+    pub fn check_memory(
+        &self,
+        resident: Bytes,
+        counts: &ObjectCounts,
+        measured_after_gbuffer: bool,
+    ) -> Result<MemoryEstimate, BakeError> {
+        let estimate = MemoryEstimate::object(resident, counts, measured_after_gbuffer);
+        log::debug!(
+            "memory estimate: {} ({})",
+            estimate.total,
+            estimate.describe()
+        );
+        match self.budget {
+            Some(budget) if estimate.total > budget.limit => Err(BakeError::Memory {
+                path: self.scene.path.clone(),
+                estimate: estimate.total,
+                parts: estimate.describe(),
+                budget,
+                advice: advice(&estimate),
+            }),
+            _ => Ok(estimate),
+        }
     }
 
     /// The unwrap stage for `object`, and the occluders and parameters the
@@ -225,6 +293,19 @@ impl<'a> SceneBake<'a> {
             .occlusion
             .gbuffer(evaluator, config.size, &inputs.receivers);
         on_stage(Stage::Plan, 0);
+        // The plan's size, sampled, before the plan and the sum allocate.
+        let memory = match self.budget {
+            Some(_) => {
+                let triples = inputs.estimate_triples(config);
+                let counts = self.counts(object, triples);
+                // Where the OS does not say what is held, all of it is estimated.
+                Some(match memory::resident() {
+                    Some(resident) => self.check_memory(resident, &counts, true)?,
+                    None => self.check_memory(Bytes(0), &counts, false)?,
+                })
+            }
+            None => None,
+        };
         let plan = inputs.plan(config);
         on_stage(Stage::Evaluate, 0);
         let Evaluated { mut map, counts } = config.occlusion.evaluate(
@@ -245,6 +326,7 @@ impl<'a> SceneBake<'a> {
             map,
             texels_covered,
             counts,
+            memory,
         })
     }
 }
@@ -262,6 +344,26 @@ pub struct BakedObject {
     pub texels_covered: usize,
     /// Pairs the evaluation spent time on, where the backend counts them.
     pub counts: PairCounts,
+    /// Its memory estimate, where the bake checks one.
+    pub memory: Option<MemoryEstimate>,
+}
+
+/// What to lower when the estimate's largest stage does not fit.
+fn advice(e: &MemoryEstimate) -> &'static str {
+    let largest = e
+        .parts
+        .iter()
+        .find(|p| p.0 != "loaded scene" && p.0 != "held now")
+        .map_or("", |p| p.0);
+    if largest.starts_with("unwrap") {
+        "bake on an existing texture coordinate set, or split the mesh"
+    } else if largest.starts_with("plan") || largest.starts_with("analytic") {
+        "lower the max distance or the map size, or raise the memory limit"
+    } else if largest.starts_with("rays") {
+        "bake self-occlusion only, or lower the map size, or raise the memory limit"
+    } else {
+        "lower the map size, or raise the memory limit"
+    }
 }
 
 /// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
@@ -285,6 +387,14 @@ pub fn bake_with(
         log::warn!("{w}: {}", config.input.display());
     }
     let prepared = SceneBake::new(&scene, config, evaluator)?;
+    // Before anything is written: each object's peak without its plan (a
+    // lower bound), so that a map or scene too big is refused in seconds.
+    if prepared.budget.is_some() {
+        let resident = memory::resident().unwrap_or(Bytes(0));
+        for object in &scene.objects {
+            prepared.check_memory(resident, &prepared.counts(object, 0), false)?;
+        }
+    }
     let glb_path = write::glb_path(&config.input, &config.output_dir);
     if same_file(&glb_path, &config.input) {
         return Err(BakeError::OverwritesInput {
@@ -314,6 +424,7 @@ pub fn bake_with(
             map,
             texels_covered,
             counts,
+            memory,
         } = baked;
         let coverage = texels_covered as f64 / config.size.texels() as f64;
         if coverage < LOW_COVERAGE {
@@ -352,6 +463,7 @@ pub fn bake_with(
             pairs_seed_quads: config.size.texels() as u64 * occluders,
             charts: inputs.uvs.charts,
             maps,
+            memory_estimate: memory.map(|m| m.total),
         });
     }
     cancelled()?;
@@ -379,6 +491,8 @@ pub fn bake_with(
         backend: config.occlusion.describe(evaluator),
         max_distance: prepared.delta.finite(),
         warnings,
+        memory_budget: prepared.budget,
+        peak_resident: memory::peak_resident(),
     })
 }
 

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use aobake::batch::Shard;
 use aobake::distance::DistanceError;
 use aobake::io::maps::PngDepth;
+use aobake::memory::MemoryLimit;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
@@ -295,6 +296,9 @@ pub(crate) struct BakeArgs {
     /// Raytrace and --overlap union: seed of the deterministic per-texel sample sequences.
     #[arg(long, default_value_t = RayOptions::default().seed)]
     pub(crate) seed: u64,
+    /// The memory the bake may use: a size (8G, 512M, 1.5GiB), auto (80% of the memory available when it starts, a container's limit included) or none. A bake whose estimated peak exceeds it is refused before its large allocations, with the estimate and what to lower; --report gives the estimate against the measured peak.
+    #[arg(long, default_value = "auto", value_parser = parse_memory)]
+    pub(crate) max_memory: MemoryLimit,
     /// Raytrace: whether hits on a triangle's back side block.
     #[arg(long, value_enum, default_value_t = BackfacesArg::Count)]
     pub(crate) backfaces: BackfacesArg,
@@ -380,6 +384,11 @@ fn parse_png_bits(s: &str) -> Result<u8, String> {
     }
 }
 
+/// Parses `auto`, `none` or a size (`8G`).
+pub(crate) fn parse_memory(s: &str) -> Result<MemoryLimit, aobake::memory::BytesError> {
+    s.parse()
+}
+
 /// Parses `0.5`, `10%` or `inf`.
 pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, DistanceError> {
     s.parse()
@@ -441,6 +450,7 @@ impl BakeArgs {
                 OccludersArg::Scene => OccluderScope::Scene,
             },
             occlusion,
+            memory: self.max_memory,
             padding: if self.no_padding {
                 Padding::Off
             } else {

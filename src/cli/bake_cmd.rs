@@ -189,6 +189,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                     f["glb"] = json!(r.glb);
                     f["files"] = json!(r.files);
                     f["stage_times_s"] = stage_times(&r.stage_times);
+                    f["memory"] = memory_json(r);
                     f["objects"] = r
                         .objects
                         .iter()
@@ -214,6 +215,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "png": ob.maps.png,
                                 "coverage": ob.maps.coverage,
                                 "stage_times_s": stage_times(&ob.stage_times),
+                                "memory_estimate_bytes": ob.memory_estimate.map(|b| b.0),
                             })
                         })
                         .collect();
@@ -239,6 +241,21 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
             "cancelled": count("cancelled"),
         },
         "files": files,
+    })
+}
+
+/// The memory check of one file: the budget, the largest estimated peak of
+/// its objects, and the process's measured peak (with `--jobs` above 1 the
+/// process bakes several files at once, so the peak is theirs together).
+fn memory_json(r: &aobake::BakeReport) -> Value {
+    let estimate = r.objects.iter().filter_map(|o| o.memory_estimate).max();
+    let peak = r.peak_resident;
+    json!({
+        "budget_bytes": r.memory_budget.map(|b| b.limit.0),
+        "budget_explicit": r.memory_budget.map(|b| b.explicit),
+        "estimate_bytes": estimate.map(|b| b.0),
+        "peak_resident_bytes": peak.map(|b| b.0),
+        "estimate_over_peak": estimate.zip(peak).map(|(e, p)| e.0 as f64 / p.0.max(1) as f64),
     })
 }
 

@@ -162,6 +162,15 @@ impl Occlusion {
         }
     }
 
+    /// Whether this method traces rays after (or instead of) the sum: the
+    /// ray tracer, or the union's rays for the double count.
+    pub fn traces_rays(&self) -> bool {
+        match self {
+            Occlusion::Analytic(a) => matches!(a.overlap, OverlapMode::Union(_)),
+            Occlusion::Raytrace(_) => true,
+        }
+    }
+
     /// The method and its backend, for summaries and reports.
     pub fn describe(&self, evaluator: &Evaluator) -> String {
         match self {

@@ -110,6 +110,43 @@ pub fn plan(
     delta: Delta,
     mode: CullMode,
 ) -> CullPlan {
+    plan_every(size, receivers, occluders, params, delta, mode, 1)
+}
+
+/// Groups the plan-size estimate plans, at most (sampled evenly along the
+/// occluder order, which follows the mesh, so the sample spreads over it).
+const SAMPLED_GROUPS: usize = 4096;
+
+/// The number of (group, tile, mask) triples [`plan`] would make, estimated
+/// from every k-th disjoint group (k chosen so that about
+/// [`SAMPLED_GROUPS`] are planned): the memory estimate asks this before the
+/// plan allocates. Exact when there are no more groups than that.
+pub fn estimate_triples(
+    size: MapSize,
+    receivers: &[UvTriangle],
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    mode: CullMode,
+) -> u64 {
+    let groups = occluders.len().div_ceil(32).max(1);
+    let every = groups.div_ceil(SAMPLED_GROUPS).max(1);
+    let sample = plan_every(size, receivers, occluders, params, delta, mode, every);
+    let all = sample.groups.len().saturating_sub(1);
+    let planned = all.div_ceil(every).max(1);
+    (sample.pairs.len() as f64 * all as f64 / planned as f64).round() as u64
+}
+
+/// [`plan`] of every `every`-th disjoint group only (1: all of them).
+fn plan_every(
+    size: MapSize,
+    receivers: &[UvTriangle],
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    mode: CullMode,
+    every: usize,
+) -> CullPlan {
     let size = size.get();
     let tile = match mode {
         CullMode::Tiles => tile_size(size),
@@ -177,6 +214,9 @@ pub fn plan(
     // ever held: the plan's memory is its triples.
     let pairs: Vec<[u32; 3]> = groups
         .par_windows(2)
+        .enumerate()
+        .filter(|(k, _)| k % every == 0)
+        .map(|(_, g)| g)
         .map_init(
             || (Scratch::default(), Vec::new()),
             |(scratch, tiles), g| {
