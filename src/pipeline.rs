@@ -27,7 +27,7 @@ use crate::map::AoMap;
 use crate::memory::{self, Budget, Bytes};
 use crate::progress::{Progress, Stage};
 use crate::scene::{Aabb, Object, Scene};
-use crate::stages::evaluate::{EvalInputs, Evaluated, Evaluator, PairCounts};
+use crate::stages::evaluate::{EvalError, EvalInputs, Evaluated, Evaluator, PairCounts};
 use crate::stages::gbuffer::UvTriangle;
 use crate::stages::load;
 use crate::stages::plan::{self, CullPlan};
@@ -285,7 +285,8 @@ impl<'a> SceneBake<'a> {
         on_stage: &mut dyn FnMut(Stage, u64),
         advance: &(dyn Fn(u64) + Sync),
     ) -> Result<BakedObject, BakeError> {
-        let (config, evaluator) = (self.config, self.evaluator);
+        // The CPU once a GPU that may fall back has failed.
+        let (config, evaluator) = (self.config, self.evaluator.active());
         on_stage(Stage::Unwrap, 0);
         let inputs = self.inputs(object)?;
         on_stage(Stage::GBuffer, 0);
@@ -308,14 +309,38 @@ impl<'a> SceneBake<'a> {
         };
         let plan = inputs.plan(config);
         on_stage(Stage::Evaluate, 0);
-        let Evaluated { mut map, counts } = config.occlusion.evaluate(
+        let evaluated = config.occlusion.evaluate(
             evaluator,
             &gbuffer,
             &inputs.eval_inputs(&plan),
             &mut |total| on_stage(Stage::Evaluate, total),
             &|done, _| advance(done),
-        )?;
+        );
         drop(gbuffer);
+        let mut fallback = None;
+        let Evaluated { mut map, counts } = match evaluated {
+            Err(EvalError::Gpu(e)) if self.evaluator.fall_back(&e) => {
+                let warning = format!(
+                    "the gpu failed while baking mesh {:?} ({e}); it and every later mesh are baked on the cpu",
+                    object.name
+                );
+                log::warn!("{warning}: {}", self.scene.path.display());
+                fallback = Some(warning);
+                let cpu = self.evaluator.active();
+                let gbuffer = config
+                    .occlusion
+                    .gbuffer(cpu, config.size, &inputs.receivers);
+                on_stage(Stage::Evaluate, 0);
+                config.occlusion.evaluate(
+                    cpu,
+                    &gbuffer,
+                    &inputs.eval_inputs(&plan),
+                    &mut |total| on_stage(Stage::Evaluate, total),
+                    &|done, _| advance(done),
+                )?
+            }
+            other => other?,
+        };
         cancelled()?;
         on_stage(Stage::Pad, 0);
         let texels_covered = map.covered_count();
@@ -327,6 +352,7 @@ impl<'a> SceneBake<'a> {
             texels_covered,
             counts,
             memory,
+            fallback,
         })
     }
 }
@@ -346,6 +372,8 @@ pub struct BakedObject {
     pub counts: PairCounts,
     /// Its memory estimate, where the bake checks one.
     pub memory: Option<MemoryEstimate>,
+    /// The warning, when the GPU failed and this object was baked on the CPU.
+    pub fallback: Option<String>,
 }
 
 /// What to lower when the estimate's largest stage does not fit.
@@ -425,7 +453,9 @@ pub fn bake_with(
             texels_covered,
             counts,
             memory,
+            fallback,
         } = baked;
+        warnings.extend(fallback);
         let coverage = texels_covered as f64 / config.size.texels() as f64;
         if coverage < LOW_COVERAGE {
             let w = format!(

@@ -179,8 +179,7 @@ fn chunked_occluders_give_identical_sums() {
                 plan: &inputs.plan,
                 falloff: Default::default(),
             };
-            pass.run(&ctx.device, &ctx.queue, &i, &mut |_, _| {})
-                .unwrap()
+            pass.run(ctx, &i, &mut |_, _| {}).unwrap()
         };
         let (a, b) = (run(&whole), run(&chunked));
         assert_eq!(a.sum, b.sum);

@@ -10,7 +10,6 @@
 use aobake_shaders::gpu::bind_group;
 use aobake_shaders::AoParams;
 use glam::{Mat4, Vec3};
-use wgpu::util::DeviceExt;
 
 use crate::composite_pass::CompositePass;
 use crate::gbuffer_pass::{GBufferDraw, GBufferLevel};
@@ -244,11 +243,14 @@ impl Runtime {
                 triangle: 0,
             });
         }
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("Runtime::precomputed_volumes"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+        let buffer = aobake_shaders::gpu::buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("Runtime::precomputed_volumes"),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            },
+        );
         m.volumes.insert(key, buffer);
     }
 

@@ -7,7 +7,6 @@
 use std::collections::HashMap;
 
 use aobake_shaders::gpu::bind_group;
-use wgpu::util::DeviceExt;
 
 use crate::gbuffer_pass::GBufferLevel;
 use crate::gpu_types::{FrameUniform, InstanceUniform, INSTANCE_STRIDE};
@@ -53,11 +52,14 @@ pub(crate) struct Scene {
 fn storage_buffer(device: &wgpu::Device, label: &'static str, bytes: &[u8]) -> wgpu::Buffer {
     // Storage bindings must not be empty.
     let zeros = [0u8; 16];
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: if bytes.is_empty() { &zeros } else { bytes },
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
+    aobake_shaders::gpu::buffer_init(
+        device,
+        &wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: if bytes.is_empty() { &zeros } else { bytes },
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        },
+    )
 }
 
 /// The instance uniforms of `count` instances and their dynamic-offset bind group.
@@ -179,11 +181,14 @@ impl Scene {
             ],
         );
         let triangles = (mesh.indices.len() / 3) as u32;
-        let volume_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("Runtime::volume_indices"),
-            contents: bytemuck::cast_slice(&volumes::volume_indices(triangles.max(1) as usize)),
-            usage: wgpu::BufferUsages::INDEX,
-        });
+        let volume_indices = aobake_shaders::gpu::buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("Runtime::volume_indices"),
+                contents: bytemuck::cast_slice(&volumes::volume_indices(triangles.max(1) as usize)),
+                usage: wgpu::BufferUsages::INDEX,
+            },
+        );
         self.meshes.push(GpuMesh {
             triangles,
             positions: mesh.positions.to_vec(),

@@ -5,6 +5,15 @@
 //! it honours `WGPU_BACKEND` and `WGPU_ADAPTER_NAME` (wgpu's env helpers);
 //! otherwise the baker prefers a hardware adapter and tests prefer the CPU
 //! one (lavapipe) for deterministic results.
+//!
+//! A device can be lost mid-bake (a driver reset after a watchdog timeout,
+//! a GPU removed, `Device::destroy`): the context records the loss from
+//! wgpu's callback, and errors outside an error scope are logged and
+//! recorded instead of panicking (wgpu's default), so that the evaluate
+//! stage can turn either into a [`GpuError`] and the bake can fail cleanly
+//! or fall back to the CPU.
+
+use std::sync::{Arc, Mutex};
 
 /// Errors creating the GPU context or running a pass.
 #[derive(Debug, thiserror::Error)]
@@ -39,6 +48,14 @@ pub enum GpuError {
     /// A texture or buffer readback failed.
     #[error(transparent)]
     Readback(#[from] aobake_shaders::gpu::ReadbackError),
+    /// The device was lost, or an error escaped every pass's error scope.
+    #[error("the gpu device {adapter:?} was lost or failed ({reason})")]
+    Lost {
+        /// Adapter name.
+        adapter: String,
+        /// What wgpu said.
+        reason: String,
+    },
     /// The bake does not fit the device limits.
     #[error("{what} exceeds the gpu limit of {limit}; bake on the cpu backend or a smaller map")]
     Limit {
@@ -60,6 +77,8 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     /// What adapter it runs on.
     pub adapter_info: wgpu::AdapterInfo,
+    /// Why the device stopped working, once it has (set from wgpu's callbacks).
+    failure: Arc<Mutex<Option<String>>>,
 }
 
 impl GpuContext {
@@ -77,11 +96,47 @@ impl GpuContext {
             },
             DeviceError::Device { adapter, reason } => GpuError::Device { adapter, reason },
         })?;
+        let failure: Arc<Mutex<Option<String>>> = Arc::default();
+        let record = |failure: &Arc<Mutex<Option<String>>>, what: String| {
+            if let Ok(mut f) = failure.lock() {
+                f.get_or_insert(what);
+            }
+        };
+        let lost = failure.clone();
+        gpu.device.set_device_lost_callback(move |reason, message| {
+            record(&lost, format!("device lost ({reason:?}): {message}"));
+        });
+        let uncaptured = failure.clone();
+        gpu.device
+            .on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                log::error!("gpu error outside a pass: {e}");
+                record(&uncaptured, e.to_string());
+            }));
         Ok(GpuContext {
             device: gpu.device,
             queue: gpu.queue,
             adapter_info: gpu.adapter_info,
+            failure,
         })
+    }
+
+    /// Records that the device failed (a pass's error), so that
+    /// [`GpuContext::check`] reports it from now on.
+    pub fn mark_failed(&self, reason: String) {
+        if let Ok(mut f) = self.failure.lock() {
+            f.get_or_insert(reason);
+        }
+    }
+
+    /// `Err` once the device is lost or an error escaped the passes' scopes.
+    pub fn check(&self) -> Result<(), GpuError> {
+        match self.failure.lock().ok().and_then(|f| f.clone()) {
+            None => Ok(()),
+            Some(reason) => Err(GpuError::Lost {
+                adapter: self.adapter_info.name.clone(),
+                reason,
+            }),
+        }
     }
 
     /// "name (backend, device type)" for logs and reports.

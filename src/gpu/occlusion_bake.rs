@@ -13,7 +13,6 @@ use aobake_shaders::gpu::{
     SAMPLED_TARGET,
 };
 use glam::Vec3;
-use wgpu::util::DeviceExt;
 
 use super::context::GpuError;
 use aobake_shaders::Falloff;
@@ -103,11 +102,14 @@ impl<'a> OcclusionBake<'a> {
             }
         }
         data.resize(data.len().max(3), [0.0; 4]);
-        let tri_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("OcclusionPass::occluders"),
-            contents: bytemuck::cast_slice(&data),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let tri_buf = aobake_shaders::gpu::buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("OcclusionPass::occluders"),
+                contents: bytemuck::cast_slice(&data),
+                usage: wgpu::BufferUsages::STORAGE,
+            },
+        );
         bind_group(
             device,
             "OcclusionPass::bind0",
@@ -145,11 +147,14 @@ impl OcclusionPass {
         let resolved = target("OcclusionPass::resolved", RESOLVED_FORMAT);
         let stencil = attachment_2d(device, "OcclusionPass::coverage", (w, h), COVERAGE_FORMAT);
         let uniform = |label, bytes: &[u8]| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: bytes,
-                usage: wgpu::BufferUsages::UNIFORM,
-            })
+            aobake_shaders::gpu::buffer_init(
+                device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                },
+            )
         };
         let plan = inputs.plan;
         let grid = TileGrid {
@@ -202,11 +207,14 @@ impl OcclusionPass {
         } else {
             rebased
         };
-        let pair_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("OcclusionPass::pairs"),
-            contents: bytemuck::cast_slice(&rebased),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+        let pair_buf = aobake_shaders::gpu::buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("OcclusionPass::pairs"),
+                contents: bytemuck::cast_slice(&rebased),
+                usage: wgpu::BufferUsages::VERTEX,
+            },
+        );
         let first = k == 0;
         encoder.push_debug_group("OcclusionPass");
         if first {

@@ -49,6 +49,9 @@ pub struct OcclusionPass {
     /// At most this many occluder triangles per storage binding (None: the device limit).
     pub(super) chunk_triangles: Option<usize>,
     pub(super) group1: wgpu::BindGroupLayout,
+    /// Tests: destroy the device after this many batches of a run (a
+    /// simulated device loss, as a driver reset would cause).
+    pub(super) lose_device_after: Option<usize>,
 }
 
 /// Stencil state: `compare` and `pass` on both faces, full masks for `write`.
@@ -213,7 +216,16 @@ impl OcclusionPass {
             group0,
             group1,
             chunk_triangles: None,
+            lose_device_after: None,
         }
+    }
+
+    /// Destroys the device after `batches` batches of every run: tests use it
+    /// to simulate a device lost mid-bake (`wgpu::Device::destroy` makes the
+    /// device lost, as a driver reset does).
+    pub fn with_device_loss_after(mut self, batches: usize) -> Self {
+        self.lose_device_after = Some(batches);
+        self
     }
 
     /// Limits each storage binding to `triangles` occluders (the device's own
@@ -234,16 +246,24 @@ impl OcclusionPass {
     /// also gives the progress bar its steps; it stops early on Ctrl-C.
     pub fn run(
         &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        ctx: &super::GpuContext,
         inputs: &OcclusionInputs,
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<TexelSums, GpuError> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let mut bake = self.prepare(device, inputs);
         let total = inputs.occluders.len() as u64;
+        let mut longest = std::time::Duration::ZERO;
         for k in 0..bake.batches().len() {
+            if self.lose_device_after == Some(k) {
+                device.destroy();
+            }
+            // A lost device's buffers cannot be mapped (wgpu panics in
+            // `create_buffer_init`): stop before the next batch makes any.
+            ctx.check()?;
+            let started = std::time::Instant::now();
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("OcclusionPass::encoder"),
             });
@@ -255,11 +275,18 @@ impl OcclusionPass {
                     pass: "occlusion",
                     reason: e.to_string(),
                 })?;
+            ctx.check()?;
+            longest = longest.max(started.elapsed());
             progress(done, total);
             if crate::cancel::requested() {
                 break;
             }
         }
+        log::debug!(
+            "occlusion pass: {} batches, longest submission {:.1} ms",
+            bake.batches().len(),
+            longest.as_secs_f64() * 1e3
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("OcclusionPass::resolve_encoder"),
         });

@@ -4,7 +4,6 @@ use aobake_shaders::gpu::{
     clear_or_load, color_attachment, pipeline_layout, replace_target, texture_2d, wgsl_module,
 };
 use aobake_shaders::BAKE_RASTER;
-use wgpu::util::DeviceExt;
 
 use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 
@@ -146,11 +145,14 @@ impl RasterPass {
                 });
             }
         }
-        let vbuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("RasterPass::vertices"),
-            contents: bytemuck::cast_slice(&vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+        let vbuf = aobake_shaders::gpu::buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("RasterPass::vertices"),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            },
+        );
         let pos_view = gbuffer.position.create_view(&Default::default());
         let nrm_view = gbuffer.normal.create_view(&Default::default());
         let attachment = |view| color_attachment(view, clear_or_load(true));

@@ -160,16 +160,22 @@ impl PreviewPass {
             if m.indices.is_empty() {
                 continue;
             }
-            let vb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("PreviewPass::vertices"),
-                contents: bytemuck::cast_slice(&m.vertices),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            let ib = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("PreviewPass::indices"),
-                contents: bytemuck::cast_slice(&m.indices),
-                usage: wgpu::BufferUsages::INDEX,
-            });
+            let vb = aobake_shaders::gpu::buffer_init(
+                device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("PreviewPass::vertices"),
+                    contents: bytemuck::cast_slice(&m.vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                },
+            );
+            let ib = aobake_shaders::gpu::buffer_init(
+                device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("PreviewPass::indices"),
+                    contents: bytemuck::cast_slice(&m.indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                },
+            );
             let (tw, th, texels) = match &m.ao {
                 Some(a) => (a.width, a.height, a.texels.clone()),
                 None => (1, 1, vec![255]),
@@ -199,11 +205,14 @@ impl PreviewPass {
                 strength: m.strength,
                 _pad: [0.0; 2],
             };
-            let mat_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("PreviewPass::material"),
-                contents: bytemuck::bytes_of(&mat),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+            let mat_buf = aobake_shaders::gpu::buffer_init(
+                device,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("PreviewPass::material"),
+                    contents: bytemuck::bytes_of(&mat),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                },
+            );
             let tex_view = tex.create_view(&Default::default());
             let bind = bind_group(
                 device,

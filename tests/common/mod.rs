@@ -189,7 +189,12 @@ pub fn test_gpu() -> &'static Evaluator {
         eprintln!("test gpu: {}", ctx.describe());
         let raster = RasterPass::new(&ctx.device);
         let occlusion = OcclusionPass::new(&ctx.device);
-        Evaluator::Gpu { ctx, raster, occlusion }
+        Evaluator::Gpu {
+            ctx,
+            raster,
+            occlusion,
+            on_failure: aobake::stages::evaluate::OnGpuFailure::Fail,
+        }
     })
 }
 

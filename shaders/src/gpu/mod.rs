@@ -8,12 +8,14 @@
 //! explicitly; there is no global context. The pure-math part of the crate
 //! stays wgpu-free when the feature is off.
 
+mod buffer;
 mod device;
 mod layout;
 mod pass;
 mod readback;
 mod target;
 
+pub use buffer::buffer_init;
 pub use device::{
     backends_from_env, headless_instance, request_device, request_device_async,
     request_headless_device, AdapterPreference, DeviceError, DeviceRequest, GpuDevice,

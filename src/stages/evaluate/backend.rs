@@ -24,6 +24,21 @@ pub enum Backend {
     Cpu,
 }
 
+/// What a bake does when its GPU is lost or a pass fails mid-bake.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OnGpuFailure {
+    /// Fail the bake with the GPU's error (its outputs are removed): what
+    /// [`Backend::Gpu`] asks for.
+    #[default]
+    Fail,
+    /// Warn, and bake the failed object and every later one on the CPU:
+    /// what [`Backend::Auto`] gets.
+    UseCpu,
+}
+
+/// The CPU evaluator that [`Evaluator::active`] hands out after a fallback.
+static CPU: Evaluator = Evaluator::Cpu;
+
 /// A backend made ready once: the wgpu device with its passes, or the CPU.
 #[allow(
     clippy::large_enum_variant,
@@ -38,6 +53,8 @@ pub enum Evaluator {
         raster: RasterPass,
         /// Occlusion pass.
         occlusion: OcclusionPass,
+        /// What a bake does when the device fails mid-way.
+        on_failure: OnGpuFailure,
     },
     /// The Rust reference on all cores.
     Cpu,
@@ -47,7 +64,7 @@ impl Evaluator {
     /// The backend `occlusion` runs on (Auto: a hardware GPU if present, else
     /// the CPU; the ray tracer always runs on the CPU).
     pub fn new(occlusion: &Occlusion) -> Result<Self, EvalError> {
-        let gpu = || -> Result<Evaluator, GpuError> {
+        let gpu = |on_failure| -> Result<Evaluator, GpuError> {
             let ctx = GpuContext::new(AdapterPreference::HardwareFirst)?;
             let raster = RasterPass::new(&ctx.device);
             let occlusion = OcclusionPass::new(&ctx.device);
@@ -55,12 +72,13 @@ impl Evaluator {
                 ctx,
                 raster,
                 occlusion,
+                on_failure,
             })
         };
         match occlusion.backend() {
             Backend::Cpu => Ok(Evaluator::Cpu),
-            Backend::Gpu => Ok(gpu()?),
-            Backend::Auto => match gpu() {
+            Backend::Gpu => Ok(gpu(OnGpuFailure::Fail)?),
+            Backend::Auto => match gpu(OnGpuFailure::UseCpu) {
                 Ok(Evaluator::Gpu { ctx, .. })
                     if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu =>
                 {
@@ -79,6 +97,33 @@ impl Evaluator {
         }
     }
 
+    /// The evaluator to bake the next object on: this one, or the CPU once
+    /// this GPU has failed and its policy is [`OnGpuFailure::UseCpu`].
+    pub fn active(&self) -> &Evaluator {
+        match self {
+            Evaluator::Gpu {
+                ctx,
+                on_failure: OnGpuFailure::UseCpu,
+                ..
+            } if ctx.check().is_err() => &CPU,
+            _ => self,
+        }
+    }
+
+    /// Records `error` of a bake on this evaluator; `true` when the bake
+    /// should go on on the CPU ([`OnGpuFailure::UseCpu`]).
+    pub fn fall_back(&self, error: &GpuError) -> bool {
+        match self {
+            Evaluator::Gpu {
+                ctx, on_failure, ..
+            } => {
+                ctx.mark_failed(error.to_string());
+                *on_failure == OnGpuFailure::UseCpu
+            }
+            Evaluator::Cpu => false,
+        }
+    }
+
     /// `"gpu"` or `"cpu"`: what decides the maps (stamps hash it).
     pub fn kind(&self) -> &'static str {
         match self {
@@ -90,7 +135,14 @@ impl Evaluator {
     /// Human-readable backend name.
     pub fn describe(&self) -> String {
         match self {
-            Evaluator::Gpu { ctx, .. } => format!("gpu: {}", ctx.describe()),
+            Evaluator::Gpu { ctx, .. } => match (ctx.check(), self.active()) {
+                (Err(e), Evaluator::Cpu) => format!(
+                    "cpu ({} threads), after the gpu {} failed: {e}",
+                    rayon::current_num_threads(),
+                    ctx.describe()
+                ),
+                _ => format!("gpu: {}", ctx.describe()),
+            },
             Evaluator::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
         }
     }

@@ -15,7 +15,7 @@ pub mod overlap;
 pub mod raytrace;
 pub mod union;
 
-pub use backend::{encode_gpu, Backend, Evaluator, TexelGBuffer};
+pub use backend::{encode_gpu, Backend, Evaluator, OnGpuFailure, TexelGBuffer};
 
 use aobake_shaders::{AoParams, Falloff};
 use glam::Vec3;
@@ -297,11 +297,10 @@ pub fn analytic_sums(
                 plan: inputs.plan,
                 falloff,
             };
-            Ok(
-                occlusion.run(&ctx.device, &ctx.queue, &pass_inputs, &mut |d, t| {
-                    progress(d, t)
-                })?,
-            )
+            let sums = occlusion.run(ctx, &pass_inputs, &mut |d, t| progress(d, t));
+            // A lost device can leave a run that reported nothing wrong.
+            ctx.check()?;
+            Ok(sums?)
         }
         (Evaluator::Cpu, _) => {
             let texels = gbuffer.cpu_texels()?;
