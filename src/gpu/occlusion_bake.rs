@@ -296,10 +296,12 @@ impl OcclusionPass {
 
 /// The plan's batches: per chunk of occluders (chunks without pairs are
 /// skipped, but the last one is kept when no batch came before, so that the
-/// coverage prepass always runs), batches of at most the per-submit pairs.
+/// coverage prepass always runs), batches of about [`FRAGMENTS_PER_SUBMIT`]
+/// fragments: a triple's tile quad is drawn once per occluder of its mask.
 fn batches(inputs: &OcclusionInputs, chunk: usize) -> Vec<OcclusionBatch> {
     let plan = inputs.plan;
-    let per_submit = (FRAGMENTS_PER_SUBMIT / (plan.tile as u64 * plan.tile as u64)).max(1) as usize;
+    // Tile quads (of one occluder each) per submission.
+    let per_submit = (FRAGMENTS_PER_SUBMIT / (plan.tile as u64 * plan.tile as u64)).max(1);
     let total = inputs.occluders.len() as u64;
     let bounds = chunk_bounds(&plan.groups, chunk);
     let chunks = bounds.len() - 1;
@@ -313,7 +315,13 @@ fn batches(inputs: &OcclusionInputs, chunk: usize) -> Vec<OcclusionBatch> {
         }
         let mut start = lo;
         loop {
-            let end = (start + per_submit).min(hi);
+            // Each triple draws its tile once per occluder in its mask.
+            let mut end = start;
+            let mut work = 0u64;
+            while end < hi && (end == start || work < per_submit) {
+                work += plan.pairs[end][2].count_ones() as u64;
+                end += 1;
+            }
             let done = if end == plan.pairs.len() {
                 total
             } else {
