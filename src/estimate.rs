@@ -43,8 +43,10 @@ const EVAL_TEXEL: u64 = 12;
 /// The ray tracer's triangles and BVH (obvhs CWBVH build) per occluder,
 /// measured like [`UNWRAP_PER_TRIANGLE`].
 const BVH_PER_OCCLUDER: u64 = 400;
-/// Map, coverage, push-pull pyramid and encoded files, per texel.
-const WRITE_TEXEL: u64 = 24;
+/// The map (4) and coverage (1), the push-pull pyramid (value and weight,
+/// 8 × 1/3), the EXR's sample copy and output (about 6) and the PNG's
+/// (about 3), per texel.
+const WRITE_TEXEL: u64 = 17;
 
 /// What one object's stages will allocate.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -116,7 +118,13 @@ impl MemoryEstimate {
         } else {
             0
         };
-        let write = WRITE_TEXEL * c.texels;
+        // The G-buffer is freed before padding: measured in `resident`, it
+        // is given back here.
+        let write = if measured_after_gbuffer {
+            (WRITE_TEXEL * c.texels).saturating_sub(GBUFFER_TEXEL * c.texels)
+        } else {
+            WRITE_TEXEL * c.texels
+        };
         // The retained data under each stage, and that stage's own part.
         let held = uvs + occluders;
         let stages: [(&'static str, u64, u64); 5] = [
@@ -201,7 +209,7 @@ mod tests {
 
     #[test]
     fn parts_name_what_is_held_and_the_largest_stage() {
-        let e = MemoryEstimate::object(Bytes(100 << 20), &counts(), true);
+        let e = MemoryEstimate::object(Bytes(10 << 20), &counts(), true);
         let names: Vec<_> = e.parts.iter().map(|p| p.0).collect();
         assert_eq!(names, ["plan", "analytic sum", "held now"]);
     }
