@@ -170,6 +170,24 @@ impl MemoryEstimate {
         }
     }
 
+    /// What to lower when the estimate's largest stage does not fit.
+    pub fn advice(&self) -> &'static str {
+        let largest = self
+            .parts
+            .iter()
+            .find(|p| p.0 != "loaded scene" && p.0 != "held now")
+            .map_or("", |p| p.0);
+        if largest.starts_with("unwrap") {
+            "bake on an existing texture coordinate set, or split the mesh"
+        } else if largest.starts_with("plan") || largest.starts_with("analytic") {
+            "lower the max distance or the map size, or raise the memory limit"
+        } else if largest.starts_with("rays") {
+            "bake self-occlusion only, or lower the map size, or raise the memory limit"
+        } else {
+            "lower the map size, or raise the memory limit"
+        }
+    }
+
     /// The parts as `name 1.2 GiB, name 300 MiB, ...`.
     pub fn describe(&self) -> String {
         self.parts
@@ -233,6 +251,13 @@ mod tests {
         // Then the unwrap is the largest stage.
         let e = MemoryEstimate::object(Bytes(0), &c, false);
         assert_eq!(e.total.0, 700 * 100_000);
+        assert!(
+            e.advice().starts_with("bake on an existing"),
+            "{}",
+            e.advice()
+        );
+        let plan = MemoryEstimate::object(Bytes(10 << 20), &counts(), true);
+        assert!(plan.advice().starts_with("lower the max distance"));
     }
 
     #[test]

@@ -52,6 +52,7 @@ pub mod scene;
 pub mod stages;
 #[cfg(test)]
 pub(crate) mod test_rng;
+mod written;
 
 pub use aobake_shaders::Falloff;
 pub use config::{BakeConfig, OccluderScope};

@@ -33,6 +33,7 @@ use crate::stages::load;
 use crate::stages::plan::{self, CullPlan};
 use crate::stages::unwrap::{self, ObjectUvs};
 use crate::stages::{pad, write};
+use crate::written::WrittenFiles;
 
 /// The share of a map's texels below which a bake warns that the map is
 /// mostly gutter (UVs from a dense unwrap, or an existing set that uses a
@@ -239,7 +240,7 @@ impl<'a> SceneBake<'a> {
                 estimate: estimate.total,
                 parts: estimate.describe(),
                 budget,
-                advice: advice(&estimate),
+                advice: estimate.advice(),
             }),
             _ => Ok(estimate),
         }
@@ -374,24 +375,6 @@ pub struct BakedObject {
     pub memory: Option<MemoryEstimate>,
     /// The warning, when the GPU failed and this object was baked on the CPU.
     pub fallback: Option<String>,
-}
-
-/// What to lower when the estimate's largest stage does not fit.
-fn advice(e: &MemoryEstimate) -> &'static str {
-    let largest = e
-        .parts
-        .iter()
-        .find(|p| p.0 != "loaded scene" && p.0 != "held now")
-        .map_or("", |p| p.0);
-    if largest.starts_with("unwrap") {
-        "bake on an existing texture coordinate set, or split the mesh"
-    } else if largest.starts_with("plan") || largest.starts_with("analytic") {
-        "lower the max distance or the map size, or raise the memory limit"
-    } else if largest.starts_with("rays") {
-        "bake self-occlusion only, or lower the map size, or raise the memory limit"
-    } else {
-        "lower the map size, or raise the memory limit"
-    }
 }
 
 /// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
@@ -538,49 +521,6 @@ fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,
         _ => false,
-    }
-}
-
-/// The files of this run: removed again (and the output folder, if this run
-/// created it and it is empty again) unless [`WrittenFiles::keep`] is called.
-struct WrittenFiles {
-    files: Vec<PathBuf>,
-    created_dir: Option<PathBuf>,
-}
-
-impl WrittenFiles {
-    /// Creates `dir` if missing.
-    fn create(dir: &Path) -> Result<Self, BakeError> {
-        let created_dir = (!dir.exists()).then(|| dir.to_path_buf());
-        std::fs::create_dir_all(dir).map_err(|reason| BakeError::OutputDir {
-            path: dir.to_path_buf(),
-            reason,
-        })?;
-        Ok(WrittenFiles {
-            files: Vec::new(),
-            created_dir,
-        })
-    }
-
-    fn push(&mut self, path: &Path) {
-        self.files.push(path.to_path_buf());
-    }
-
-    /// The bake succeeded: keep everything, and say what it was.
-    fn keep(mut self) -> Vec<PathBuf> {
-        self.created_dir = None;
-        std::mem::take(&mut self.files)
-    }
-}
-
-impl Drop for WrittenFiles {
-    fn drop(&mut self) {
-        for p in &self.files {
-            let _ = std::fs::remove_file(p);
-        }
-        if let Some(dir) = &self.created_dir {
-            let _ = std::fs::remove_dir(dir);
-        }
     }
 }
 
