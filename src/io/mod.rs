@@ -6,6 +6,7 @@
 //! none of them knows what a bake is.
 
 pub(crate) mod accessor;
+pub mod exr_read;
 pub mod glb_out;
 pub mod gltf_in;
 pub mod maps;
