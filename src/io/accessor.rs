@@ -10,8 +10,11 @@
 use gltf::accessor::{DataType, Dimensions};
 
 /// The most elements an accessor without a buffer view (zeros plus sparse
-/// values) may declare: 2^27, far beyond any mesh we bake in one piece.
-const MAX_VIEWLESS: usize = 1 << 27;
+/// values) may declare: 2^24 (16.7 M vertices), beyond any mesh that stores
+/// its geometry that way. Its count is all the file says, so a few bytes
+/// must not make the loader zero gigabytes (the `load_gltf` fuzz target
+/// slowed to tens of inputs a second on such counts).
+const MAX_VIEWLESS: usize = 1 << 24;
 
 /// What the loader reads an accessor as.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

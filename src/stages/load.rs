@@ -98,6 +98,7 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
             reason,
         }
     })?;
+    check_primitive_accessors(&json).map_err(malformed)?;
     gltf.document = gltf::Document::from_json(json).map_err(|e| malformed(e.to_string()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers =
@@ -202,6 +203,31 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
         bounds,
         warnings,
     })
+}
+
+/// Refuses a primitive whose attribute names an accessor the file does not
+/// have. The `gltf` crate's validation indexes the accessors with POSITION's
+/// index before it checks indices, and panics on such a file (found by the
+/// `texcoord` fuzz target; `fuzz/regressions/`).
+fn check_primitive_accessors(json: &gltf::json::Root) -> Result<(), String> {
+    let n = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= n {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "an attribute".into(),
+                    };
+                    return Err(format!(
+                        "mesh {m} primitive {p}: {name} names accessor {} but the file has {n}",
+                        index.value()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Required extensions the loader decodes itself (the accessor reader takes
