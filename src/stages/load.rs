@@ -89,6 +89,16 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
         path: path.to_owned(),
         reason,
     };
+    // The `gltf` crate subtracts the header's size from its declared length
+    // unchecked (an overflow panic in debug builds; found by the fuzzers).
+    if bytes.starts_with(b"glTF") && bytes.len() >= 12 {
+        let declared = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+        if declared < 12 {
+            return Err(malformed(format!(
+                "the GLB header declares a length of {declared} bytes, less than the header's own 12"
+            )));
+        }
+    }
     let mut gltf =
         gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| malformed(e.to_string()))?;
     let mut json = gltf.document.into_json();
