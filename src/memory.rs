@@ -163,6 +163,20 @@ impl fmt::Display for Budget {
     }
 }
 
+/// Gives the heap's free pages back to the OS (glibc's `malloc_trim`; a
+/// no-op elsewhere). The pipeline calls it before it measures what an
+/// object holds: memory the last stage freed but glibc kept would
+/// otherwise count as held, though the next stage reuses it, and the
+/// estimate would come out high (27% on sample-building's last object).
+pub fn release_free_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free pages to the OS; it takes no
+    // pointers and leaves every live allocation as it is.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
 /// The resident set of this process now, where the OS reports it (Linux).
 pub fn resident() -> Option<Bytes> {
     proc_status_kib("VmRSS:").map(|k| Bytes(k * 1024))

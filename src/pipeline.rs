@@ -301,6 +301,7 @@ impl<'a> SceneBake<'a> {
                 let triples = inputs.estimate_triples(config);
                 let counts = self.counts(object, triples);
                 // Where the OS does not say what is held, all of it is estimated.
+                memory::release_free_heap();
                 Some(match memory::resident() {
                     Some(resident) => self.check_memory(resident, &counts, true)?,
                     None => self.check_memory(Bytes(0), &counts, false)?,
