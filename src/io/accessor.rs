@@ -102,7 +102,14 @@ fn normaliser(t: DataType, normalized: bool) -> impl Fn(f64) -> f32 {
         (DataType::U16, true) => 65535.0,
         _ => 1.0,
     };
-    move |c: f64| ((c / divisor).max(-1.0)) as f32
+    let signed_norm = normalized && matches!(t, DataType::I8 | DataType::I16);
+    move |c: f64| {
+        if signed_norm {
+            (c / divisor).max(-1.0) as f32
+        } else {
+            (c / divisor) as f32
+        }
+    }
 }
 
 fn read_component(bytes: &[u8], t: DataType) -> f64 {
@@ -273,4 +280,24 @@ fn read_raw(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_signed_normalised_values_are_clamped_to_minus_one() {
+        let f = normaliser(DataType::F32, false);
+        assert_eq!(f(-7.5), -7.5);
+        let i = normaliser(DataType::I16, false);
+        assert_eq!(i(-32768.0), -32768.0);
+        let n = normaliser(DataType::I16, true);
+        assert_eq!(n(-32768.0), -1.0);
+        assert_eq!(n(32767.0), 1.0);
+        let b = normaliser(DataType::I8, true);
+        assert_eq!(b(-128.0), -1.0);
+        assert_eq!(normaliser(DataType::U8, true)(255.0), 1.0);
+        assert_eq!(normaliser(DataType::U16, true)(0.0), 0.0);
+    }
 }
