@@ -67,6 +67,9 @@ pub struct ObjectCounts {
     pub cpu_sum: bool,
     /// Whether rays run after the sum (the union, or the ray tracer).
     pub rays: bool,
+    /// Whether the plan is built and held in the measured resident set (the
+    /// check made after the plan: only the later stages are estimated).
+    pub plan_built: bool,
 }
 
 /// An estimated peak and its parts.
@@ -105,7 +108,7 @@ impl MemoryEstimate {
         } else {
             (OCCLUDER * c.occluders, GBUFFER_TEXEL * c.texels)
         };
-        let plan = TRIPLE * c.triples;
+        let plan = if c.plan_built { 0 } else { TRIPLE * c.triples };
         let plan_build = (plan as f64 * PLAN_COLLECT) as u64;
         let sum = EVAL_TEXEL * c.texels
             + if c.cpu_sum {
@@ -211,6 +214,7 @@ mod tests {
             triples: 10_000_000,
             cpu_sum: true,
             rays: true,
+            plan_built: false,
         }
     }
 

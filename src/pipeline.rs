@@ -217,6 +217,7 @@ impl<'a> SceneBake<'a> {
             triples,
             cpu_sum: matches!(self.evaluator, Evaluator::Cpu),
             rays: self.config.occlusion.traces_rays(),
+            plan_built: false,
         }
     }
 
@@ -299,6 +300,7 @@ impl<'a> SceneBake<'a> {
         let memory = match self.budget {
             Some(_) => {
                 let triples = inputs.estimate_triples(config);
+                log::debug!("plan estimate: {triples} triples");
                 let counts = self.counts(object, triples);
                 // Where the OS does not say what is held, all of it is estimated.
                 memory::release_free_heap();
@@ -310,6 +312,26 @@ impl<'a> SceneBake<'a> {
             None => None,
         };
         let plan = inputs.plan(config);
+        // Once more with the plan held (measured): the estimate the report
+        // gives, made before the sum and the rays, the stages it models.
+        let memory = match (memory, memory::resident()) {
+            (Some(_), Some(_)) => {
+                memory::release_free_heap();
+                let resident = memory::resident().unwrap_or(Bytes(0));
+                let counts = ObjectCounts {
+                    plan_built: true,
+                    ..self.counts(object, plan.pairs.len() as u64)
+                };
+                Some(self.check_memory(resident, &counts, true)?)
+            }
+            (m, _) => m,
+        };
+        log::debug!(
+            "plan: {} triples, {} groups (estimate {:?})",
+            plan.pairs.len(),
+            plan.groups.len().saturating_sub(1),
+            memory.as_ref().map(|m| m.total)
+        );
         on_stage(Stage::Evaluate, 0);
         let evaluated = config.occlusion.evaluate(
             evaluator,
