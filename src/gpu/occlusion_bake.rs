@@ -19,8 +19,12 @@ use aobake_shaders::Falloff;
 
 use super::occlusion_pass::{OcclusionInputs, OcclusionPass, TexelSums};
 
-/// Fragment invocations per batch (instances × texels).
-const FRAGMENTS_PER_SUBMIT: u64 = 1 << 27;
+/// Fragment invocations per batch (instances × texels × mask bits): 2^25.
+/// On lavapipe (2 cores, with other work beside it) the slowest such batch
+/// measured 15 s (dragon-23k, 512², hard cut; docs/robustness.md), about
+/// 0.1 s on a GPU with 130 times two AVX2 cores' lanes × clock: well under
+/// the 2 s desktop watchdogs allow.
+const FRAGMENTS_PER_SUBMIT: u64 = 1 << 25;
 
 /// Accumulators of the occlusion pass: the sum and the largest term.
 pub(super) const ACCUM_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
