@@ -130,19 +130,11 @@ fn unit_box() -> (Vec<[f32; 3]>, Vec<u32>) {
 }
 
 fn bake_ok(input: &Path, out: &Path, extra: &[&str]) {
-    let mut args = vec![
-        "bake",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-    ];
+    let mut args = extra.to_vec();
     if !extra.contains(&"--size") {
         args.extend(["--size", "32"]);
     }
-    args.extend_from_slice(extra);
-    let o = aobake(&args);
+    let o = common::bake_cpu(input, out, &args);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 

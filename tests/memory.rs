@@ -8,20 +8,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{aobake, shared, stderr};
-
-fn bake(input: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "bake",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-    ];
-    args.extend_from_slice(extra);
-    aobake(&args)
-}
+use common::{bake_cpu as bake, shared, stderr};
 
 fn assert_refused(o: &std::process::Output, out: &Path, budget: &str, part: &str) {
     let err = stderr(o);

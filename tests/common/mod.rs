@@ -364,6 +364,20 @@ pub fn aobake(args: &[&str]) -> std::process::Output {
         .expect("run aobake")
 }
 
+/// `aobake bake INPUT -o OUT --backend cpu EXTRA...`.
+pub fn bake_cpu(input: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ];
+    args.extend_from_slice(extra);
+    aobake(&args)
+}
+
 /// A finished command's stderr as text.
 pub fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
