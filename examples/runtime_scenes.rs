@@ -160,6 +160,7 @@ fn scene_of(path: &Path, a: &Aort) -> Scene {
                 primitives: vec![Primitive {
                     index: 0,
                     positions,
+                    normals: None,
                     texcoords: Vec::new(),
                     triangles: o
                         .indices

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use crate::distance::MaxDistance;
 use crate::map::MapSize;
 use crate::memory::MemoryLimit;
+use crate::stages::bent::BentOptions;
 use crate::stages::evaluate::Occlusion;
 use crate::stages::pad::Padding;
 use crate::stages::unwrap::UvSource;
@@ -46,6 +47,9 @@ pub struct BakeConfig {
     pub occlusion: Occlusion,
     /// Pad stage. Default push-pull.
     pub padding: Padding,
+    /// Bent-normal stage (`<mesh>.bent.exr`/`.png`): `None` (the default)
+    /// bakes none.
+    pub bent: Option<BentOptions>,
     /// Write stage: file formats and the baked glTF.
     pub write: WriteOptions,
     /// The memory the bake may use; checked against its estimate before
@@ -64,6 +68,7 @@ impl Default for BakeConfig {
             occluders: OccluderScope::default(),
             occlusion: Occlusion::default(),
             padding: Padding::default(),
+            bent: None,
             write: WriteOptions::default(),
             memory: MemoryLimit::default(),
         }

@@ -69,11 +69,24 @@ pub struct ObjectReport {
     pub charts: u32,
     /// The maps written.
     pub maps: write::MapFiles,
+    /// The bent-normal maps (`--bent-normals`).
+    pub bent: Option<BentReport>,
     /// Wall time per stage for this object (load and the glTF are counted in the bake's totals only).
     pub stage_times: Vec<(Stage, Duration)>,
     /// The estimated peak resident memory of the bake while this object
     /// was baked (None: no memory check).
     pub memory_estimate: Option<Bytes>,
+}
+
+/// What the bent-normal stage made of one object.
+#[derive(Clone, Debug)]
+pub struct BentReport {
+    /// The EXR and the PNG.
+    pub files: write::BentFiles,
+    /// Their frame.
+    pub space: crate::stages::bent::BentSpace,
+    /// Covered texels where every direction was blocked.
+    pub closed: usize,
 }
 
 /// What a bake did.
@@ -369,6 +382,11 @@ impl<'a> SceneBake<'a> {
         on_stage(Stage::Pad, 0);
         let texels_covered = map.covered_count();
         pad::pad(&mut map, config.padding);
+        let bent = config.bent.map(|options| {
+            on_stage(Stage::Bent, config.size.edge() as u64);
+            self.bent_normals(object, &inputs, &options, &|done, _| advance(done))
+        });
+        cancelled()?;
         Ok(BakedObject {
             inputs,
             plan,
@@ -377,7 +395,33 @@ impl<'a> SceneBake<'a> {
             counts,
             memory,
             fallback,
+            bent,
         })
+    }
+}
+
+impl SceneBake<'_> {
+    /// The bent-normal stage for `object`, on a CPU G-buffer of its receivers
+    /// (the rays read one), with the method's visibility rule.
+    pub fn bent_normals(
+        &self,
+        object: &Object,
+        inputs: &ObjectInputs,
+        options: &crate::stages::bent::BentOptions,
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> crate::stages::bent::BentMap {
+        let gbuffer = crate::stages::gbuffer::rasterize_map(self.config.size, &inputs.receivers);
+        let bent_inputs = crate::stages::bent::BentInputs {
+            object,
+            uvs: &inputs.uvs,
+            gbuffer: &gbuffer,
+            occluders: &inputs.occluders,
+            backfaces: self.config.occlusion.backfaces(),
+            delta: self.delta,
+            object_size: inputs.object_size,
+            instance: object.instances[0],
+        };
+        crate::stages::bent::bake(&bent_inputs, options, self.config.padding, progress)
     }
 }
 
@@ -398,6 +442,8 @@ pub struct BakedObject {
     pub memory: Option<MemoryEstimate>,
     /// The warning, when the GPU failed and this object was baked on the CPU.
     pub fallback: Option<String>,
+    /// Its padded bent normals (`--bent-normals`).
+    pub bent: Option<crate::stages::bent::BentMap>,
 }
 
 /// Bakes `config.input` into `config.output_dir` on the backend its method asks for.
@@ -460,6 +506,7 @@ pub fn bake_with(
             counts,
             memory,
             fallback,
+            bent,
         } = baked;
         warnings.extend(fallback);
         let coverage = texels_covered as f64 / config.size.texels() as f64;
@@ -482,6 +529,15 @@ pub fn bake_with(
             &config.write,
             &mut |p| written.push(p),
         )?;
+        let bent_files = match &bent {
+            Some(b) => Some(write::write_bent(
+                &config.output_dir,
+                &object.name,
+                b,
+                &mut |p| written.push(p),
+            )?),
+            None => None,
+        };
         baked_meshes.extend(write::baked_mesh(object, &inputs.uvs, &map, &config.write)?);
         clock.stop();
         let occluders = inputs.occluders.len() as u64;
@@ -499,6 +555,11 @@ pub fn bake_with(
             pairs_seed_quads: config.size.texels() as u64 * occluders,
             charts: inputs.uvs.charts,
             maps,
+            bent: bent.map(|b| BentReport {
+                files: bent_files.expect("written with the map"),
+                space: config.bent.map(|o| o.space).unwrap_or_default(),
+                closed: b.closed,
+            }),
             memory_estimate: memory.map(|m| m.total),
         });
     }

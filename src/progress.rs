@@ -19,6 +19,8 @@ pub enum Stage {
     Evaluate,
     /// Push-pull padding.
     Pad,
+    /// Bent normals (`--bent-normals` only).
+    Bent,
     /// Writing EXR/PNG maps and the baked glTF.
     Write,
 }
@@ -33,18 +35,20 @@ impl Stage {
             Stage::Plan => "plan",
             Stage::Evaluate => "evaluate",
             Stage::Pad => "pad",
+            Stage::Bent => "bent",
             Stage::Write => "write",
         }
     }
 
     /// Every stage in pipeline order.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Load,
         Stage::Unwrap,
         Stage::GBuffer,
         Stage::Plan,
         Stage::Evaluate,
         Stage::Pad,
+        Stage::Bent,
         Stage::Write,
     ];
 }

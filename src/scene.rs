@@ -19,6 +19,10 @@ pub struct Primitive {
     /// vertex of the primitive's own attribute arrays (so indices stay valid in
     /// the input file).
     pub positions: Vec<Vec3>,
+    /// Unit vertex normals in the same world frame (the glTF `NORMAL`
+    /// attribute), `None` where the primitive has none (glTF then means flat
+    /// shading). Read only by the bent-normal frames.
+    pub normals: Option<Vec<Vec3>>,
     /// Every TEXCOORD_n set present, by set number (`None` where absent).
     pub texcoords: Vec<Option<Vec<[f32; 2]>>>,
     /// Valid triangles (finite, non-degenerate), indices into `positions`.

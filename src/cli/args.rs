@@ -12,6 +12,7 @@ use aobake::batch::Shard;
 use aobake::distance::DistanceError;
 use aobake::io::maps::PngDepth;
 use aobake::memory::MemoryLimit;
+use aobake::stages::bent::{BentOptions, BentSpace};
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
@@ -308,6 +309,15 @@ pub(crate) struct BakeArgs {
     /// Bake even files whose stamp says their outputs are up to date.
     #[arg(long)]
     pub(crate) force: bool,
+    /// Also bake bent normals (the cosine-weighted mean open direction, by rays with the method's visibility) to <mesh>.bent.exr (RGB float, unit vectors) and <mesh>.bent.png (0.5 + 0.5·v, as normal maps).
+    #[arg(long)]
+    pub(crate) bent_normals: bool,
+    /// Bent normals: tangent (MikkTSpace on the bake UVs, glTF's convention, +Y up the texture) or object (the mesh's own frame).
+    #[arg(long, value_enum, default_value_t = BentSpaceArg::Tangent)]
+    pub(crate) bent_space: BentSpaceArg,
+    /// Bent normals: cosine-weighted rays per texel [range: 1..=65536].
+    #[arg(long, default_value_t = BentOptions::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub(crate) bent_rays: u32,
     /// Batch: bake only part i of n (1-based, e.g. 2/8); a file's part depends on its name alone.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub(crate) shard: Option<Shard>,
@@ -318,6 +328,15 @@ pub(crate) struct BakeArgs {
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
     s.parse()
+}
+
+/// Bent-normal frame on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BentSpaceArg {
+    /// MikkTSpace tangent frame of the bake UVs.
+    Tangent,
+    /// The mesh's own frame.
+    Object,
 }
 
 /// Method on the command line.
@@ -450,6 +469,14 @@ impl BakeArgs {
                 OccludersArg::Scene => OccluderScope::Scene,
             },
             occlusion,
+            bent: self.bent_normals.then_some(BentOptions {
+                space: match self.bent_space {
+                    BentSpaceArg::Tangent => BentSpace::Tangent,
+                    BentSpaceArg::Object => BentSpace::Object,
+                },
+                rays: self.bent_rays,
+                seed: self.seed,
+            }),
             memory: self.max_memory,
             padding: if self.no_padding {
                 Padding::Off

@@ -164,6 +164,7 @@ fn settings_json(c: &BakeConfig) -> Value {
         },
         "occlusion": format!("{:?}", c.occlusion),
         "padding": format!("{:?}", c.padding),
+        "bent_normals": c.bent.map(|b| format!("{b:?}")),
         "write": format!("{:?}", c.write),
     })
 }
@@ -214,6 +215,12 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "exr": ob.maps.exr,
                                 "png": ob.maps.png,
                                 "coverage": ob.maps.coverage,
+                                "bent_normals": ob.bent.as_ref().map(|b| json!({
+                                    "exr": b.files.exr,
+                                    "png": b.files.png,
+                                    "space": format!("{:?}", b.space).to_lowercase(),
+                                    "texels_closed": b.closed,
+                                })),
                                 "stage_times_s": stage_times(&ob.stage_times),
                                 "memory_estimate_bytes": ob.memory_estimate.map(|b| b.0),
                             })

@@ -301,6 +301,19 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         "tile quads cover {quads} texel-triangle pairs, {:.2}% of the {seed} of one fullscreen quad per occluder",
         100.0 * quads as f64 / seed.max(1) as f64
     );
+    let bent: Vec<_> = report
+        .objects
+        .iter()
+        .filter_map(|o| o.bent.as_ref())
+        .collect();
+    if let Some(first) = bent.first() {
+        eprintln!(
+            "bent normals ({} space): {} maps (<mesh>.bent.exr, .bent.png), {} covered texels fully closed (their normal written)",
+            format!("{:?}", first.space).to_lowercase(),
+            bent.len(),
+            bent.iter().map(|b| b.closed).sum::<usize>()
+        );
+    }
     if let Some(g) = &report.glb {
         eprintln!(
             "wrote {} maps and {}",

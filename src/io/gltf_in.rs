@@ -172,10 +172,28 @@ pub(crate) fn load_primitive(
             texcoords[set as usize] = Some(uv);
         }
     }
+    // Normals as the bent-normal frames need them: to the world frame by
+    // the inverse transpose; unusable ones (zero, NaN) fall back to the face normal there.
+    let normals = match accessor(gltf::Semantic::Normals) {
+        Some(acc) => {
+            let raw = read_vectors::<3>(&acc, buffers).map_err(|e| format!("NORMAL: {e}"))?;
+            if raw.len() != n {
+                return Err(format!("NORMAL has {} entries for {n} vertices", raw.len()));
+            }
+            let to_world = glam::Mat3::from_mat4(world).inverse().transpose();
+            Some(
+                raw.into_iter()
+                    .map(|v| (to_world * Vec3::from(v)).normalize_or_zero())
+                    .collect(),
+            )
+        }
+        None => None,
+    };
     let triangles = filter_triangles(&positions, raw, warnings);
     Ok(Some(Primitive {
         index: prim.index(),
         positions,
+        normals,
         texcoords,
         triangles,
     }))

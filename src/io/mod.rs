@@ -10,3 +10,4 @@ pub mod exr_read;
 pub mod glb_out;
 pub mod gltf_in;
 pub mod maps;
+pub mod vector_maps;

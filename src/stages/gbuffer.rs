@@ -93,6 +93,25 @@ pub fn rasterize_map(size: MapSize, receivers: &[UvTriangle]) -> TexelBuffer {
     rasterize(size.edge(), size.edge(), receivers.iter().copied()).0
 }
 
+/// Per texel, the receiver that [`rasterize`] gives it (the index into
+/// `receivers`, the last to claim it, degenerate ones skipped as there) and
+/// the texel centre's barycentrics in it: what per-vertex attributes are
+/// interpolated with (the bent-normal frames).
+pub fn texel_owners(size: MapSize, receivers: &[UvTriangle]) -> Vec<Option<(u32, [f32; 3])>> {
+    let n = size.edge();
+    let mut owners = vec![None; n * n];
+    for (k, t) in receivers.iter().enumerate() {
+        let normal = (t.world[1] - t.world[0]).cross(t.world[2] - t.world[0]);
+        if normal.normalize_or_zero() == Vec3::ZERO {
+            continue;
+        }
+        for_each_texel(n, n, t.uv, |idx, bary| {
+            owners[idx] = Some((k as u32, bary.map(|b| b as f32)));
+        });
+    }
+    owners
+}
+
 /// Counts covered and overlapping texels without building a G-buffer.
 pub fn coverage_stats(
     width: usize,

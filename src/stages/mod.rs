@@ -11,6 +11,7 @@
 //! stage on its own. [`crate::pipeline`] is the only place that strings them
 //! together.
 
+pub mod bent;
 pub mod evaluate;
 pub mod gbuffer;
 pub mod load;

@@ -10,8 +10,10 @@ use std::path::{Path, PathBuf};
 
 use crate::io::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::io::maps::{MapWriteError, PngDepth};
+use crate::io::vector_maps;
 use crate::map::AoMap;
 use crate::scene::Object;
+use crate::stages::bent::BentMap;
 use crate::stages::unwrap::ObjectUvs;
 
 /// Options of the write stage. Default: 8-bit PNGs and a baked glTF with a
@@ -104,6 +106,34 @@ pub fn write_maps(
     on_written(&files.png);
     map.write_coverage_png(&files.coverage)?;
     on_written(&files.coverage);
+    Ok(files)
+}
+
+/// The files of one object's bent normals.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BentFiles {
+    /// The RGB float EXR (unit vectors as they are).
+    pub exr: PathBuf,
+    /// The RGB PNG (0.5 + 0.5·v, as normal maps are).
+    pub png: PathBuf,
+}
+
+/// Writes `bent` as `<dir>/<name>.bent.exr` and `.bent.png` (each atomically).
+pub fn write_bent(
+    dir: &Path,
+    name: &str,
+    bent: &BentMap,
+    on_written: &mut dyn FnMut(&Path),
+) -> Result<BentFiles, MapWriteError> {
+    let files = BentFiles {
+        exr: dir.join(format!("{name}.bent.exr")),
+        png: dir.join(format!("{name}.bent.png")),
+    };
+    let n = bent.size.edge();
+    vector_maps::write_vector_exr(&files.exr, &bent.texels, n, n)?;
+    on_written(&files.exr);
+    vector_maps::write_vector_png(&files.png, &bent.texels, n, n)?;
+    on_written(&files.png);
     Ok(files)
 }
 

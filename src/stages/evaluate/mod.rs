@@ -171,6 +171,15 @@ impl Occlusion {
         }
     }
 
+    /// Which triangle sides block: the analytic method's one-sided rule, or
+    /// the ray tracer's option (bent normals follow it).
+    pub fn backfaces(&self) -> raytrace::Backfaces {
+        match self {
+            Occlusion::Analytic(_) => raytrace::Backfaces::Ignore,
+            Occlusion::Raytrace(o) => o.backfaces,
+        }
+    }
+
     /// The method and its backend, for summaries and reports.
     pub fn describe(&self, evaluator: &Evaluator) -> String {
         match self {

@@ -171,7 +171,7 @@ pub fn occlusion_fraction(
 
 /// The ray offset along the texel normal for a receiver of `object_size`
 /// (world units): 1e-4 of it, 0 when the size is not a positive number.
-pub(super) fn ray_offset(object_size: f32) -> f32 {
+pub(crate) fn ray_offset(object_size: f32) -> f32 {
     if object_size.is_finite() && object_size > 0.0 {
         1e-4 * object_size
     } else {
@@ -182,7 +182,7 @@ pub(super) fn ray_offset(object_size: f32) -> f32 {
 /// The `rays` cosine-weighted unit directions of texel `k` around unit
 /// `nrm`: the texel's shifted Hammersley set (module docs), from
 /// (`seed`, `k`) alone.
-pub(super) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
+pub(crate) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
     let (tangent, bitangent) = orthonormal_basis(nrm);
     let (sx, sy) = texel_shift(seed, k);
     (0..rays).map(move |i| {
@@ -254,14 +254,14 @@ impl Tri {
 
 /// Which sides of a triangle a ray test accepts.
 #[derive(Clone, Copy, PartialEq, Eq)]
-pub(super) enum Sides {
+pub(crate) enum Sides {
     Front,
     Back,
     Both,
 }
 
 /// The occluders and their BVH, built once per call.
-pub(super) struct Scene {
+pub(crate) struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
     tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
@@ -269,7 +269,7 @@ pub(super) struct Scene {
 
 impl Scene {
     /// Drops degenerate triangles and builds the BVH over the rest.
-    pub(super) fn new(occluders: &[[Vec3; 3]]) -> Self {
+    pub(crate) fn new(occluders: &[[Vec3; 3]]) -> Self {
         let kept: Vec<Tri> = occluders
             .iter()
             .map(|&[p0, p1, p2]| Tri {
@@ -311,7 +311,7 @@ impl Scene {
     }
 
     /// Whether no triangle can block.
-    pub(super) fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.bvh.is_none()
     }
 
@@ -321,7 +321,7 @@ impl Scene {
     /// whole hemisphere, but the offset origin has passed it and no ray would
     /// meet it. A probe back along −n, up to 1.5 offsets, finds it; its front
     /// side faces the receiver, so the probe meets its back (det < 0).
-    pub(super) fn contact(&self, origin: Vec3, nrm: Vec3, offset: f32) -> bool {
+    pub(crate) fn contact(&self, origin: Vec3, nrm: Vec3, offset: f32) -> bool {
         offset > 0.0 && self.any_hit(origin, -nrm, 1.5 * offset, Sides::Back)
     }
 
@@ -346,7 +346,7 @@ impl Scene {
 
     /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max
     /// on a side `sides` accepts.
-    pub(super) fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
+    pub(crate) fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
         let Some(bvh) = &self.bvh else {
             return false;
         };
