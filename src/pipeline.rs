@@ -538,7 +538,14 @@ pub fn bake_with(
             )?),
             None => None,
         };
-        baked_meshes.extend(write::baked_mesh(object, &inputs.uvs, &map, &config.write)?);
+        let bent_space = config.bent.map(|o| o.space).unwrap_or_default();
+        baked_meshes.extend(write::baked_mesh(
+            object,
+            &inputs.uvs,
+            &map,
+            bent.as_ref().map(|b| (b, bent_space)),
+            &config.write,
+        )?);
         clock.stop();
         let occluders = inputs.occluders.len() as u64;
         reports.push(ObjectReport {
@@ -557,7 +564,7 @@ pub fn bake_with(
             maps,
             bent: bent.map(|b| BentReport {
                 files: bent_files.expect("written with the map"),
-                space: config.bent.map(|o| o.space).unwrap_or_default(),
+                space: bent_space,
                 closed: b.closed,
             }),
             memory_estimate: memory.map(|m| m.total),

@@ -157,3 +157,82 @@ fn preview_errors_name_the_file_and_write_nothing() {
     let o = aobake(&["preview", "x.glb", "--size", "big"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+#[test]
+#[cfg_attr(skip_gpu_tests, ignore = "AOBAKE_SKIP_GPU_TESTS=1")]
+fn the_bent_view_shows_the_bent_normal_map() {
+    // With --bent-normals the baked glTF links the map from each material's
+    // extras; the bent view shows it: the room's corners bend away from the
+    // walls (colours off the flat (128, 128, 255)), and without it all is flat.
+    let dir = tempfile::tempdir().unwrap();
+    let input = root("assets/cornell-box/cornell-box.glb");
+    let bake = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["bake", input.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        args.extend([
+            "--backend",
+            "cpu",
+            "--size",
+            "64",
+            "--occluders",
+            "scene",
+            "-q",
+        ]);
+        args.extend(extra);
+        let o = aobake(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        out.join("cornell-box.baked.glb")
+    };
+    let with = bake(
+        &dir.path().join("bent"),
+        &["--bent-normals", "--bent-rays", "64"],
+    );
+    let without = bake(&dir.path().join("plain"), &[]);
+    let json = |glb: &Path| {
+        let g = gltf::Gltf::open(glb).unwrap();
+        g.document.into_json()
+    };
+    let linked = json(&with)
+        .materials
+        .iter()
+        .filter(|m| {
+            m.extras
+                .as_ref()
+                .is_some_and(|e| e.get().contains("bentNormalTexture"))
+        })
+        .count();
+    assert!(linked > 0, "no material links the bent-normal map");
+    let colours = |glb: &Path, name: &str| -> Vec<[u8; 3]> {
+        let out = dir.path().join(name);
+        let o = aobake(&[
+            "preview",
+            glb.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "128x96",
+            "--view",
+            "bent",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let img = image::open(&out).unwrap().to_rgba8();
+        let bg = *img.get_pixel(0, 0);
+        img.pixels()
+            .filter(|&&p| p != bg)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect()
+    };
+    // The target is sRGB: flat (0.5, 0.5, 1.0) linear is stored as (188, 188, 255).
+    let flat = colours(&without, "flat.png");
+    assert!(!flat.is_empty());
+    let first = flat[0];
+    assert!(
+        flat.iter().all(|&c| c == first),
+        "without a map every pixel is flat"
+    );
+    let bent = colours(&with, "bent.png");
+    let off = bent
+        .iter()
+        .filter(|c| c.iter().zip(first).any(|(&a, b)| a.abs_diff(b) > 12))
+        .count();
+    assert!(off > bent.len() / 20, "{off} of {} pixels bent", bent.len());
+}

@@ -1,6 +1,6 @@
 //! Baked outputs pass the Khronos glTF-Validator with zero errors, for GLB and
 //! .gltf inputs and the options that change the document (--vertex-ao,
-//! --texcoord, scene occluders). Needs `node` and the validator installed in
+//! --texcoord, scene occluders, --bent-normals). Needs `node` and the validator installed in
 //! scripts/gltf-validator (`npm ci --prefix scripts/gltf-validator`, as
 //! `.ci/run` does); without them the test is reported as ignored.
 
@@ -75,6 +75,12 @@ fn baked_outputs_pass_the_khronos_validator() {
             &shared("sample-room/sample-room.glb"),
             &d("room"),
             &["--vertex-ao"],
+        ),
+        // The bent-normal map, linked from the materials' extras.
+        bake(
+            &shared("duck/Duck.glb"),
+            &d("duck-bent"),
+            &["--bent-normals", "--bent-rays", "16"],
         ),
     ];
     // .gltf in, .gltf + .bin out.

@@ -10,7 +10,7 @@ struct View {
     view_proj: mat4x4<f32>,
     // xyz: unit direction TOWARDS the light; w unused.
     light_dir: vec4<f32>,
-    // 0 = ao, 1 = lit, 2 = uv, 3 = charts, 4 = lit without the map.
+    // 0 = ao, 1 = lit, 2 = uv, 3 = charts, 4 = lit without the map, 5 = bent normals.
     mode: u32,
     _pad0: u32,
     _pad1: u32,
@@ -23,14 +23,17 @@ struct Material {
     has_ao: f32,
     // occlusionTexture.strength.
     strength: f32,
+    // 1.0 when the material links a bent-normal map (extras.aobake), else 0.0.
+    has_bent: f32,
     _pad0: f32,
-    _pad1: f32,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
 @group(1) @binding(0) var<uniform> material: Material;
 @group(1) @binding(1) var ao_map: texture_2d<f32>;
 @group(1) @binding(2) var ao_sampler: sampler;
+// RGB = 0.5 + 0.5 * bent normal, in the bake UV set (same as the occlusion map).
+@group(1) @binding(3) var bent_map: texture_2d<f32>;
 
 struct VsIn {
     @location(0) position: vec3<f32>,
@@ -66,6 +69,7 @@ fn fs_preview(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
     }
     let sampled = textureSample(ao_map, ao_sampler, in.uv).r;
+    let bent = textureSample(bent_map, ao_sampler, in.uv).rgb;
     let has_ao = select(material.has_ao, 0.0, view.mode == 4u);
     let ao = mix(1.0, mix(1.0, sampled, material.strength), has_ao);
     switch view.mode {
@@ -76,6 +80,10 @@ fn fs_preview(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec
             let diffuse = max(dot(n, view.light_dir.xyz), 0.0);
             let albedo = material.base_color.rgb;
             return vec4<f32>(albedo * (0.45 * ao + 0.75 * diffuse * mix(0.6, 1.0, ao)), 1.0);
+        }
+        case 5u: {
+            // The map's colours as stored (flat +z where there is none).
+            return vec4<f32>(mix(vec3<f32>(0.5, 0.5, 1.0), bent, material.has_bent), 1.0);
         }
         case 2u: {
             let f = fract(in.uv);

@@ -136,6 +136,8 @@ pub(crate) enum ViewArg {
     Uv,
     /// A grid of random colours in bake UV space: chart seams and texel density.
     Charts,
+    /// The bent-normal map (--bent-normals) as its colours, 0.5 + 0.5·v.
+    Bent,
 }
 
 /// Arguments of `aobake preview`.

@@ -14,6 +14,7 @@ fn preview_view(v: ViewArg) -> aobake::preview::PreviewView {
         ViewArg::Lit => PreviewView::Lit,
         ViewArg::Uv => PreviewView::Uv,
         ViewArg::Charts => PreviewView::Charts,
+        ViewArg::Bent => PreviewView::Bent,
     }
 }
 

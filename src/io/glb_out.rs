@@ -18,6 +18,8 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 mod access;
+mod bent;
+pub use bent::{bent_texture, BakedBent};
 mod container;
 mod error;
 use access::*;
@@ -76,6 +78,8 @@ pub struct BakedMesh {
     /// `--pack orm`: the float map to transfer into each material's
     /// metallicRoughness texture (None: a separate occlusion texture).
     pub orm: Option<crate::map::AoMap>,
+    /// `--bent-normals`: the map each baked material links from its extras.
+    pub bent: Option<BakedBent>,
 }
 
 /// What [`write_baked_glb`] wrote.
@@ -483,8 +487,11 @@ impl<'a> Doc<'a> {
                 self.prim_mut(m, p)?
                     .insert("material".into(), json!(target));
             }
+            let mut bent_texture = None;
             for (key, prims) in &groups {
                 let (target, set) = (assigned[key], key.1);
+                let warning = self.link_bent(bm, target, set, &mut bent_texture, &mut sampler)?;
+                summary.warnings.extend(warning);
                 if let Some(map) = &bm.orm {
                     let mut sampler_for = |doc: &mut Self| doc.ao_sampler(&mut sampler);
                     match self.pack_orm(bm, prims, target, set, map, &mut sampler_for)? {

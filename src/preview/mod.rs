@@ -31,6 +31,9 @@ pub enum PreviewView {
     Charts,
     /// The lit view with the occlusion map ignored (to compare).
     LitNoAo,
+    /// The bent-normal map (`--bent-normals`) as its colours (0.5 + 0.5·v);
+    /// flat (0.5, 0.5, 1) where a primitive has none.
+    Bent,
 }
 
 impl PreviewView {
@@ -42,6 +45,7 @@ impl PreviewView {
             PreviewView::Uv => 2,
             PreviewView::Charts => 3,
             PreviewView::LitNoAo => 4,
+            PreviewView::Bent => 5,
         }
     }
 }
@@ -130,6 +134,20 @@ pub struct PreviewMesh {
     pub ao: Option<AoImage>,
     /// `occlusionTexture.strength` (1 when absent).
     pub strength: f32,
+    /// The bent-normal map its material links (`extras.aobake`), RGBA8,
+    /// when it uses the occlusion texture's UV set.
+    pub bent: Option<RgbaImage>,
+}
+
+/// An RGBA8 image, row 0 = top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RgbaImage {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// Four bytes per texel.
+    pub texels: Vec<u8>,
 }
 
 /// A baked glTF ready to draw.
@@ -165,7 +183,7 @@ pub fn load(path: &Path) -> Result<PreviewScene, PreviewError> {
                 if prim.mode() != gltf::mesh::Mode::Triangles {
                     continue;
                 }
-                if let Some(pm) = primitive(&prim, &buffers, &images, m) {
+                if let Some(pm) = primitive(&doc, &prim, &buffers, &images, m) {
                     meshes.push(pm);
                 }
             }
@@ -187,6 +205,7 @@ pub fn load(path: &Path) -> Result<PreviewScene, PreviewError> {
 }
 
 fn primitive(
+    doc: &gltf::Document,
     prim: &gltf::Primitive,
     buffers: &[gltf::buffer::Data],
     images: &[gltf::image::Data],
@@ -247,6 +266,9 @@ fn primitive(
         None => (Vec::new(), None, 1.0),
     };
     let ao = if uvs.len() == n { ao } else { None };
+    let bent = bent_image(doc, &material, images).and_then(|(img, set)| {
+        (ao.is_some() && occ.as_ref().is_some_and(|o| o.tex_coord() == set)).then_some(img)
+    });
     let vertices = (0..n)
         .map(|i| PreviewVertex {
             position: positions[i].to_array(),
@@ -260,7 +282,38 @@ fn primitive(
         base_color: material.pbr_metallic_roughness().base_color_factor(),
         ao,
         strength,
+        bent,
     })
+}
+
+/// The bent-normal map a material links from its extras, with its UV set.
+fn bent_image(
+    doc: &gltf::Document,
+    material: &gltf::Material,
+    images: &[gltf::image::Data],
+) -> Option<(RgbaImage, u32)> {
+    let extras: serde_json::Value = serde_json::from_str(material.extras().as_ref()?.get()).ok()?;
+    let (texture, set) = crate::io::glb_out::bent_texture(Some(&extras))?;
+    let doc_texture = doc.textures().nth(texture)?;
+    let img = images.get(doc_texture.source().index())?;
+    let stride = match img.format {
+        gltf::image::Format::R8G8B8 => 3,
+        gltf::image::Format::R8G8B8A8 => 4,
+        _ => return None,
+    };
+    let texels: Vec<u8> = img
+        .pixels
+        .chunks_exact(stride)
+        .flat_map(|p| [p[0], p[1], p[2], 255])
+        .collect();
+    (texels.len() == (img.width * img.height * 4) as usize).then_some((
+        RgbaImage {
+            width: img.width,
+            height: img.height,
+            texels,
+        },
+        set,
+    ))
 }
 
 /// The R channel of a decoded glTF image as 8 bits.

@@ -34,7 +34,8 @@ struct MaterialUniform {
     base_color: [f32; 4],
     has_ao: f32,
     strength: f32,
-    _pad: [f32; 2],
+    has_bent: f32,
+    _pad: f32,
 }
 
 /// Pipeline and layouts of the preview, built once per device.
@@ -79,6 +80,11 @@ impl PreviewPass {
                     wgpu::TextureSampleType::Float { filterable: true },
                 ),
                 sampler_entry(2, fragment, wgpu::SamplerBindingType::Filtering),
+                texture_entry(
+                    3,
+                    fragment,
+                    wgpu::TextureSampleType::Float { filterable: true },
+                ),
             ],
         });
         let layout = pipeline_layout(
@@ -180,30 +186,32 @@ impl PreviewPass {
                 Some(a) => (a.width, a.height, a.texels.clone()),
                 None => (1, 1, vec![255]),
             };
-            let tex = device.create_texture_with_data(
+            let tex = map_texture(
+                device,
                 queue,
-                &wgpu::TextureDescriptor {
-                    label: Some("PreviewPass::ao_map"),
-                    size: wgpu::Extent3d {
-                        width: tw,
-                        height: th,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::R8Unorm,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
+                "PreviewPass::ao_map",
+                (tw, th),
+                wgpu::TextureFormat::R8Unorm,
                 &texels,
+            );
+            let (bw, bh, bent_texels) = match &m.bent {
+                Some(b) => (b.width, b.height, b.texels.clone()),
+                None => (1, 1, vec![128, 128, 255, 255]),
+            };
+            let bent = map_texture(
+                device,
+                queue,
+                "PreviewPass::bent_map",
+                (bw, bh),
+                wgpu::TextureFormat::Rgba8Unorm,
+                &bent_texels,
             );
             let mat = MaterialUniform {
                 base_color: m.base_color,
                 has_ao: if m.ao.is_some() { 1.0 } else { 0.0 },
                 strength: m.strength,
-                _pad: [0.0; 2],
+                has_bent: if m.bent.is_some() { 1.0 } else { 0.0 },
+                _pad: 0.0,
             };
             let mat_buf = aobake_shaders::gpu::buffer_init(
                 device,
@@ -214,6 +222,7 @@ impl PreviewPass {
                 },
             );
             let tex_view = tex.create_view(&Default::default());
+            let bent_view = bent.create_view(&Default::default());
             let bind = bind_group(
                 device,
                 "PreviewPass::material_bind",
@@ -222,6 +231,7 @@ impl PreviewPass {
                     mat_buf.as_entire_binding(),
                     wgpu::BindingResource::TextureView(&tex_view),
                     wgpu::BindingResource::Sampler(&self.sampler),
+                    wgpu::BindingResource::TextureView(&bent_view),
                 ],
             );
             draws.push((vb, ib, bind, m.indices.len() as u32));
@@ -310,6 +320,36 @@ impl PreviewPass {
         queue.submit([encoder.finish()]);
         Ok(read_texture_bytes(device, queue, &color, 4)?)
     }
+}
+
+/// A sampled map of `size` texels in `format`, uploaded with `texels`.
+fn map_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+    size: (u32, u32),
+    format: wgpu::TextureFormat,
+    texels: &[u8],
+) -> wgpu::Texture {
+    device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: size.0,
+                height: size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        texels,
+    )
 }
 
 /// A 2D render target (the workspace's one helper, `aobake_shaders::gpu::texture_2d`).

@@ -2,7 +2,7 @@
 //! the offscreen renders, so what an artist sees is what CI checks.
 //!
 //! Mouse: left drag orbits, right or middle drag pans, the wheel zooms.
-//! Keys: 1 AO, 2 lit, 3 lit without AO, 4 UV charts, 5 UV coordinates,
+//! Keys: 1 AO, 2 lit, 3 lit without AO, 4 UV charts, 5 UV coordinates, 6 bent normals,
 //! L toggles the runtime compositor (`aobake-runtime`: the baked maps plus
 //! live, stencil-culled inter-object AOV, lit), R resets the camera, Esc or Q
 //! quits. Without a display it fails with a message, never a panic.
@@ -458,6 +458,7 @@ impl ApplicationHandler for App {
                         "3" => self.view = PreviewView::LitNoAo,
                         "4" => self.view = PreviewView::Charts,
                         "5" => self.view = PreviewView::Uv,
+                        "6" => self.view = PreviewView::Bent,
                         "r" | "R" => self.orbit = Orbit::fit(self.model.bounds),
                         "l" | "L" => self.toggle_live(),
                         _ => {}

@@ -8,12 +8,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::io::glb_out::{self, BakedMesh, BakedPrimitive, PrimitiveUv};
+use crate::io::glb_out::{self, BakedBent, BakedMesh, BakedPrimitive, PrimitiveUv};
 use crate::io::maps::{MapWriteError, PngDepth};
 use crate::io::vector_maps;
 use crate::map::AoMap;
 use crate::scene::Object;
-use crate::stages::bent::BentMap;
+use crate::stages::bent::{BentMap, BentSpace};
 use crate::stages::unwrap::ObjectUvs;
 
 /// Options of the write stage. Default: 8-bit PNGs and a baked glTF with a
@@ -142,6 +142,7 @@ pub fn baked_mesh(
     object: &Object,
     uvs: &ObjectUvs,
     map: &AoMap,
+    bent: Option<(&BentMap, BentSpace)>,
     options: &WriteOptions,
 ) -> Result<Option<BakedMesh>, MapWriteError> {
     let Some(glb) = options.glb else {
@@ -180,6 +181,16 @@ pub fn baked_mesh(
         map_name: format!("{}.ao", object.name),
         primitives,
         orm: orm.then(|| map.clone()),
+        bent: match bent {
+            Some((b, space)) => Some(BakedBent {
+                png: vector_maps::encode_vector_png(&b.texels, b.size.edge(), b.size.edge())?,
+                space: match space {
+                    BentSpace::Tangent => "tangent",
+                    BentSpace::Object => "object",
+                },
+            }),
+            None => None,
+        },
     }))
 }
 
