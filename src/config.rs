@@ -13,6 +13,7 @@ use crate::memory::MemoryLimit;
 use crate::stages::bent::BentOptions;
 use crate::stages::evaluate::Occlusion;
 use crate::stages::pad::Padding;
+use crate::stages::transfer::HighPoly;
 use crate::stages::unwrap::UvSource;
 use crate::stages::write::WriteOptions;
 
@@ -47,6 +48,10 @@ pub struct BakeConfig {
     pub occlusion: Occlusion,
     /// Pad stage. Default push-pull.
     pub padding: Padding,
+    /// Transfer stage: the high-poly model of a high-to-low bake, whose
+    /// surface the texels move onto and whose triangles occlude (then
+    /// `occluders` is not read). Default `None`: the input bakes itself.
+    pub high: Option<HighPoly>,
     /// Bent-normal stage (`<mesh>.bent.exr`/`.png`): `None` (the default)
     /// bakes none.
     pub bent: Option<BentOptions>,
@@ -69,6 +74,7 @@ impl Default for BakeConfig {
             occlusion: Occlusion::default(),
             padding: Padding::default(),
             bent: None,
+            high: None,
             write: WriteOptions::default(),
             memory: MemoryLimit::default(),
         }

@@ -27,10 +27,13 @@ use crate::map::AoMap;
 use crate::memory::{self, Budget, Bytes};
 use crate::progress::{Progress, Stage};
 use crate::scene::{Aabb, Object, Scene};
-use crate::stages::evaluate::{EvalError, EvalInputs, Evaluated, Evaluator, PairCounts};
+use crate::stages::evaluate::{
+    EvalError, EvalInputs, Evaluated, Evaluator, PairCounts, TexelGBuffer,
+};
 use crate::stages::gbuffer::UvTriangle;
 use crate::stages::load;
 use crate::stages::plan::{self, CullPlan};
+use crate::stages::transfer::{self, Transferred};
 use crate::stages::unwrap::{self, ObjectUvs};
 use crate::stages::{pad, write};
 use crate::written::WrittenFiles;
@@ -39,6 +42,10 @@ use crate::written::WrittenFiles;
 /// mostly gutter (UVs from a dense unwrap, or an existing set that uses a
 /// small part of the texture).
 pub const LOW_COVERAGE: f64 = 0.3;
+
+/// The share of a high-to-low bake's texels that may miss the high surface
+/// before the bake warns (a few texels along open borders are normal).
+pub const MISSED_HIGH: f64 = 0.01;
 
 /// What was baked for one object.
 #[derive(Clone, Debug)]
@@ -71,6 +78,8 @@ pub struct ObjectReport {
     pub maps: write::MapFiles,
     /// The bent-normal maps (`--bent-normals`).
     pub bent: Option<BentReport>,
+    /// High-to-low: covered texels whose cage ray met no high surface (padded).
+    pub transfer_missed: Option<usize>,
     /// Wall time per stage for this object (load and the glTF are counted in the bake's totals only).
     pub stage_times: Vec<(Stage, Duration)>,
     /// The estimated peak resident memory of the bake while this object
@@ -110,6 +119,10 @@ pub struct BakeReport {
     pub memory_budget: Option<Budget>,
     /// The process's peak resident memory when the bake ended (Linux).
     pub peak_resident: Option<Bytes>,
+    /// High-to-low: the high-poly file.
+    pub high: Option<PathBuf>,
+    /// High-to-low: the cage distance, world units.
+    pub cage: Option<f32>,
 }
 
 /// One object's inputs to the gbuffer, plan and evaluate stages.
@@ -127,9 +140,30 @@ pub struct ObjectInputs {
     pub delta: Delta,
     /// The size that epsilons and ray offsets are relative to, world units.
     pub object_size: f32,
+    /// A high-to-low bake's G-buffer, moved onto the high surface (set by
+    /// [`SceneBake::transfer`]; None otherwise).
+    pub high_texels: Option<Transferred>,
 }
 
 impl ObjectInputs {
+    /// What the plan bounds its tiles by: the moved texels of a high-to-low
+    /// bake, else the receiver triangles.
+    pub fn plan_receivers(&self) -> plan::Receivers<'_> {
+        match &self.high_texels {
+            Some(t) => plan::Receivers::Texels(&t.texels),
+            None => plan::Receivers::Triangles(&self.receivers),
+        }
+    }
+
+    /// The CPU G-buffer of these receivers: the moved one of a high-to-low
+    /// bake, else the receiver triangles rasterised.
+    pub fn cpu_gbuffer(&self, size: crate::map::MapSize) -> crate::stages::gbuffer::TexelBuffer {
+        match &self.high_texels {
+            Some(t) => t.texels.clone(),
+            None => crate::stages::gbuffer::rasterize_map(size, &self.receivers),
+        }
+    }
+
     /// What the evaluate stage reads, with `plan`.
     pub fn eval_inputs<'a>(&'a self, plan: &'a CullPlan) -> EvalInputs<'a> {
         EvalInputs {
@@ -145,7 +179,7 @@ impl ObjectInputs {
     pub fn estimate_triples(&self, config: &BakeConfig) -> u64 {
         plan::estimate_triples(
             config.size,
-            &self.receivers,
+            self.plan_receivers(),
             &self.occluders,
             &self.params,
             self.delta,
@@ -155,9 +189,9 @@ impl ObjectInputs {
 
     /// The plan stage for these inputs, culling as `config`'s method asks.
     pub fn plan(&self, config: &BakeConfig) -> CullPlan {
-        plan::plan(
+        plan::plan_for(
             config.size,
-            &self.receivers,
+            self.plan_receivers(),
             &self.occluders,
             &self.params,
             self.delta,
@@ -181,6 +215,18 @@ pub struct SceneBake<'a> {
     scene_occluders: Vec<[Vec3; 3]>,
     /// The memory the bake may use (None: no check).
     pub budget: Option<Budget>,
+    /// The high-poly model of a high-to-low bake.
+    high: Option<HighScene>,
+}
+
+/// The high-poly model of a high-to-low bake, loaded once.
+struct HighScene {
+    /// Every triangle of every instance: the occluders.
+    triangles: Vec<[Vec3; 3]>,
+    /// Their BVH, which the texels are moved onto.
+    rays: crate::stages::evaluate::raytrace::Scene,
+    /// The cage distance, world units.
+    cage: f32,
 }
 
 impl<'a> SceneBake<'a> {
@@ -197,7 +243,24 @@ impl<'a> SceneBake<'a> {
                 path: scene.path.clone(),
                 reason,
             })?;
+        let high = match &config.high {
+            Some(h) => {
+                let model = load::load(&h.path)?;
+                let triangles: Vec<[Vec3; 3]> = model
+                    .objects
+                    .iter()
+                    .flat_map(|o| o.all_instance_triangles())
+                    .collect();
+                Some(HighScene {
+                    rays: crate::stages::evaluate::raytrace::Scene::new(&triangles),
+                    triangles,
+                    cage: h.cage.resolve(scene.bounds.diagonal()),
+                })
+            }
+            None => None,
+        };
         let scene_occluders = match config.occluders {
+            _ if high.is_some() => Vec::new(),
             OccluderScope::Scene => scene
                 .objects
                 .iter()
@@ -212,6 +275,7 @@ impl<'a> SceneBake<'a> {
             delta,
             scene_occluders,
             budget: config.memory.budget(),
+            high,
         })
     }
 
@@ -223,6 +287,9 @@ impl<'a> SceneBake<'a> {
             triangles,
             unwrap: !matches!(self.config.uv, crate::stages::unwrap::UvSource::Existing(_)),
             occluders: match self.config.occluders {
+                _ if self.high.is_some() => {
+                    self.high.as_ref().map_or(0, |h| h.triangles.len()) as u64
+                }
                 OccluderScope::Scene => self.scene_occluders.len() as u64,
                 OccluderScope::SelfOnly => triangles,
             },
@@ -277,6 +344,10 @@ impl<'a> SceneBake<'a> {
         let far = bounds.min.abs().max(bounds.max.abs()).max_element();
         let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
         let occluders = match config.occluders {
+            _ if self.high.is_some() => self
+                .high
+                .as_ref()
+                .map_or(Vec::new(), |h| h.triangles.clone()),
             OccluderScope::SelfOnly => own,
             OccluderScope::Scene => self.scene_occluders.clone(),
         };
@@ -287,7 +358,20 @@ impl<'a> SceneBake<'a> {
             params: AoParams::for_scene(extent, self.delta.finite()),
             delta: self.delta,
             object_size: extent,
+            high_texels: None,
         })
+    }
+
+    /// The transfer stage of a high-to-low bake: `inputs`' texels moved onto
+    /// the high surface (nothing to do without `--high`).
+    pub fn transfer(&self, object: &Object, inputs: &mut ObjectInputs) {
+        let Some(high) = &self.high else {
+            return;
+        };
+        let size = self.config.size;
+        let low = crate::stages::gbuffer::rasterize_map(size, &inputs.receivers);
+        let normals = transfer::texel_normals(object, &inputs.uvs, size);
+        inputs.high_texels = Some(transfer::transfer(&low, &normals, &high.rays, high.cage));
     }
 
     /// Runs unwrap → gbuffer → plan → evaluate → pad for `object`.
@@ -303,11 +387,15 @@ impl<'a> SceneBake<'a> {
         // The CPU once a GPU that may fall back has failed.
         let (config, evaluator) = (self.config, self.evaluator.active());
         on_stage(Stage::Unwrap, 0);
-        let inputs = self.inputs(object)?;
+        let mut inputs = self.inputs(object)?;
         on_stage(Stage::GBuffer, 0);
-        let gbuffer = config
-            .occlusion
-            .gbuffer(evaluator, config.size, &inputs.receivers);
+        self.transfer(object, &mut inputs);
+        let gbuffer = match &inputs.high_texels {
+            Some(_) => TexelGBuffer::Cpu(inputs.cpu_gbuffer(config.size)),
+            None => config
+                .occlusion
+                .gbuffer(evaluator, config.size, &inputs.receivers),
+        };
         on_stage(Stage::Plan, 0);
         // The plan's size, sampled, before the plan and the sum allocate.
         let memory = match self.budget {
@@ -364,9 +452,7 @@ impl<'a> SceneBake<'a> {
                 log::warn!("{warning}: {}", self.scene.path.display());
                 fallback = Some(warning);
                 let cpu = self.evaluator.active();
-                let gbuffer = config
-                    .occlusion
-                    .gbuffer(cpu, config.size, &inputs.receivers);
+                let gbuffer = TexelGBuffer::Cpu(inputs.cpu_gbuffer(config.size));
                 on_stage(Stage::Evaluate, 0);
                 config.occlusion.evaluate(
                     cpu,
@@ -410,7 +496,7 @@ impl SceneBake<'_> {
         options: &crate::stages::bent::BentOptions,
         progress: &(dyn Fn(u64, u64) + Sync),
     ) -> crate::stages::bent::BentMap {
-        let gbuffer = crate::stages::gbuffer::rasterize_map(self.config.size, &inputs.receivers);
+        let gbuffer = inputs.cpu_gbuffer(self.config.size);
         let bent_inputs = crate::stages::bent::BentInputs {
             object,
             uvs: &inputs.uvs,
@@ -521,6 +607,19 @@ pub fn bake_with(
             log::warn!("{w}: {}", config.input.display());
             warnings.push(w);
         }
+        if let Some(t) = inputs.high_texels.as_ref().filter(|t| t.missed > 0) {
+            let share = t.missed as f64 / (texels_covered + t.missed) as f64;
+            if share > MISSED_HIGH {
+                let w = format!(
+                    "{:.1}% of mesh {:?}'s texels found no high-poly surface within the cage ({} texels, padded from their neighbours): raise --cage-distance",
+                    100.0 * share,
+                    object.name,
+                    t.missed
+                );
+                log::warn!("{w}: {}", config.input.display());
+                warnings.push(w);
+            }
+        }
         stage(&mut clock, Stage::Write, 0);
         let maps = write::write_maps(
             &config.output_dir,
@@ -568,6 +667,7 @@ pub fn bake_with(
                 closed: b.closed,
             }),
             memory_estimate: memory.map(|m| m.total),
+            transfer_missed: inputs.high_texels.as_ref().map(|t| t.missed),
         });
     }
     cancelled()?;
@@ -597,6 +697,8 @@ pub fn bake_with(
         warnings,
         memory_budget: prepared.budget,
         peak_resident: memory::peak_resident(),
+        high: config.high.as_ref().map(|h| h.path.clone()),
+        cage: prepared.high.as_ref().map(|h| h.cage),
     })
 }
 

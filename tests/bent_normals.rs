@@ -9,98 +9,42 @@ mod common;
 
 use std::path::Path;
 
-use base64::Engine;
 use glam::{DVec3, Vec3};
 
 const SIZE: usize = 32;
 
-/// A .gltf with two meshes (floor, wall), each with POSITION, TEXCOORD_0, indices.
+/// Two meshes, floor and wall, each with its own UVs.
 fn write_scene(path: &Path) {
-    // Floor: x 0..0.95, y −0.5..0.5, z = 0, facing +z; uv = (x / 0.95, 0.5 − y).
-    let floor_p = [
-        [0.0, -0.5, 0.0],
-        [0.95, -0.5, 0.0],
-        [0.95, 0.5, 0.0],
-        [0.0, 0.5, 0.0],
-    ];
-    let floor_uv = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
-    // Wall: the plane x = 1, |y| ≤ 20, 0 ≤ z ≤ 2, facing −x.
-    let wall_p = [
-        [1.0, -20.0, 0.0],
-        [1.0, -20.0, 2.0],
-        [1.0, 20.0, 2.0],
-        [1.0, 20.0, 0.0],
-    ];
-    let wall_uv = [[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
-    let mut bin = Vec::new();
-    let mut push = |f: &[f32]| {
-        let at = bin.len();
-        bin.extend(f.iter().flat_map(|x| x.to_le_bytes()));
-        at
-    };
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
-    let mut meshes = Vec::new();
-    for (name, p, uv) in [("floor", floor_p, floor_uv), ("wall", wall_p, wall_uv)] {
-        let pa = push(&p.concat());
-        let ua = push(&uv.concat());
-        let a = accessors.len();
-        views.push(format!(
-            r#"{{"buffer":0,"byteOffset":{pa},"byteLength":48}}"#
-        ));
-        views.push(format!(
-            r#"{{"buffer":0,"byteOffset":{ua},"byteLength":32}}"#
-        ));
-        let bound = |f: fn(f32, f32) -> f32, start: f32| {
-            (0..3)
-                .map(|c| p.iter().map(|q| q[c]).fold(start, f).to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        accessors.push(format!(
-            r#"{{"bufferView":{},"componentType":5126,"count":4,"type":"VEC3","min":[{}],"max":[{}]}}"#,
-            views.len() - 2,
-            bound(f32::min, f32::MAX),
-            bound(f32::max, f32::MIN)
-        ));
-        accessors.push(format!(
-            r#"{{"bufferView":{},"componentType":5126,"count":4,"type":"VEC2"}}"#,
-            views.len() - 1
-        ));
-        meshes.push(format!(
-            r#"{{"name":"{name}","primitives":[{{"attributes":{{"POSITION":{a},"TEXCOORD_0":{}}},"indices":{}}}]}}"#,
-            a + 1,
-            usize::MAX // replaced below
-        ));
-    }
-    // One index accessor (0 1 2, 0 2 3) shared by both meshes: the quads are wound so that
-    // (p1 − p0) × (p2 − p0) is their front.
-    let idx_at = bin.len();
-    bin.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()));
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    views.push(format!(
-        r#"{{"buffer":0,"byteOffset":{idx_at},"byteLength":12}}"#
-    ));
-    accessors.push(format!(
-        r#"{{"bufferView":{},"componentType":5123,"count":6,"type":"SCALAR"}}"#,
-        views.len() - 1
-    ));
-    let idx = accessors.len() - 1;
-    let meshes: Vec<String> = meshes
-        .iter()
-        .map(|m| m.replace(&usize::MAX.to_string(), &idx.to_string()))
-        .collect();
-    let json = format!(
-        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0,1]}}],"nodes":[{{"mesh":0}},{{"mesh":1}}],"meshes":[{}],"accessors":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{}"}}]}}"#,
-        meshes.join(","),
-        accessors.join(","),
-        views.join(","),
-        bin.len(),
-        base64::engine::general_purpose::STANDARD.encode(&bin)
+    let quad = [0, 1, 2, 0, 2, 3];
+    common::write_gltf_with_uvs(
+        path,
+        &[
+            // Floor: x 0..0.95, y −0.5..0.5, z = 0, facing +z; uv = (x / 0.95, 0.5 − y).
+            common::UvMeshSpec {
+                name: "floor",
+                positions: vec![
+                    [0.0, -0.5, 0.0],
+                    [0.95, -0.5, 0.0],
+                    [0.95, 0.5, 0.0],
+                    [0.0, 0.5, 0.0],
+                ],
+                uvs: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
+                indices: quad.to_vec(),
+            },
+            // Wall: the plane x = 1, |y| ≤ 20, 0 ≤ z ≤ 2, facing −x.
+            common::UvMeshSpec {
+                name: "wall",
+                positions: vec![
+                    [1.0, -20.0, 0.0],
+                    [1.0, -20.0, 2.0],
+                    [1.0, 20.0, 2.0],
+                    [1.0, 20.0, 0.0],
+                ],
+                uvs: vec![[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
+                indices: quad.to_vec(),
+            },
+        ],
     );
-    std::fs::write(path, json).unwrap();
 }
 
 fn read_rgb_exr(path: &Path) -> Vec<Vec3> {

@@ -72,19 +72,28 @@ pub fn key(config: &BakeConfig, evaluator: &Evaluator) -> Result<String, StampEr
     let mut h = blake3::Hasher::new();
     h.update(concat!("aobake ", env!("CARGO_PKG_VERSION"), "\n").as_bytes());
     h.update(settings(config, evaluator).as_bytes());
+    hash_file(&mut h, &config.input)?;
+    // A high-to-low bake reads the high-poly model too.
+    if let Some(high) = &config.high {
+        hash_file(&mut h, &high.path)?;
+    }
+    Ok(h.finalize().to_hex().to_string())
+}
+
+/// Hashes the bytes of glTF `path` and of the buffers and images it names.
+fn hash_file(h: &mut blake3::Hasher, path: &Path) -> Result<(), StampError> {
     let read = |p: &Path| {
         std::fs::read(p).map_err(|e| StampError::Read {
             reason: e.kind().to_string(),
             path: p.to_path_buf(),
         })
     };
-    let bytes = read(&config.input)?;
+    let bytes = read(path)?;
     h.update(&(bytes.len() as u64).to_le_bytes());
     h.update(&bytes);
     // A .gltf's buffers and images are inputs too.
     for uri in external_uris(&bytes) {
-        let p = config
-            .input
+        let p = path
             .parent()
             .unwrap_or(Path::new("."))
             .join(percent_decode(&uri));
@@ -100,7 +109,7 @@ pub fn key(config: &BakeConfig, evaluator: &Evaluator) -> Result<String, StampEr
             }
         }
     }
-    Ok(h.finalize().to_hex().to_string())
+    Ok(())
 }
 
 /// Whether the outputs of `config` are those of a finished bake with `key`.

@@ -13,6 +13,7 @@ use aobake::distance::DistanceError;
 use aobake::io::maps::PngDepth;
 use aobake::memory::MemoryLimit;
 use aobake::stages::bent::{BentOptions, BentSpace};
+use aobake::stages::transfer::{CageDistance, HighPoly};
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
@@ -311,6 +312,12 @@ pub(crate) struct BakeArgs {
     /// Bake even files whose stamp says their outputs are up to date.
     #[arg(long)]
     pub(crate) force: bool,
+    /// High-to-low: bake the occlusion of this high-poly glTF/GLB onto the input's (low-poly) UVs. Each texel takes the high surface found along the low mesh's normal within --cage-distance, both ways; the high model's triangles occlude (--occluders is not read). One input file only.
+    #[arg(long, value_name = "HIGH")]
+    pub(crate) high: Option<PathBuf>,
+    /// High-to-low: how far the cage reaches from the low surface, both ways: world units (0.02) or a percentage of the low model's bounding-box diagonal (2%) [default: 1%, Substance Painter's default].
+    #[arg(long, value_name = "D", value_parser = parse_cage, requires = "high")]
+    pub(crate) cage_distance: Option<CageDistance>,
     /// Also bake bent normals (the cosine-weighted mean open direction, by rays with the method's visibility) to <mesh>.bent.exr (RGB float, unit vectors) and <mesh>.bent.png (0.5 + 0.5·v, as normal maps).
     #[arg(long)]
     pub(crate) bent_normals: bool,
@@ -326,6 +333,10 @@ pub(crate) struct BakeArgs {
     /// Write a JSON report: per file and object, triangles, texels, charts, settings, time per stage, warnings.
     #[arg(long, value_name = "FILE")]
     pub(crate) report: Option<PathBuf>,
+}
+
+fn parse_cage(s: &str) -> Result<CageDistance, String> {
+    CageDistance::parse(s).map_err(|e| e.to_string())
 }
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
@@ -471,6 +482,10 @@ impl BakeArgs {
                 OccludersArg::Scene => OccluderScope::Scene,
             },
             occlusion,
+            high: self.high.as_ref().map(|path| HighPoly {
+                path: path.clone(),
+                cage: self.cage_distance.unwrap_or_default(),
+            }),
             bent: self.bent_normals.then_some(BentOptions {
                 space: match self.bent_space {
                     BentSpaceArg::Tangent => BentSpace::Tangent,

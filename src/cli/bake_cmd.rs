@@ -38,6 +38,14 @@ pub(crate) fn run(
             );
         }
     }
+    if let (Some(high), n) = (&args.high, items.len()) {
+        if n != 1 {
+            anyhow::bail!(
+                "--high pairs one low-poly file with one high-poly file, and {n} input files were given: {}",
+                high.display()
+            );
+        }
+    }
     let base = args.to_config();
     let evaluator = Evaluator::new(&base.occlusion)
         .context("no backend to bake with (--backend cpu needs no gpu)")?;
@@ -165,6 +173,7 @@ fn settings_json(c: &BakeConfig) -> Value {
         "occlusion": format!("{:?}", c.occlusion),
         "padding": format!("{:?}", c.padding),
         "bent_normals": c.bent.map(|b| format!("{b:?}")),
+        "high": c.high.as_ref().map(|h| json!({"path": h.path, "cage_distance": h.cage.to_string()})),
         "write": format!("{:?}", c.write),
     })
 }
@@ -215,6 +224,11 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "exr": ob.maps.exr,
                                 "png": ob.maps.png,
                                 "coverage": ob.maps.coverage,
+                                "high_to_low": ob.transfer_missed.map(|missed| json!({
+                                    "high": r.high,
+                                    "cage_world": r.cage,
+                                    "texels_missed": missed,
+                                })),
                                 "bent_normals": ob.bent.as_ref().map(|b| json!({
                                     "exr": b.files.exr,
                                     "png": b.files.png,

@@ -301,6 +301,20 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
         "tile quads cover {quads} texel-triangle pairs, {:.2}% of the {seed} of one fullscreen quad per occluder",
         100.0 * quads as f64 / seed.max(1) as f64
     );
+    if let (Some(high), Some(cage)) = (&report.high, report.cage) {
+        let missed: usize = report
+            .objects
+            .iter()
+            .filter_map(|o| o.transfer_missed)
+            .sum();
+        let covered: usize = report.objects.iter().map(|o| o.texels_covered).sum();
+        eprintln!(
+            "high-to-low from {} (cage {cage:.4} world units): {missed} low texels found no high surface and were padded ({:.2}% of {})",
+            high.display(),
+            100.0 * missed as f64 / (covered + missed).max(1) as f64,
+            covered + missed
+        );
+    }
     let bent: Vec<_> = report
         .objects
         .iter()

@@ -382,3 +382,87 @@ pub fn bake_cpu(input: &Path, out: &Path, extra: &[&str]) -> std::process::Outpu
 pub fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// One mesh of a generated .gltf with bake UVs: positions, TEXCOORD_0, triangles.
+pub struct UvMeshSpec {
+    pub name: &'static str,
+    pub positions: Vec<[f32; 3]>,
+    pub uvs: Vec<[f32; 2]>,
+    pub indices: Vec<u32>,
+}
+
+/// Writes a .gltf (buffer as a data URI) with one node per mesh, at identity,
+/// each mesh with POSITION, TEXCOORD_0 and indices.
+pub fn write_gltf_with_uvs(path: &Path, meshes: &[UvMeshSpec]) {
+    use base64::Engine;
+    let mut bin: Vec<u8> = Vec::new();
+    let (mut views, mut accessors, mut json_meshes) = (Vec::new(), Vec::new(), Vec::new());
+    let mut view = |bin: &mut Vec<u8>, bytes: Vec<u8>| {
+        let at = bin.len();
+        bin.extend(bytes);
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{at},"byteLength":{}}}"#,
+            bin.len() - at
+        ));
+        views.len() - 1
+    };
+    for m in meshes {
+        let le = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let pv = view(&mut bin, le(&m.positions.concat()));
+        let uv = view(&mut bin, le(&m.uvs.concat()));
+        let iv = view(
+            &mut bin,
+            m.indices.iter().flat_map(|i| i.to_le_bytes()).collect(),
+        );
+        let bound = |f: fn(f32, f32) -> f32, start: f32| {
+            (0..3)
+                .map(|c| m.positions.iter().map(|q| q[c]).fold(start, f).to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let a = accessors.len();
+        accessors.push(format!(
+            r#"{{"bufferView":{pv},"componentType":5126,"count":{},"type":"VEC3","min":[{}],"max":[{}]}}"#,
+            m.positions.len(),
+            bound(f32::min, f32::MAX),
+            bound(f32::max, f32::MIN)
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":{uv},"componentType":5126,"count":{},"type":"VEC2"}}"#,
+            m.uvs.len()
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":{iv},"componentType":5125,"count":{},"type":"SCALAR"}}"#,
+            m.indices.len()
+        ));
+        json_meshes.push(format!(
+            r#"{{"name":"{}","primitives":[{{"attributes":{{"POSITION":{a},"TEXCOORD_0":{}}},"indices":{}}}]}}"#,
+            m.name,
+            a + 1,
+            a + 2
+        ));
+    }
+    let nodes: Vec<String> = (0..meshes.len())
+        .map(|k| format!(r#"{{"mesh":{k}}}"#))
+        .collect();
+    let ids: Vec<String> = (0..meshes.len()).map(|k| k.to_string()).collect();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[{}]}}],"nodes":[{}],"meshes":[{}],"accessors":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{}"}}]}}"#,
+        ids.join(","),
+        nodes.join(","),
+        json_meshes.join(","),
+        accessors.join(","),
+        views.join(","),
+        bin.len(),
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    );
+    std::fs::write(path, json).unwrap();
+}
+
+/// Reads a single-channel map EXR written by aobake (row-major, row 0 = top).
+pub fn read_map_exr(path: &Path) -> Vec<f32> {
+    aobake::io::exr_read::read_exr(path).unwrap().0
+}

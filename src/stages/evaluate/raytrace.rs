@@ -225,6 +225,12 @@ impl Tri {
     /// NaNs compare false, so they miss.
     #[inline(always)]
     fn hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
+        self.hit_t(o, d, t_max, sides).is_some()
+    }
+
+    /// [`Tri::hit`] with the distance t of the hit.
+    #[inline(always)]
+    fn hit_t(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> Option<f32> {
         let p = d.cross(self.e2);
         // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
         let det = self.e1.dot(p);
@@ -234,21 +240,21 @@ impl Tri {
             Sides::Both => det != 0.0 && !det.is_nan(),
         };
         if !usable {
-            return false;
+            return None;
         }
         let inv = 1.0 / det;
         let s = o - self.p0;
         let u = s.dot(p) * inv;
         if !(0.0..=1.0).contains(&u) {
-            return false;
+            return None;
         }
         let q = s.cross(self.e1);
         let v = d.dot(q) * inv;
         if !(v >= 0.0 && u + v <= 1.0) {
-            return false;
+            return None;
         }
         let t = self.e2.dot(q) * inv;
-        t > 0.0 && t <= t_max
+        (t > 0.0 && t <= t_max).then_some(t)
     }
 }
 
@@ -261,7 +267,7 @@ pub(crate) enum Sides {
 }
 
 /// The occluders and their BVH, built once per call.
-pub(crate) struct Scene {
+pub struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
     tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
@@ -269,7 +275,7 @@ pub(crate) struct Scene {
 
 impl Scene {
     /// Drops degenerate triangles and builds the BVH over the rest.
-    pub(crate) fn new(occluders: &[[Vec3; 3]]) -> Self {
+    pub fn new(occluders: &[[Vec3; 3]]) -> Self {
         let kept: Vec<Tri> = occluders
             .iter()
             .map(|&[p0, p1, p2]| Tri {
@@ -363,6 +369,30 @@ impl Scene {
                 f32::INFINITY
             }
         })
+    }
+}
+
+impl Scene {
+    /// The nearest hit of the ray o + t·d (d unit) on either side for
+    /// 0 < t <= t_max: its distance and the unit geometric normal
+    /// ((p1-p0)×(p2-p0)) of the triangle hit.
+    pub fn closest_hit(&self, o: Vec3, d: Vec3, t_max: f32) -> Option<(f32, Vec3)> {
+        let bvh = self.bvh.as_ref()?;
+        let d = d + Vec3::ZERO; // as in any_hit
+        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let tris = &self.tris;
+        let mut hit = obvhs::ray::RayHit::none();
+        // ray_traverse shrinks the ray to each nearer hit, so the returned t
+        // is the nearest; the exact test is ours.
+        let found = bvh.ray_traverse(ray, &mut hit, |r, slot| {
+            tris[slot]
+                .hit_t(o, d, r.tmax, Sides::Both)
+                .unwrap_or(f32::INFINITY)
+        });
+        let best = found.then(|| (hit.t, hit.primitive_id as usize));
+        let (t, slot) = best?;
+        let tri = &tris[slot];
+        Some((t, tri.e1.cross(tri.e2).normalize_or_zero()))
     }
 }
 

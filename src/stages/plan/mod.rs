@@ -27,12 +27,12 @@ mod rules;
 mod tiles;
 
 pub use rules::{below_horizon, edge_normals, outside_falloff, volume_bounds};
-pub use tiles::{tile_bounds, tile_size, NormalCone, TileBounds};
+pub use tiles::{texel_bounds, tile_bounds, tile_size, NormalCone, TileBounds};
 
 use crate::distance::Delta;
 use crate::map::MapSize;
 use crate::scene::Aabb;
-use crate::stages::gbuffer::UvTriangle;
+use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 use index::{Scratch, TileIndex};
 use rules::{max_height, overlaps};
 
@@ -101,10 +101,33 @@ impl CullPlan {
     }
 }
 
+/// What a tile's receivers are bounded from.
+#[derive(Clone, Copy, Debug)]
+pub enum Receivers<'a> {
+    /// The receiver triangles rasterised into the map (every bake but a
+    /// high-to-low one).
+    Triangles(&'a [UvTriangle]),
+    /// The texels themselves (a high-to-low bake's moved G-buffer).
+    Texels(&'a TexelBuffer),
+}
+
 /// Plans which occluders each tile evaluates.
 pub fn plan(
     size: MapSize,
     receivers: &[UvTriangle],
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    mode: CullMode,
+) -> CullPlan {
+    let receivers = Receivers::Triangles(receivers);
+    plan_every(size, receivers, occluders, params, delta, mode, 1)
+}
+
+/// [`plan`] with the tiles bounded by `receivers` as given.
+pub fn plan_for(
+    size: MapSize,
+    receivers: Receivers<'_>,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
@@ -123,7 +146,7 @@ const SAMPLED_GROUPS: usize = 4096;
 /// plan allocates. Exact when there are no more groups than that.
 pub fn estimate_triples(
     size: MapSize,
-    receivers: &[UvTriangle],
+    receivers: Receivers<'_>,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
@@ -140,7 +163,7 @@ pub fn estimate_triples(
 /// [`plan`] of every `every`-th disjoint group only (1: all of them).
 fn plan_every(
     size: MapSize,
-    receivers: &[UvTriangle],
+    receivers: Receivers<'_>,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
@@ -152,7 +175,10 @@ fn plan_every(
         CullMode::Tiles => tile_size(size),
         CullMode::None => size,
     };
-    let tb = tile_bounds(size, tile, receivers);
+    let tb = match receivers {
+        Receivers::Triangles(t) => tile_bounds(size, tile, t),
+        Receivers::Texels(t) => texel_bounds(size, tile, t),
+    };
     let covered_per_tile = tb.covered;
     let per_row = size.div_ceil(tile);
     let live: Vec<(u32, Aabb, &[(Aabb, NormalCone)])> = tb

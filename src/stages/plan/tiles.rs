@@ -5,7 +5,7 @@
 use glam::{DVec2, Vec2, Vec3};
 
 use crate::scene::Aabb;
-use crate::stages::gbuffer::UvTriangle;
+use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 
 /// Tile edge for a map: 8 texels up to 1024², then size/128 (16 at 2048², at most
 /// 128×128 tiles). Smaller tiles cull more pairs (Sponza 1024²: 11.2% of the
@@ -115,6 +115,48 @@ pub fn tile_bounds(size: u32, tile: u32, receivers: &[UvTriangle]) -> TileBounds
         bounds,
         cones,
         parts,
+        covered,
+    }
+}
+
+/// [`tile_bounds`] of a G-buffer's covered texels themselves (a high-to-low
+/// bake's, whose texels lie on the high surface, off the low triangles):
+/// the bounds hold exactly the points evaluated, so culling stays exact.
+pub fn texel_bounds(size: u32, tile: u32, texels: &TexelBuffer) -> TileBounds {
+    let per_row = size.div_ceil(tile);
+    let tiles = (per_row * per_row) as usize;
+    let mut bounds: Vec<Option<Aabb>> = vec![None; tiles];
+    let mut normals: Vec<Vec<Vec3>> = vec![Vec::new(); tiles];
+    let mut bins: Vec<[Option<(Aabb, Vec<Vec3>)>; 7]> = vec![Default::default(); tiles];
+    let mut covered = vec![0u32; tiles];
+    let n = size as usize;
+    for (k, _) in texels.covered.iter().enumerate().filter(|(_, &c)| c) {
+        let (i, j) = ((k % n) as u32, (k / n) as u32);
+        let t = ((j / tile) * per_row + i / tile) as usize;
+        let (p, normal) = (texels.position[k], texels.normal[k]);
+        covered[t] += 1;
+        bounds[t].get_or_insert(Aabb::EMPTY).extend(p);
+        let part = bins[t][normal_bin(normal)].get_or_insert_with(|| (Aabb::EMPTY, Vec::new()));
+        part.0.extend(p);
+        if !part.1.contains(&normal) {
+            part.1.push(normal);
+        }
+        if !normals[t].contains(&normal) {
+            normals[t].push(normal);
+        }
+    }
+    TileBounds {
+        bounds,
+        cones: normals.iter().map(|ns| cone_of(ns)).collect(),
+        parts: bins
+            .into_iter()
+            .map(|b| {
+                b.into_iter()
+                    .flatten()
+                    .filter_map(|(b, ns)| Some((b, cone_of(&ns)?)))
+                    .collect()
+            })
+            .collect(),
         covered,
     }
 }
