@@ -15,6 +15,9 @@ pub fn tile_size(size: u32) -> u32 {
     (size / 128).max(8).min(size)
 }
 
+/// Per normal bin (±x, ±y, ±z, or 6 = degenerate) of a tile: the bounds and normals of its receivers.
+type NormalBins = [Option<(Aabb, Vec<Vec3>)>; 7];
+
 /// The receiver normals of a tile: every texel normal n satisfies |n − axis| ≤ spread.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NormalCone {
@@ -47,7 +50,7 @@ pub fn tile_bounds(size: u32, tile: u32, receivers: &[UvTriangle]) -> TileBounds
     let mut bounds: Vec<Option<Aabb>> = vec![None; (per_row * per_row) as usize];
     let mut normals: Vec<Vec<Vec3>> = vec![Vec::new(); bounds.len()];
     // Per tile and normal bin (±x, ±y, ±z, or 6 = degenerate): bounds and normals.
-    let mut bins: Vec<[Option<(Aabb, Vec<Vec3>)>; 7]> = vec![Default::default(); bounds.len()];
+    let mut bins: Vec<NormalBins> = vec![Default::default(); bounds.len()];
     let texel = 1.0 / size as f64;
     for t in receivers {
         let uv = t.uv.map(|q| q.as_dvec2());
@@ -127,7 +130,7 @@ pub fn texel_bounds(size: u32, tile: u32, texels: &TexelBuffer) -> TileBounds {
     let tiles = (per_row * per_row) as usize;
     let mut bounds: Vec<Option<Aabb>> = vec![None; tiles];
     let mut normals: Vec<Vec<Vec3>> = vec![Vec::new(); tiles];
-    let mut bins: Vec<[Option<(Aabb, Vec<Vec3>)>; 7]> = vec![Default::default(); tiles];
+    let mut bins: Vec<NormalBins> = vec![Default::default(); tiles];
     let mut covered = vec![0u32; tiles];
     let n = size as usize;
     for (k, _) in texels.covered.iter().enumerate().filter(|(_, &c)| c) {
