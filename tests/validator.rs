@@ -1,6 +1,6 @@
 //! Baked outputs pass the Khronos glTF-Validator with zero errors, for GLB and
 //! .gltf inputs and the options that change the document (--vertex-ao,
-//! --texcoord, scene occluders, --bent-normals). Needs `node` and the validator installed in
+//! --texcoord, scene occluders, --bent-normals, --high). Needs `node` and the validator installed in
 //! scripts/gltf-validator (`npm ci --prefix scripts/gltf-validator`, as
 //! `.ci/run` does); without them the test is reported as ignored.
 
@@ -76,11 +76,18 @@ fn baked_outputs_pass_the_khronos_validator() {
             &d("room"),
             &["--vertex-ao"],
         ),
-        // The bent-normal map, linked from the materials' extras.
+        // The bent-normal map, linked from the materials' extras, of a
+        // high-to-low bake (the duck from itself: the glTF written is the low one).
         bake(
             &shared("duck/Duck.glb"),
             &d("duck-bent"),
-            &["--bent-normals", "--bent-rays", "16"],
+            &[
+                "--bent-normals",
+                "--bent-rays",
+                "16",
+                "--high",
+                shared("duck/Duck.glb").to_str().unwrap(),
+            ],
         ),
     ];
     // .gltf in, .gltf + .bin out.
