@@ -15,6 +15,11 @@ const SIZE: usize = 32;
 
 /// Two meshes, floor and wall, each with its own UVs.
 fn write_scene(path: &Path) {
+    write_scene_with_floor_uvs(path, vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]);
+}
+
+/// The scene with the floor's corners (0, −0.5), (0.95, −0.5), (0.95, 0.5), (0, 0.5) at `floor_uvs`.
+fn write_scene_with_floor_uvs(path: &Path, floor_uvs: Vec<[f32; 2]>) {
     let quad = [0, 1, 2, 0, 2, 3];
     common::write_gltf_with_uvs(
         path,
@@ -28,7 +33,7 @@ fn write_scene(path: &Path) {
                     [0.95, 0.5, 0.0],
                     [0.0, 0.5, 0.0],
                 ],
-                uvs: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
+                uvs: floor_uvs,
                 indices: quad.to_vec(),
             },
             // Wall: the plane x = 1, |y| ≤ 20, 0 ≤ z ≤ 2, facing −x.
@@ -170,4 +175,28 @@ fn floor_beside_a_wall_matches_quadrature_in_both_frames() {
     let near = object[(SIZE / 2) * SIZE + SIZE - 2];
     let far = object[(SIZE / 2) * SIZE + 1];
     assert!(near.x < far.x && far.x < 0.0, "near {near}, far {far}");
+}
+
+/// The floor with its UVs turned and mirrored (u along +y, v along +x):
+/// MikkTSpace's tangent is then +y and its bitangent (up the texture, −v)
+/// −x, so the tangent-space vector of world (x, y, z) is (y, −x, z).
+#[test]
+fn turned_uvs_turn_the_tangent_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("turned.gltf");
+    write_scene_with_floor_uvs(&scene, vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]);
+    let (object, covered) = bake(&scene, &dir.path().join("object"), "object");
+    let (tangent, _) = bake(&scene, &dir.path().join("tangent"), "tangent");
+    let mut bent = 0;
+    for k in (0..SIZE * SIZE).filter(|&k| covered[k]) {
+        let o = object[k];
+        let expected = Vec3::new(o.y, -o.x, o.z);
+        assert!(
+            (tangent[k] - expected).length() < 1e-4,
+            "texel {k}: tangent {} vs {expected} (object {o})",
+            tangent[k]
+        );
+        bent += (o.x.abs() > 0.05) as usize;
+    }
+    assert!(bent > SIZE * SIZE / 4, "{bent} texels lean");
 }
