@@ -157,6 +157,7 @@ fn scene_of(path: &Path, a: &Aort) -> Scene {
                 name: format!("object{k}"),
                 mesh_index: k,
                 instances: o.instances.clone(),
+                nodes: (0..o.instances.len()).collect(),
                 primitives: vec![Primitive {
                     index: 0,
                     positions,

@@ -25,6 +25,38 @@ pub enum OccluderScope {
     Scene,
 }
 
+/// Whether the instances of a mesh (the nodes that use it) get one map each.
+///
+/// Why a choice: with [`OccluderScope::Scene`] each instance sits in its own
+/// surroundings, so one map baked for the first instance is wrong for the
+/// others; with [`OccluderScope::SelfOnly`] rigidly placed instances have the
+/// same self-occlusion, and one map is right for all of them (and smaller).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InstanceMaps {
+    /// [`InstanceMaps::Split`] with scene occluders, [`InstanceMaps::Shared`]
+    /// with self occluders (the default).
+    #[default]
+    Auto,
+    /// One map per instance: instance 0 keeps the mesh's name, instance k ≥ 1
+    /// is named `<mesh>.<k>`; one unwrap per mesh, shared by its instances.
+    /// Honoured with self occluders too (maps differ only where instances are
+    /// scaled differently).
+    Split,
+    /// One map per mesh, baked for its first instance and used by all of them.
+    Shared,
+}
+
+impl InstanceMaps {
+    /// Whether each instance gets its own map when occluders are `scope`.
+    pub fn split(self, scope: OccluderScope) -> bool {
+        match self {
+            InstanceMaps::Auto => scope == OccluderScope::Scene,
+            InstanceMaps::Split => true,
+            InstanceMaps::Shared => false,
+        }
+    }
+}
+
 /// One bake: an input file, where its outputs go, and each stage's options.
 /// Fields are public; start from `Default`.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,6 +73,9 @@ pub struct BakeConfig {
     pub max_distance: MaxDistance,
     /// Occluders of each object. Default: the object itself.
     pub occluders: OccluderScope,
+    /// One map per mesh instance or per mesh. Default: per instance with
+    /// scene occluders, per mesh with self occluders.
+    pub instances: InstanceMaps,
     /// Evaluate stage: the method and its options (the plan stage's culling
     /// is one of them). Default: analytic.
     pub occlusion: Occlusion,
@@ -62,6 +97,7 @@ impl Default for BakeConfig {
             uv: UvSource::default(),
             max_distance: MaxDistance::default(),
             occluders: OccluderScope::default(),
+            instances: InstanceMaps::default(),
             occlusion: Occlusion::default(),
             padding: Padding::default(),
             write: WriteOptions::default(),

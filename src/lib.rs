@@ -55,7 +55,7 @@ pub(crate) mod test_rng;
 mod written;
 
 pub use aobake_shaders::Falloff;
-pub use config::{BakeConfig, OccluderScope};
+pub use config::{BakeConfig, InstanceMaps, OccluderScope};
 pub use distance::{Delta, MaxDistance};
 pub use error::BakeError;
 pub use map::{AoMap, MapSize};

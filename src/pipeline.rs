@@ -5,7 +5,9 @@
 //! Scene   ObjectUvs TexelGBuffer CullPlan  AoMap     AoMap   files
 //! ```
 //!
-//! Load and the baked glTF are once per file; unwrap to write once per object.
+//! Load and the baked glTF are once per file; unwrap to write once per object
+//! (per mesh instance with `--instances split`, unwrap then once per mesh:
+//! [`instances`]).
 //! This is the only module that knows the order of the stages; it asks the
 //! method ([`Occlusion`]) for every method-dependent choice rather than
 //! deciding any itself. Outputs are written per object as soon as that object
@@ -14,7 +16,7 @@
 //! found it.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use aobake_shaders::AoParams;
 use glam::Vec3;
@@ -35,6 +37,11 @@ use crate::stages::unwrap::{self, ObjectUvs};
 use crate::stages::{pad, write};
 use crate::written::WrittenFiles;
 
+mod clock;
+mod instances;
+use clock::Clock;
+pub use instances::InstanceRef;
+
 /// The share of a map's texels below which a bake warns that the map is
 /// mostly gutter (UVs from a dense unwrap, or an existing set that uses a
 /// small part of the texture).
@@ -43,8 +50,10 @@ pub const LOW_COVERAGE: f64 = 0.3;
 /// What was baked for one object.
 #[derive(Clone, Debug)]
 pub struct ObjectReport {
-    /// Object (mesh) name, as used in file names.
+    /// Object (mesh, or mesh instance) name, as used in file names.
     pub name: String,
+    /// The mesh and the instance (node) the map was baked for, and the nodes that show it.
+    pub instance: InstanceRef,
     /// Valid triangles of the object.
     pub triangles: usize,
     /// Occluder triangles evaluated per texel.
@@ -250,12 +259,20 @@ impl<'a> SceneBake<'a> {
     /// The unwrap stage for `object`, and the occluders and parameters the
     /// later stages read.
     pub fn inputs(&self, object: &Object) -> Result<ObjectInputs, BakeError> {
-        let config = self.config;
         let uvs =
-            unwrap::bake_uvs(object, &config.uv, config.size).map_err(|reason| BakeError::Uv {
-                path: self.scene.path.clone(),
-                reason,
+            unwrap::bake_uvs(object, &self.config.uv, self.config.size).map_err(|reason| {
+                BakeError::Uv {
+                    path: self.scene.path.clone(),
+                    reason,
+                }
             })?;
+        Ok(self.inputs_with(object, uvs))
+    }
+
+    /// The occluders and parameters of `object` baked in `uvs`: its own
+    /// unwrap, or that of its mesh's first instance placed as this one.
+    pub fn inputs_with(&self, object: &Object, uvs: ObjectUvs) -> ObjectInputs {
+        let config = self.config;
         let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
         let own: Vec<[Vec3; 3]> = object.world_triangles().collect();
         // Epsilons follow the receiver object's size (spec §6.6), and its distance from
@@ -267,14 +284,14 @@ impl<'a> SceneBake<'a> {
             OccluderScope::SelfOnly => own,
             OccluderScope::Scene => self.scene_occluders.clone(),
         };
-        Ok(ObjectInputs {
+        ObjectInputs {
             uvs,
             receivers,
             occluders,
             params: AoParams::for_scene(extent, self.delta.finite()),
             delta: self.delta,
             object_size: extent,
-        })
+        }
     }
 
     /// Runs unwrap → gbuffer → plan → evaluate → pad for `object`.
@@ -287,10 +304,25 @@ impl<'a> SceneBake<'a> {
         on_stage: &mut dyn FnMut(Stage, u64),
         advance: &(dyn Fn(u64) + Sync),
     ) -> Result<BakedObject, BakeError> {
+        self.bake_instance(object, None, on_stage, advance)
+    }
+
+    /// [`SceneBake::bake_object`] in the bake UVs `uvs` where given (an
+    /// instance in its mesh's one unwrap), else in its own.
+    pub fn bake_instance(
+        &self,
+        object: &Object,
+        uvs: Option<ObjectUvs>,
+        on_stage: &mut dyn FnMut(Stage, u64),
+        advance: &(dyn Fn(u64) + Sync),
+    ) -> Result<BakedObject, BakeError> {
         // The CPU once a GPU that may fall back has failed.
         let (config, evaluator) = (self.config, self.evaluator.active());
         on_stage(Stage::Unwrap, 0);
-        let inputs = self.inputs(object)?;
+        let inputs = match uvs {
+            Some(uvs) => self.inputs_with(object, uvs),
+            None => self.inputs(object)?,
+        };
         on_stage(Stage::GBuffer, 0);
         let gbuffer = config
             .occlusion
@@ -416,7 +448,7 @@ pub fn bake_with(
     progress.stage("", Stage::Load, 0);
     clock.start(Stage::Load);
     let scene: Scene = load::load(&config.input)?;
-    let mut warnings = scene.warnings.lines();
+    let mut warnings = instances::load_warnings(&scene, config);
     for w in &warnings {
         log::warn!("{w}: {}", config.input.display());
     }
@@ -439,7 +471,10 @@ pub fn bake_with(
 
     let mut reports = Vec::new();
     let mut baked_meshes = Vec::new();
-    for object in &scene.objects {
+    let mut first_uvs = None; // the unwrap of the mesh's first instance, for the others
+    for unit in instances::units(&scene, config) {
+        let object = unit.object();
+        let object = &*object;
         cancelled()?;
         clock.stop();
         let before = clock.times;
@@ -447,8 +482,9 @@ pub fn bake_with(
             clock.start(stage);
             progress.stage(&object.name, stage, total);
         };
-        let baked = prepared.bake_object(
+        let baked = prepared.bake_instance(
             object,
+            unit.uvs(first_uvs.as_ref()),
             &mut |s, total| stage(&mut clock, s, total),
             &|done| progress.advance(done),
         )?;
@@ -482,12 +518,16 @@ pub fn bake_with(
             &config.write,
             &mut |p| written.push(p),
         )?;
-        baked_meshes.extend(write::baked_mesh(object, &inputs.uvs, &map, &config.write)?);
+        instances::add_baked(&mut baked_meshes, &unit, object, &inputs.uvs, &map, config)?;
+        if unit.lends_uvs() {
+            first_uvs = Some(inputs.uvs.clone());
+        }
         clock.stop();
         let occluders = inputs.occluders.len() as u64;
         reports.push(ObjectReport {
             stage_times: clock.since(&before),
             name: object.name.clone(),
+            instance: unit.instance(),
             triangles: object.triangle_count(),
             occluders: inputs.occluders.len(),
             texels_covered,
@@ -544,40 +584,5 @@ fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,
         _ => false,
-    }
-}
-
-/// Accumulates wall time per stage, in [`Stage::ALL`] order.
-#[derive(Default)]
-struct Clock {
-    times: [Duration; Stage::ALL.len()],
-    current: Option<(Stage, Instant)>,
-}
-
-impl Clock {
-    fn start(&mut self, stage: Stage) {
-        self.stop();
-        if let (Some(now), Some(peak)) = (crate::memory::resident(), crate::memory::peak_resident())
-        {
-            log::debug!("memory before {stage:?}: resident {now}, peak so far {peak}");
-        }
-        self.current = Some((stage, Instant::now()));
-    }
-
-    fn stop(&mut self) {
-        if let Some((s, t)) = self.current.take() {
-            if let Some(k) = Stage::ALL.iter().position(|&x| x == s) {
-                self.times[k] += t.elapsed();
-            }
-        }
-    }
-
-    /// Time per stage since the totals were `before`.
-    fn since(&self, before: &[Duration; Stage::ALL.len()]) -> Vec<(Stage, Duration)> {
-        Stage::ALL
-            .iter()
-            .zip(self.times.iter().zip(before))
-            .map(|(&s, (&t, &b))| (s, t - b))
-            .collect()
     }
 }

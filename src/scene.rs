@@ -34,6 +34,9 @@ pub struct Object {
     pub mesh_index: usize,
     /// World transform of every instance, the first one is the bake frame.
     pub instances: Vec<Mat4>,
+    /// The glTF node of each instance, parallel to `instances` (the baked glTF
+    /// points each node at its instance's map with `--instances split`).
+    pub nodes: Vec<usize>,
     /// Triangle primitives (lines and points are not listed).
     pub primitives: Vec<Primitive>,
 }
@@ -55,6 +58,36 @@ impl Object {
                 ]
             })
         })
+    }
+
+    /// Instance `k` as an object of its own, named `name`: its primitives'
+    /// positions placed by that instance's transform (the one instance it has).
+    pub fn instance(&self, k: usize, name: String) -> Object {
+        let rel = self.instance_from_first(k);
+        Object {
+            name,
+            mesh_index: self.mesh_index,
+            instances: vec![self.instances[k]],
+            nodes: self.nodes.get(k).copied().into_iter().collect(),
+            primitives: self
+                .primitives
+                .iter()
+                .map(|p| Primitive {
+                    positions: p
+                        .positions
+                        .iter()
+                        .map(|&q| rel.transform_point3(q))
+                        .collect(),
+                    ..p.clone()
+                })
+                .collect(),
+        }
+    }
+
+    /// The transform from the first instance's world frame (that of
+    /// `primitives`) to instance `k`'s.
+    pub fn instance_from_first(&self, k: usize) -> Mat4 {
+        self.instances[k] * self.instances[0].inverse()
     }
 
     /// World-space triangles of every instance (for `--occluders scene`).
@@ -125,7 +158,9 @@ pub struct LoadWarnings {
     pub degenerate_triangles: usize,
     /// Primitives skipped because they are points or lines.
     pub skipped_line_point_primitives: usize,
-    /// Meshes used by several nodes (they share the first instance's map).
+    /// Extra instances of meshes used by several nodes (with `--instances
+    /// shared` and scene occluders they share the first instance's map; the
+    /// pipeline reports them only then).
     pub shared_mesh_instances: usize,
 }
 

@@ -15,9 +15,9 @@ use aobake::memory::MemoryLimit;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
-    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, MapSize,
-    MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions,
-    UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
+    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, InstanceMaps,
+    MapSize, MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding,
+    RayOptions, UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
 };
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
@@ -204,6 +204,15 @@ pub(crate) enum OccludersArg {
     Scene,
 }
 
+/// Maps per mesh instance on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum InstancesArg {
+    /// One map per node that uses a mesh (`<mesh>.ao.*`, then `<mesh>.1.ao.*`, ...).
+    Split,
+    /// One map per mesh, baked for its first instance and shown by all of them.
+    Shared,
+}
+
 /// Backend on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub(crate) enum BackendArg {
@@ -257,6 +266,9 @@ pub(crate) struct BakeArgs {
     /// Which triangles occlude each mesh.
     #[arg(long, value_enum, default_value_t = OccludersArg::SelfOnly)]
     pub(crate) occluders: OccludersArg,
+    /// One map per mesh instance (split) or per mesh (shared). Default: split with --occluders scene (each instance sits in its own surroundings), shared with --occluders self (rigid instances occlude themselves alike; split then bakes them anyway).
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub(crate) instances: Option<InstancesArg>,
     /// Where to evaluate the occlusion.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub(crate) backend: BackendArg,
@@ -448,6 +460,11 @@ impl BakeArgs {
             occluders: match self.occluders {
                 OccludersArg::SelfOnly => OccluderScope::SelfOnly,
                 OccludersArg::Scene => OccluderScope::Scene,
+            },
+            instances: match self.instances {
+                None => InstanceMaps::Auto,
+                Some(InstancesArg::Split) => InstanceMaps::Split,
+                Some(InstancesArg::Shared) => InstanceMaps::Shared,
             },
             occlusion,
             memory: self.max_memory,

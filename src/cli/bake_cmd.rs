@@ -158,6 +158,7 @@ fn settings_json(c: &BakeConfig) -> Value {
         "size": c.size.get(),
         "max_distance": c.max_distance.to_string(),
         "occluders": format!("{:?}", c.occluders),
+        "instances": if c.instances.split(c.occluders) { "split" } else { "shared" },
         "uv": match &c.uv {
             UvSource::Existing(s) => format!("TEXCOORD_{s}"),
             UvSource::Unwrap(o) => format!("unwrap {o:?}"),
@@ -196,6 +197,11 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                         .map(|ob| {
                             json!({
                                 "name": ob.name,
+                                "instance": {
+                                    "mesh": ob.instance.mesh,
+                                    "index": ob.instance.index,
+                                    "nodes": ob.instance.nodes,
+                                },
                                 "triangles": ob.triangles,
                                 "occluders": ob.occluders,
                                 "texels_covered": ob.texels_covered,

@@ -238,12 +238,18 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
     };
     eprintln!("backend: {}   max distance: {delta}", report.backend);
     eprintln!(
-        "{:<28} {:>9} {:>10} {:>11} {:>9} {:>8}",
-        "object", "triangles", "occluders", "texels", "coverage", "charts"
+        "{:<28} {:>10} {:>9} {:>10} {:>11} {:>9} {:>8}",
+        "object", "node", "triangles", "occluders", "texels", "coverage", "charts"
     );
     for o in &report.objects {
+        // The node the map was baked for, and how many more show it.
+        let node = match o.instance.nodes.as_slice() {
+            [] => "-".to_string(),
+            [n] => n.to_string(),
+            [n, rest @ ..] => format!("{n} (+{})", rest.len()),
+        };
         eprintln!(
-            "{:<28} {:>9} {:>10} {:>11} {:>8.1}% {:>8}",
+            "{:<28} {node:>10} {:>9} {:>10} {:>11} {:>8.1}% {:>8}",
             o.name,
             o.triangles,
             o.occluders,

@@ -12,7 +12,9 @@
 //! what the bake changes: `bufferView.buffer`/`byteOffset` (all buffers are
 //! merged into the BIN chunk), external image `uri`s (embedded), the baked
 //! primitives' `attributes`/`targets`/`indices`/`mode`/`material`, the
-//! materials' `occlusionTexture`, and `buffers`.
+//! materials' `occlusionTexture`, and `buffers`; with one map per instance,
+//! it appends a mesh entry per extra instance and sets that node's `mesh`
+//! ([`instances`]).
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -22,6 +24,8 @@ mod container;
 mod error;
 use access::*;
 pub use error::GlbError;
+mod instances;
+pub use instances::BakedInstance;
 mod orm;
 mod vertices;
 use orm::Packing;
@@ -76,6 +80,9 @@ pub struct BakedMesh {
     /// `--pack orm`: the float map to transfer into each material's
     /// metallicRoughness texture (None: a separate occlusion texture).
     pub orm: Option<crate::map::AoMap>,
+    /// The mesh's other instances that have maps of their own (`--instances
+    /// split`); empty when its instances share this map.
+    pub instances: Vec<BakedInstance>,
 }
 
 /// What [`write_baked_glb`] wrote.
@@ -503,6 +510,7 @@ impl<'a> Doc<'a> {
                 self.obj_mut("materials", target)?
                     .insert("occlusionTexture".into(), occlusion);
             }
+            self.apply_instances(bm, &sets, &mut sampler, &mut summary)?;
         }
         Ok(summary)
     }

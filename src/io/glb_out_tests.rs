@@ -111,6 +111,7 @@ fn one(mesh: usize, map_png: Vec<u8>, name: &str, primitive: usize, uv: Primitiv
         map_png,
         map_name: name.into(),
         orm: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive,
             uv,
@@ -149,6 +150,7 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
         map_png: png.clone(),
         map_name: "Duck.ao".into(),
         orm: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -247,6 +249,7 @@ fn box_textured_existing_set_keeps_geometry() {
         map_png: png.clone(),
         map_name: "BoxTextured.ao".into(),
         orm: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -286,6 +289,7 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
         map_png: png.clone(),
         map_name: "Cube.ao".into(),
         orm: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             uv,
@@ -336,6 +340,7 @@ fn external_image_is_embedded() {
         map_png: map_png(4, 4, 4),
         map_name: "boxTexcoords.ao".into(),
         orm: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -448,6 +453,7 @@ fn material_shared_with_other_mesh_is_split_once() {
         map_png: png.clone(),
         map_name: "m0.ao".into(),
         orm: None,
+        instances: Vec::new(),
         primitives: prims,
     };
     let (_dir, out, summary) = bake(&input, &[baked]);
@@ -799,6 +805,7 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
         map_png: map_png(4, 4, mesh as u32),
         map_name: format!("m{mesh}.ao"),
         orm: None,
+        instances: Vec::new(),
         primitives: (0..prims)
             .map(|p| BakedPrimitive {
                 primitive: p,

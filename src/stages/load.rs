@@ -8,8 +8,9 @@
 //! degenerate and NaN/Inf triangles, converts strips and fans, skips lines and
 //! points) with one counted warning each. No wgpu types here.
 //!
-//! An *object* is a glTF mesh: instances of one mesh share one self-occlusion
-//! map, baked in the world frame of the mesh's first instance.
+//! An *object* is a glTF mesh, its primitives in the world frame of the mesh's
+//! first instance, with every instance's transform and node (so that
+//! `--instances split` can bake and assign one map per instance).
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -134,7 +135,7 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
         })?;
 
     // Walk the node tree, refusing cycles (the validator's NODE_LOOP).
-    let mut instances: Vec<Vec<Mat4>> = vec![Vec::new(); doc.meshes().len()];
+    let mut instances: Vec<Vec<(Mat4, usize)>> = vec![Vec::new(); doc.meshes().len()];
     let mut stack: Vec<(gltf::Node, Mat4, usize)> =
         scene.nodes().map(|n| (n, Mat4::IDENTITY, 0usize)).collect();
     let max_depth = doc.nodes().len();
@@ -149,7 +150,7 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
-            instances[mesh.index()].push(world);
+            instances[mesh.index()].push((world, node.index()));
         }
         for child in node.children() {
             stack.push((child, world, depth + 1));
@@ -161,7 +162,9 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
     let mut names = HashSet::new();
     let mut bounds = Aabb::EMPTY;
     for mesh in doc.meshes() {
-        let inst = std::mem::take(&mut instances[mesh.index()]);
+        let (inst, nodes): (Vec<Mat4>, Vec<usize>) = std::mem::take(&mut instances[mesh.index()])
+            .into_iter()
+            .unzip();
         let Some(first) = inst.first().copied() else {
             continue;
         };
@@ -192,6 +195,7 @@ pub fn load_slice(path: &Path, bytes: &[u8]) -> Result<Scene, LoadError> {
             name,
             mesh_index: mesh.index(),
             instances: inst,
+            nodes,
             primitives: prims,
         };
         for t in object.all_instance_triangles() {

@@ -143,6 +143,27 @@ pub struct ObjectUvs {
 }
 
 impl ObjectUvs {
+    /// The same layout with every position moved by `transform` (another
+    /// instance of the mesh: one unwrap serves all of them, and the baked
+    /// glTF's instances share its vertex arrays).
+    pub fn placed(&self, transform: glam::Mat4) -> ObjectUvs {
+        ObjectUvs {
+            primitives: self
+                .primitives
+                .iter()
+                .map(|p| PrimitiveUvs {
+                    positions: p
+                        .positions
+                        .iter()
+                        .map(|&q| transform.transform_point3(q))
+                        .collect(),
+                    ..p.clone()
+                })
+                .collect(),
+            ..self.clone()
+        }
+    }
+
     /// Every bake triangle with its UVs and world positions.
     pub fn uv_triangles(&self) -> impl Iterator<Item = UvTriangle> + '_ {
         self.primitives.iter().flat_map(|p| {

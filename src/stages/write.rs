@@ -150,6 +150,7 @@ pub fn baked_mesh(
         map_name: format!("{}.ao", object.name),
         primitives,
         orm: orm.then(|| map.clone()),
+        instances: Vec::new(),
     }))
 }
 
