@@ -43,6 +43,7 @@ fn help_lists_every_option_with_default_and_range() {
         "--fast-pack",
         "--max-distance",
         "--occluders",
+        "--instances",
         "--backend",
         "--png-bits",
         "--no-padding",

@@ -1,8 +1,10 @@
 //! Baked outputs pass the Khronos glTF-Validator with zero errors, for GLB and
 //! .gltf inputs and the options that change the document (--vertex-ao,
-//! --texcoord, scene occluders). Needs `node` and the validator installed in
+//! --texcoord, scene occluders, one map per mesh instance). Needs `node` and the validator installed in
 //! scripts/gltf-validator (`npm ci --prefix scripts/gltf-validator`, as
 //! `.ci/run` does); without them the test is reported as ignored.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -75,6 +77,13 @@ fn baked_outputs_pass_the_khronos_validator() {
             &shared("sample-room/sample-room.glb"),
             &d("room"),
             &["--vertex-ao"],
+        ),
+        // --instances split (the default with scene occluders): a mesh entry,
+        // materials, maps and `_AO` accessors per extra instance.
+        bake(
+            &common::write_instanced_scene(dir.path()),
+            &d("instances"),
+            &["--occluders", "scene", "--vertex-ao"],
         ),
     ];
     // .gltf in, .gltf + .bin out.

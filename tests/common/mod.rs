@@ -112,6 +112,83 @@ pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
     std::fs::rename(&tmp, path).unwrap();
 }
 
+/// Writes `scene.gltf` + `scene.bin`: mesh 0 "Floor" (a 1×1 quad facing +y)
+/// at node 0 (x = 0, under mesh 1 "Roof", a 2×2 quad 0.25 above it facing
+/// down, node 1) and at node 2 (x = 6, in the open).
+pub fn write_instanced_scene(dir: &Path) -> std::path::PathBuf {
+    let v = Vec3::new;
+    let (mut floor, mut fi) = (Vec::new(), Vec::new());
+    quad(
+        &mut floor,
+        &mut fi,
+        v(-0.5, 0.0, -0.5),
+        v(-0.5, 0.0, 0.5),
+        v(0.5, 0.0, 0.5),
+        v(0.5, 0.0, -0.5),
+    );
+    let (mut roof, mut ri) = (Vec::new(), Vec::new());
+    quad(
+        &mut roof,
+        &mut ri,
+        v(-1.0, 0.25, -1.0),
+        v(1.0, 0.25, -1.0),
+        v(1.0, 0.25, 1.0),
+        v(-1.0, 0.25, 1.0),
+    );
+    let mut bin = Vec::new();
+    let mut views = Vec::new();
+    let mut accessors = Vec::new();
+    for (positions, indices) in [(&floor, &fi), (&roof, &ri)] {
+        let (off, len) = (bin.len(), positions.len() * 12);
+        bin.extend(
+            positions
+                .iter()
+                .flatten()
+                .flat_map(|c: &f32| c.to_le_bytes()),
+        );
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{off},"byteLength":{len},"target":34962}}"#
+        ));
+        let (lo, hi) = positions
+            .iter()
+            .fold(([f32::MAX; 3], [f32::MIN; 3]), |(l, h), p| {
+                (
+                    [l[0].min(p[0]), l[1].min(p[1]), l[2].min(p[2])],
+                    [h[0].max(p[0]), h[1].max(p[1]), h[2].max(p[2])],
+                )
+            });
+        accessors.push(format!(
+            r#"{{"bufferView":{},"componentType":5126,"count":{},"type":"VEC3","min":{lo:?},"max":{hi:?}}}"#,
+            views.len() - 1,
+            positions.len()
+        ));
+        let (off, len) = (bin.len(), indices.len() * 4);
+        bin.extend(indices.iter().flat_map(|i: &u32| i.to_le_bytes()));
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{off},"byteLength":{len},"target":34963}}"#
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":{},"componentType":5125,"count":{},"type":"SCALAR"}}"#,
+            views.len() - 1,
+            indices.len()
+        ));
+    }
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0","generator":"aobake tests"}},"scene":0,"scenes":[{{"nodes":[0,1,2]}}],
+"nodes":[{{"mesh":0,"name":"covered"}},{{"mesh":1,"name":"roof"}},{{"mesh":0,"name":"open","translation":[6,0,0]}}],
+"materials":[{{"name":"floor"}}],
+"meshes":[{{"name":"Floor","primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}}]}},{{"name":"Roof","primitives":[{{"attributes":{{"POSITION":2}},"indices":3}}]}}],
+"accessors":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{},"uri":"scene.bin"}}]}}"#,
+        accessors.join(","),
+        views.join(","),
+        bin.len()
+    );
+    std::fs::write(dir.join("scene.bin"), bin).unwrap();
+    let path = dir.join("scene.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
 /// A quad (two triangles) with corners a, b, c, d in order; front side = (b-a)×(d-a).
 pub fn quad(
     positions: &mut Vec<[f32; 3]>,
