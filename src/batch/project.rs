@@ -11,6 +11,7 @@
 //! size = 512
 //! max-distance = "10%"      # world units (0.5), a percentage, or "inf"
 //! occluders = "self"        # or "scene"
+//! instances = "split"       # or "shared"; default: split with scene occluders
 //!
 //! [files."props/crate.glb"] # relative to this file's folder, '/'-separated
 //! size = 256
@@ -25,7 +26,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::config::{BakeConfig, OccluderScope};
+use crate::config::{BakeConfig, InstanceMaps, OccluderScope};
 use crate::distance::{DistanceError, MaxDistance};
 use crate::map::{MapSize, MapSizeError};
 use crate::stages::unwrap::{UvSource, MAX_TEXCOORD_SET};
@@ -43,6 +44,8 @@ pub struct Overrides {
     pub max_distance: Option<DistanceValue>,
     /// "self" or "scene".
     pub occluders: Option<ScopeValue>,
+    /// "split" or "shared" (maps per mesh instance, see [`InstanceMaps`]).
+    pub instances: Option<InstancesValue>,
     /// Use the existing TEXCOORD_N instead of unwrapping, 0..=[`MAX_TEXCOORD_SET`].
     pub texcoord: Option<u32>,
 }
@@ -77,6 +80,25 @@ impl From<ScopeValue> for OccluderScope {
     }
 }
 
+/// Maps per mesh instance as written in TOML.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum InstancesValue {
+    /// One map per instance.
+    Split,
+    /// One map per mesh.
+    Shared,
+}
+
+impl From<InstancesValue> for InstanceMaps {
+    fn from(v: InstancesValue) -> Self {
+        match v {
+            InstancesValue::Split => InstanceMaps::Split,
+            InstancesValue::Shared => InstanceMaps::Shared,
+        }
+    }
+}
+
 /// A setting that `aobake.toml` can give.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Setting {
@@ -86,6 +108,8 @@ pub enum Setting {
     MaxDistance,
     /// `occluders`.
     Occluders,
+    /// `instances`.
+    Instances,
     /// `texcoord`.
     Texcoord,
 }
@@ -143,6 +167,9 @@ impl Overrides {
         if let (Some(s), false) = (self.occluders, fixed(Setting::Occluders)) {
             config.occluders = s.into();
         }
+        if let (Some(i), false) = (self.instances, fixed(Setting::Instances)) {
+            config.instances = i.into();
+        }
         if let (Some(t), false) = (self.texcoord, fixed(Setting::Texcoord)) {
             config.uv = UvSource::Existing(t);
         }
@@ -154,6 +181,7 @@ impl Overrides {
             size: self.size.or(base.size),
             max_distance: self.max_distance.clone().or(base.max_distance.clone()),
             occluders: self.occluders.or(base.occluders),
+            instances: self.instances.or(base.instances),
             texcoord: self.texcoord.or(base.texcoord),
         }
     }
@@ -259,7 +287,7 @@ mod tests {
         let p = Path::new("aobake.toml");
         let f = ProjectFile::parse(
             "[defaults]\nsize = 512\nmax-distance = \"10%\"\n\
-             [files.\"props/a.glb\"]\nsize = 256\ntexcoord = 1\nmax-distance = 0.25\noccluders = \"scene\"\n",
+             [files.\"props/a.glb\"]\nsize = 256\ntexcoord = 1\nmax-distance = 0.25\noccluders = \"scene\"\ninstances = \"shared\"\n",
             p,
         )
         .unwrap();
@@ -267,6 +295,7 @@ mod tests {
         let a = &f.files["props/a.glb"];
         assert_eq!(a.max_distance(), Some(Ok(MaxDistance::World(0.25))));
         assert_eq!(a.occluders, Some(ScopeValue::Scene));
+        assert_eq!(a.instances, Some(InstancesValue::Shared));
         let merged = a.or(&f.defaults);
         assert_eq!((merged.size, merged.texcoord), (Some(256), Some(1)));
         for bad in [
@@ -275,6 +304,7 @@ mod tests {
             "[defaults]\nmax-distance = \"-3\"\n",
             "[defaults]\nsiz = 512\n",
             "[defaults]\noccluders = \"all\"\n",
+            "[defaults]\ninstances = \"each\"\n",
             "size = ",
         ] {
             let e = ProjectFile::parse(bad, p).unwrap_err().to_string();

@@ -57,8 +57,8 @@ pub(crate) enum Command {
     /// Several inputs, or a folder (searched recursively for .gltf/.glb), make a
     /// batch: each file's outputs go to <OUT>/<relative folder>/<stem>/. An
     /// aobake.toml at or above a file gives per-folder defaults and per-file
-    /// overrides of --size, --max-distance, --occluders and --texcoord (options
-    /// given on the command line win). A stamp (<stem>.aobake.json) beside the
+    /// overrides of --size, --max-distance, --occluders, --instances and
+    /// --texcoord (options given on the command line win). A stamp (<stem>.aobake.json) beside the
     /// outputs records a hash of the input bytes, settings and tool version;
     /// unchanged files are skipped unless --force. One failing file never
     /// stops the others; the exit code is 1 if any failed.

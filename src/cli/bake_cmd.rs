@@ -47,6 +47,7 @@ pub(crate) fn run(
             Setting::Size => "size",
             Setting::MaxDistance => "max_distance",
             Setting::Occluders => "occluders",
+            Setting::Instances => "instances",
             Setting::Texcoord => "texcoord",
         };
         matches.is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
