@@ -132,3 +132,107 @@ impl Doc<'_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{write_baked_glb, BakedPrimitive, PrimitiveUv};
+    use super::*;
+    use std::path::Path;
+
+    fn png(v: u8) -> Vec<u8> {
+        let img = image::GrayImage::from_pixel(4, 4, image::Luma([v]));
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+        out.into_inner()
+    }
+
+    /// Duck.glb's mesh 0 (one primitive, 2399 vertices, node 0) baked in
+    /// TEXCOORD_0, with `instances`.
+    fn duck(instances: Vec<BakedInstance>) -> BakedMesh {
+        BakedMesh {
+            mesh: 0,
+            map_png: png(100),
+            map_name: "duck.ao".into(),
+            primitives: vec![BakedPrimitive {
+                primitive: 0,
+                uv: PrimitiveUv::Existing { set: 0 },
+                vertex_ao: Some(vec![0.5; 2399]),
+                pack: None,
+            }],
+            orm: None,
+            instances,
+        }
+    }
+
+    fn input() -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/duck/Duck.glb")
+    }
+
+    #[test]
+    fn an_instance_gets_a_mesh_sharing_accessors_with_its_own_material_and_map() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("o.glb");
+        let inst = BakedInstance {
+            node: 0,
+            name: "duck.1".into(),
+            map_png: png(200),
+            vertex_ao: vec![Some(vec![0.25; 2399])],
+        };
+        write_baked_glb(&input(), &[duck(vec![inst])], &out).unwrap();
+        let bytes = std::fs::read(&out).unwrap();
+        let j: Value = serde_json::from_slice(super::super::parse_glb(&bytes).unwrap().0).unwrap();
+        assert_eq!(j["meshes"].as_array().unwrap().len(), 2);
+        assert_eq!(j["nodes"][0]["mesh"], 1);
+        assert_eq!(j["meshes"][1]["name"], "duck.1");
+        let (a, b) = (
+            &j["meshes"][0]["primitives"][0],
+            &j["meshes"][1]["primitives"][0],
+        );
+        assert_eq!(a["indices"], b["indices"]);
+        for key in ["POSITION", "NORMAL", "TEXCOORD_0"] {
+            assert_eq!(a["attributes"][key], b["attributes"][key], "{key}");
+        }
+        assert_ne!(
+            a["attributes"]["_AO"], b["attributes"]["_AO"],
+            "own vertex AO"
+        );
+        assert_ne!(a["material"], b["material"]);
+        let occ = |p: &Value| {
+            j["materials"][p["material"].as_u64().unwrap() as usize]["occlusionTexture"].clone()
+        };
+        let (oa, ob) = (occ(a), occ(b));
+        assert_eq!(
+            (oa["texCoord"].clone(), ob["texCoord"].clone()),
+            (0.into(), 0.into())
+        );
+        let image = |o: &Value| {
+            j["textures"][o["index"].as_u64().unwrap() as usize]["source"]
+                .as_u64()
+                .unwrap()
+        };
+        assert_ne!(image(&oa), image(&ob));
+        assert_eq!(j["images"][image(&ob) as usize]["name"], "duck.1.ao");
+        // The copy's material keeps everything else of the baked one.
+        let mat = |p: &Value| j["materials"][p["material"].as_u64().unwrap() as usize].clone();
+        assert_eq!(
+            mat(a)["pbrMetallicRoughness"],
+            mat(b)["pbrMetallicRoughness"]
+        );
+        gltf::import(&out).unwrap();
+    }
+
+    #[test]
+    fn an_instance_on_a_node_without_the_mesh_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let inst = BakedInstance {
+            node: 1, // the camera
+            name: "duck.1".into(),
+            map_png: png(200),
+            vertex_ao: vec![None],
+        };
+        let err = write_baked_glb(&input(), &[duck(vec![inst])], &dir.path().join("o.glb"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("nodes[1] does not use meshes[0]"), "{err}");
+    }
+}
