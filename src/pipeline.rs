@@ -499,7 +499,8 @@ pub fn bake_with(
         } = baked;
         warnings.extend(fallback);
         let coverage = texels_covered as f64 / config.size.texels() as f64;
-        if coverage < LOW_COVERAGE {
+        // Instances share their mesh's UVs, hence its coverage: one warning.
+        if coverage < LOW_COVERAGE && unit.is_first() {
             let w = format!(
                 "mesh {:?} covers {:.1}% of its {} map's texels (below {:.0}%): most of the map is gutter",
                 object.name,

@@ -93,6 +93,11 @@ impl<'a> Unit<'a> {
         }
     }
 
+    /// Whether this is the mesh's first (or only) map.
+    pub(super) fn is_first(&self) -> bool {
+        self.index == 0
+    }
+
     /// Whether the later instances of this mesh are baked in this unit's UVs.
     pub(super) fn lends_uvs(&self) -> bool {
         self.split && self.index == 0 && self.mesh.instances.len() > 1
