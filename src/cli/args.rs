@@ -17,9 +17,9 @@ use aobake::stages::transfer::{CageDistance, HighPoly};
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
 use aobake::{
-    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, MapSize,
-    MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding, RayOptions,
-    UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
+    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, InstanceMaps,
+    MapSize, MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding,
+    RayOptions, UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
 };
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
@@ -59,8 +59,8 @@ pub(crate) enum Command {
     /// Several inputs, or a folder (searched recursively for .gltf/.glb), make a
     /// batch: each file's outputs go to <OUT>/<relative folder>/<stem>/. An
     /// aobake.toml at or above a file gives per-folder defaults and per-file
-    /// overrides of --size, --max-distance, --occluders and --texcoord (options
-    /// given on the command line win). A stamp (<stem>.aobake.json) beside the
+    /// overrides of --size, --max-distance, --occluders, --instances and
+    /// --texcoord (options given on the command line win). A stamp (<stem>.aobake.json) beside the
     /// outputs records a hash of the input bytes, settings and tool version;
     /// unchanged files are skipped unless --force. One failing file never
     /// stops the others; the exit code is 1 if any failed.
@@ -208,6 +208,15 @@ pub(crate) enum OccludersArg {
     Scene,
 }
 
+/// Maps per mesh instance on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum InstancesArg {
+    /// One map per node that uses a mesh (`<mesh>.ao.*`, then `<mesh>.1.ao.*`, ...).
+    Split,
+    /// One map per mesh, baked for its first instance and shown by all of them.
+    Shared,
+}
+
 /// Backend on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub(crate) enum BackendArg {
@@ -261,6 +270,9 @@ pub(crate) struct BakeArgs {
     /// Which triangles occlude each mesh.
     #[arg(long, value_enum, default_value_t = OccludersArg::SelfOnly)]
     pub(crate) occluders: OccludersArg,
+    /// One map per mesh instance (split) or per mesh (shared). Default: split with --occluders scene (each instance sits in its own surroundings), shared with --occluders self (rigid instances occlude themselves alike; split then bakes them anyway).
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub(crate) instances: Option<InstancesArg>,
     /// Where to evaluate the occlusion.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub(crate) backend: BackendArg,
@@ -480,6 +492,11 @@ impl BakeArgs {
             occluders: match self.occluders {
                 OccludersArg::SelfOnly => OccluderScope::SelfOnly,
                 OccludersArg::Scene => OccluderScope::Scene,
+            },
+            instances: match self.instances {
+                None => InstanceMaps::Auto,
+                Some(InstancesArg::Split) => InstanceMaps::Split,
+                Some(InstancesArg::Shared) => InstanceMaps::Shared,
             },
             occlusion,
             high: self.high.as_ref().map(|path| HighPoly {

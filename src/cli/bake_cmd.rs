@@ -55,6 +55,7 @@ pub(crate) fn run(
             Setting::Size => "size",
             Setting::MaxDistance => "max_distance",
             Setting::Occluders => "occluders",
+            Setting::Instances => "instances",
             Setting::Texcoord => "texcoord",
         };
         matches.is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
@@ -166,6 +167,7 @@ fn settings_json(c: &BakeConfig) -> Value {
         "size": c.size.get(),
         "max_distance": c.max_distance.to_string(),
         "occluders": format!("{:?}", c.occluders),
+        "instances": if c.instances.split(c.occluders) { "split" } else { "shared" },
         "uv": match &c.uv {
             UvSource::Existing(s) => format!("TEXCOORD_{s}"),
             UvSource::Unwrap(o) => format!("unwrap {o:?}"),
@@ -206,6 +208,11 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                         .map(|ob| {
                             json!({
                                 "name": ob.name,
+                                "instance": {
+                                    "mesh": ob.instance.mesh,
+                                    "index": ob.instance.index,
+                                    "nodes": ob.instance.nodes,
+                                },
                                 "triangles": ob.triangles,
                                 "occluders": ob.occluders,
                                 "texels_covered": ob.texels_covered,

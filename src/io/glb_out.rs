@@ -12,7 +12,9 @@
 //! what the bake changes: `bufferView.buffer`/`byteOffset` (all buffers are
 //! merged into the BIN chunk), external image `uri`s (embedded), the baked
 //! primitives' `attributes`/`targets`/`indices`/`mode`/`material`, the
-//! materials' `occlusionTexture`, and `buffers`.
+//! materials' `occlusionTexture`, and `buffers`; with one map per instance,
+//! it appends a mesh entry per extra instance and sets that node's `mesh`
+//! ([`instances`]).
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -24,6 +26,8 @@ mod container;
 mod error;
 use access::*;
 pub use error::GlbError;
+mod instances;
+pub use instances::BakedInstance;
 mod orm;
 mod vertices;
 use orm::Packing;
@@ -80,6 +84,9 @@ pub struct BakedMesh {
     pub orm: Option<crate::map::AoMap>,
     /// `--bent-normals`: the map each baked material links from its extras.
     pub bent: Option<BakedBent>,
+    /// The mesh's other instances that have maps of their own (`--instances
+    /// split`); empty when its instances share this map.
+    pub instances: Vec<BakedInstance>,
 }
 
 /// What [`write_baked_glb`] wrote.
@@ -490,7 +497,14 @@ impl<'a> Doc<'a> {
             let mut bent_texture = None;
             for (key, prims) in &groups {
                 let (target, set) = (assigned[key], key.1);
-                let warning = self.link_bent(bm, target, set, &mut bent_texture, &mut sampler)?;
+                let warning = self.link_bent(
+                    bm.bent.as_ref(),
+                    &bm.map_name,
+                    target,
+                    set,
+                    &mut bent_texture,
+                    &mut sampler,
+                )?;
                 summary.warnings.extend(warning);
                 if let Some(map) = &bm.orm {
                     let mut sampler_for = |doc: &mut Self| doc.ao_sampler(&mut sampler);
@@ -510,6 +524,7 @@ impl<'a> Doc<'a> {
                 self.obj_mut("materials", target)?
                     .insert("occlusionTexture".into(), occlusion);
             }
+            self.apply_instances(bm, &sets, &mut sampler, &mut summary)?;
         }
         Ok(summary)
     }

@@ -112,6 +112,7 @@ fn one(mesh: usize, map_png: Vec<u8>, name: &str, primitive: usize, uv: Primitiv
         map_name: name.into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive,
             uv,
@@ -151,6 +152,7 @@ fn duck_unwrapped_adds_uv_set_and_occlusion() {
         map_name: "Duck.ao".into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -250,6 +252,7 @@ fn box_textured_existing_set_keeps_geometry() {
         map_name: "BoxTextured.ao".into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -290,6 +293,7 @@ fn uv2_box_unwrapped_uses_set_2_and_existing_set_1() {
         map_name: "Cube.ao".into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             uv,
@@ -341,6 +345,7 @@ fn external_image_is_embedded() {
         map_name: "boxTexcoords.ao".into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: vec![BakedPrimitive {
             primitive: 0,
             vertex_ao: None,
@@ -454,6 +459,7 @@ fn material_shared_with_other_mesh_is_split_once() {
         map_name: "m0.ao".into(),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: prims,
     };
     let (_dir, out, summary) = bake(&input, &[baked]);
@@ -806,6 +812,7 @@ fn texcoord_gaps_are_filled_and_data_uri_image_embedded() {
         map_name: format!("m{mesh}.ao"),
         orm: None,
         bent: None,
+        instances: Vec::new(),
         primitives: (0..prims)
             .map(|p| BakedPrimitive {
                 primitive: p,

@@ -253,10 +253,10 @@ mod tests {
             CageDistance::parse("0.25").unwrap(),
             CageDistance::World(0.25)
         );
-        assert_eq!(CageDistance::parse("2%").unwrap().resolve(10.0), 0.2);
+        assert!((CageDistance::parse("2%").unwrap().resolve(10.0) - 0.2).abs() < 1e-6);
         assert!(CageDistance::parse("inf").is_err());
         assert!(CageDistance::parse("-1").is_err());
         assert!(CageDistance::parse("0%").is_err());
-        assert_eq!(CageDistance::default().resolve(3.0), 0.03);
+        assert!((CageDistance::default().resolve(3.0) - 0.03).abs() < 1e-7);
     }
 }

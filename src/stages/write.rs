@@ -191,6 +191,7 @@ pub fn baked_mesh(
             }),
             None => None,
         },
+        instances: Vec::new(),
     }))
 }
 

@@ -12,7 +12,7 @@
 
 use serde_json::{json, Value};
 
-use super::{BakedMesh, Doc, GlbError};
+use super::{Doc, GlbError};
 
 /// The key under a material's `extras` (and the one under it).
 pub(super) const EXTRAS_KEY: &str = "aobake";
@@ -20,31 +20,32 @@ pub(super) const EXTRAS_KEY: &str = "aobake";
 pub(super) const BENT_KEY: &str = "bentNormalTexture";
 
 impl Doc<'_> {
-    /// Links `material` to `bm`'s bent-normal map (made once per mesh, in
-    /// `texture`) in UV set `set`; a warning when its extras cannot take it.
+    /// Links `material` to the bent-normal map `bent` of the map named
+    /// `map_name` (`<mesh>.ao`; the texture made once, in `texture`) in UV
+    /// set `set`; a warning when its extras cannot take it.
     pub(super) fn link_bent(
         &mut self,
-        bm: &BakedMesh,
+        bent: Option<&BakedBent>,
+        map_name: &str,
         material: usize,
         set: u32,
         texture: &mut Option<usize>,
         sampler: &mut Option<usize>,
     ) -> Result<Option<String>, GlbError> {
-        let Some(bent) = &bm.bent else {
+        let Some(bent) = bent else {
             return Ok(None);
         };
         let extras = self.obj("materials", material)?.get("extras");
         if extras.is_some_and(|e| !e.is_object()) {
             return Ok(Some(format!(
-                "material {material} of mesh {:?} has extras that are not an object, so its bent-normal map is not linked from it",
-                bm.map_name
+                "material {material} of {map_name:?} has extras that are not an object, so its bent-normal map is not linked from it"
             )));
         }
         let t = match *texture {
             Some(t) => t,
             None => {
                 let view = self.add_view(&bent.png, None, None)?;
-                let name = format!("{}.bent", bm.map_name.trim_end_matches(".ao"));
+                let name = format!("{}.bent", map_name.trim_end_matches(".ao"));
                 let image = self.push(
                     "images",
                     json!({"bufferView": view, "mimeType": "image/png", "name": name}),
