@@ -188,9 +188,11 @@ pub fn bake_with(
             counts,
             memory,
             fallback,
+            unmatched,
             bent,
         } = baked;
         warnings.extend(fallback);
+        warnings.extend(unmatched);
         let coverage = texels_covered as f64 / config.size.texels() as f64;
         // Instances share their mesh's UVs, hence its coverage: one warning.
         if coverage < LOW_COVERAGE && unit.is_first() {

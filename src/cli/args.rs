@@ -1,8 +1,8 @@
 //! Command line: clap arguments (raw) and their resolution into a [`BakeConfig`].
 //!
-//! Parsing only checks syntax and ranges; [`BakeArgs::to_config`] turns the
-//! strings into typed settings (ripgrep's low/high args split), so the library
-//! never sees a string it must interpret.
+//! Parsing only checks syntax and ranges; `BakeArgs::to_config` (in
+//! `to_config.rs`) turns the strings into typed settings (ripgrep's low/high
+//! args split), so the library never sees a string it must interpret.
 
 use std::path::PathBuf;
 
@@ -10,17 +10,12 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use aobake::batch::Shard;
 use aobake::distance::DistanceError;
-use aobake::io::maps::PngDepth;
 use aobake::memory::MemoryLimit;
-use aobake::stages::bent::{BentOptions, BentSpace};
-use aobake::stages::transfer::{CageDistance, HighPoly};
+use aobake::stages::bent::BentOptions;
+use aobake::stages::transfer::CageDistance;
 use aobake::stages::unwrap::MAX_TEXCOORD_SET;
 
-use aobake::{
-    AnalyticOptions, Backend, Backfaces, BakeConfig, CullMode, Falloff, GlbOptions, InstanceMaps,
-    MapSize, MaxDistance, OccluderScope, Occlusion, OcclusionStorage, OverlapMode, Padding,
-    RayOptions, UnionRays, UnwrapOptions, UvSource, VertexAo, WriteOptions,
-};
+use aobake::{MapSize, MaxDistance, RayOptions, UnionRays, UnwrapOptions};
 
 /// Analytic ambient-occlusion baker (Ambient Occlusion Volumes) for glTF.
 #[derive(Debug, Parser)]
@@ -330,6 +325,9 @@ pub(crate) struct BakeArgs {
     /// High-to-low: how far the cage reaches from the low surface, both ways: world units (0.02) or a percentage of the low model's bounding-box diagonal (2%) [default: 1%, Substance Painter's default].
     #[arg(long, value_name = "D", value_parser = parse_cage, requires = "high")]
     pub(crate) cage_distance: Option<CageDistance>,
+    /// High-to-low: which high meshes each low mesh's texels look for: whole (the whole high model) or names (the high meshes named <name>_high for a low mesh <name>_low, as Substance pairs them; every high mesh still occludes).
+    #[arg(long = "match", value_enum, default_value_t = MatchArg::Whole, requires = "high")]
+    pub(crate) match_meshes: MatchArg,
     /// Also bake bent normals (the cosine-weighted mean open direction, by rays with the method's visibility) to <mesh>.bent.exr (RGB float, unit vectors) and <mesh>.bent.png (0.5 + 0.5·v, as normal maps).
     #[arg(long)]
     pub(crate) bent_normals: bool,
@@ -353,6 +351,15 @@ fn parse_cage(s: &str) -> Result<CageDistance, String> {
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
     s.parse()
+}
+
+/// High-to-low mesh matching on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum MatchArg {
+    /// Every low mesh looks for the whole high model.
+    Whole,
+    /// <name>_low looks for <name>_high.
+    Names,
 }
 
 /// Bent-normal frame on the command line.
@@ -438,110 +445,10 @@ pub(crate) fn parse_max_distance(s: &str) -> Result<MaxDistance, DistanceError> 
     s.parse()
 }
 
-impl BakeArgs {
-    /// Resolves the arguments into the library's configuration (input and
-    /// output folder are set per file by the batch).
-    pub(crate) fn to_config(&self) -> BakeConfig {
-        let occlusion = match self.method {
-            MethodArg::Aov => Occlusion::Analytic(AnalyticOptions {
-                falloff: match self.falloff {
-                    FalloffArg::Linear => Falloff::Linear,
-                    FalloffArg::Hard => Falloff::HardCut,
-                },
-                overlap: match self.overlap {
-                    OverlapArg::Compensate => OverlapMode::compensate(),
-                    OverlapArg::None => OverlapMode::None,
-                    OverlapArg::Union => OverlapMode::Union(UnionRays {
-                        rays: self.overlap_rays,
-                        seed: self.seed,
-                    }),
-                },
-                backend: match self.backend {
-                    BackendArg::Auto => Backend::Auto,
-                    BackendArg::Gpu => Backend::Gpu,
-                    BackendArg::Cpu => Backend::Cpu,
-                },
-                cull: match self.cull {
-                    CullArg::Tiles => CullMode::Tiles,
-                    CullArg::None => CullMode::None,
-                },
-            }),
-            MethodArg::Raytrace => Occlusion::Raytrace(RayOptions {
-                rays: self.rays,
-                backfaces: match self.backfaces {
-                    BackfacesArg::Count => Backfaces::Count,
-                    BackfacesArg::Ignore => Backfaces::Ignore,
-                },
-                seed: self.seed,
-            }),
-        };
-        BakeConfig {
-            input: PathBuf::new(),
-            output_dir: self.output.clone(),
-            // clap checked the range.
-            size: MapSize::new(self.size).unwrap_or_default(),
-            uv: match self.texcoord {
-                Some(set) => UvSource::Existing(set),
-                None => UvSource::Unwrap(UnwrapOptions {
-                    padding_texels: self.padding,
-                    texels_per_unit: self.texels_per_unit,
-                    fast_packing: self.fast_pack,
-                }),
-            },
-            max_distance: self.max_distance,
-            occluders: match self.occluders {
-                OccludersArg::SelfOnly => OccluderScope::SelfOnly,
-                OccludersArg::Scene => OccluderScope::Scene,
-            },
-            instances: match self.instances {
-                None => InstanceMaps::Auto,
-                Some(InstancesArg::Split) => InstanceMaps::Split,
-                Some(InstancesArg::Shared) => InstanceMaps::Shared,
-            },
-            occlusion,
-            high: self.high.as_ref().map(|path| HighPoly {
-                path: path.clone(),
-                cage: self.cage_distance.unwrap_or_default(),
-            }),
-            bent: self.bent_normals.then_some(BentOptions {
-                space: match self.bent_space {
-                    BentSpaceArg::Tangent => BentSpace::Tangent,
-                    BentSpaceArg::Object => BentSpace::Object,
-                },
-                rays: self.bent_rays,
-                seed: self.seed,
-            }),
-            memory: self.max_memory,
-            padding: if self.no_padding {
-                Padding::Off
-            } else {
-                Padding::PushPull
-            },
-            write: WriteOptions {
-                png_depth: if self.png_bits == 16 {
-                    PngDepth::Sixteen
-                } else {
-                    PngDepth::Eight
-                },
-                glb: (!self.no_glb).then_some(GlbOptions {
-                    storage: match self.pack {
-                        PackArg::Separate => OcclusionStorage::Separate,
-                        PackArg::Orm => OcclusionStorage::Orm,
-                    },
-                    vertex_ao: if self.vertex_ao {
-                        VertexAo::Attribute
-                    } else {
-                        VertexAo::Off
-                    },
-                }),
-            },
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aobake::BakeConfig;
 
     #[test]
     fn max_distance_forms() {

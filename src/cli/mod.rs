@@ -9,6 +9,7 @@ pub(crate) mod args;
 mod bake_cmd;
 mod compare_cmd;
 mod report;
+mod to_config;
 mod view_cmd;
 
 use std::process::ExitCode;

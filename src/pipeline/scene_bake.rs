@@ -26,6 +26,7 @@ use crate::stages::gbuffer::UvTriangle;
 use crate::stages::load;
 use crate::stages::pad;
 use crate::stages::plan::{self, CullPlan};
+use crate::stages::transfer::model::HighModel;
 use crate::stages::transfer::{self, Transferred};
 use crate::stages::unwrap::{self, ObjectUvs};
 
@@ -120,17 +121,7 @@ pub struct SceneBake<'a> {
     /// The memory the bake may use (None: no check).
     pub budget: Option<Budget>,
     /// The high-poly model of a high-to-low bake.
-    high: Option<HighScene>,
-}
-
-/// The high-poly model of a high-to-low bake, loaded once.
-struct HighScene {
-    /// Every triangle of every instance: the occluders.
-    triangles: Vec<[Vec3; 3]>,
-    /// Their BVH, which the texels are moved onto.
-    rays: crate::stages::evaluate::raytrace::Scene,
-    /// The cage distance, world units.
-    cage: f32,
+    high: Option<HighModel>,
 }
 
 impl<'a> SceneBake<'a> {
@@ -153,19 +144,11 @@ impl<'a> SceneBake<'a> {
                 reason,
             })?;
         let high = match &config.high {
-            Some(h) => {
-                let model = load::load(&h.path)?;
-                let triangles: Vec<[Vec3; 3]> = model
-                    .objects
-                    .iter()
-                    .flat_map(|o| o.all_instance_triangles())
-                    .collect();
-                Some(HighScene {
-                    rays: crate::stages::evaluate::raytrace::Scene::new(&triangles),
-                    triangles,
-                    cage: h.cage.resolve(scene.bounds.diagonal()),
-                })
-            }
+            Some(h) => Some(HighModel::new(
+                &load::load(&h.path)?,
+                h.matching,
+                h.cage.resolve(scene.bounds.diagonal()),
+            )),
             None => None,
         };
         let scene_occluders = match config.occluders {
@@ -280,15 +263,21 @@ impl<'a> SceneBake<'a> {
     }
 
     /// The transfer stage of a high-to-low bake: `inputs`' texels moved onto
-    /// the high surface (nothing to do without `--high`).
-    pub fn transfer(&self, object: &Object, inputs: &mut ObjectInputs) {
-        let Some(high) = &self.high else {
-            return;
-        };
+    /// the high surface (nothing to do without `--high`). With name matching,
+    /// a warning when `object` matches no high mesh (the whole model is used).
+    pub fn transfer(&self, object: &Object, inputs: &mut ObjectInputs) -> Option<String> {
+        let high = self.high.as_ref()?;
         let size = self.config.size;
         let low = crate::stages::gbuffer::rasterize_map(size, &inputs.receivers);
         let normals = transfer::texel_normals(object, &inputs.uvs, size);
-        inputs.high_texels = Some(transfer::transfer(&low, &normals, &high.rays, high.cage));
+        let (surface, matched) = high.surface_for(&object.name);
+        inputs.high_texels = Some(transfer::transfer(&low, &normals, surface, high.cage));
+        (high.by_names() && !matched).then(|| {
+            format!(
+                "mesh {:?} matches no high-poly mesh by name (<name>_low with <name>_high); its texels look for the whole high model",
+                object.name
+            )
+        })
     }
 
     /// Runs unwrap → gbuffer → plan → evaluate → pad for `object`.
@@ -321,7 +310,10 @@ impl<'a> SceneBake<'a> {
             None => self.inputs(object)?,
         };
         on_stage(Stage::GBuffer, 0);
-        self.transfer(object, &mut inputs);
+        let unmatched = self.transfer(object, &mut inputs);
+        if let Some(w) = &unmatched {
+            log::warn!("{w}: {}", self.scene.path.display());
+        }
         let gbuffer = match &inputs.high_texels {
             Some(_) => TexelGBuffer::Cpu(inputs.cpu_gbuffer(config.size)),
             None => config
@@ -413,6 +405,7 @@ impl<'a> SceneBake<'a> {
             counts,
             memory,
             fallback,
+            unmatched,
             bent,
         })
     }
@@ -460,6 +453,8 @@ pub struct BakedObject {
     pub memory: Option<MemoryEstimate>,
     /// The warning, when the GPU failed and this object was baked on the CPU.
     pub fallback: Option<String>,
+    /// The warning, when name matching found no high mesh for this object.
+    pub unmatched: Option<String>,
     /// Its padded bent normals (`--bent-normals`).
     pub bent: Option<crate::stages::bent::BentMap>,
 }

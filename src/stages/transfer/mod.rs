@@ -19,6 +19,8 @@
 //! left uncovered: the pad stage fills it from its neighbours, and the bake
 //! reports how many there were.
 
+pub mod model;
+
 use std::collections::HashMap;
 
 use glam::Vec3;
@@ -95,6 +97,8 @@ pub struct HighPoly {
     pub path: std::path::PathBuf,
     /// The cage distance, both ways. Default 1% of the low model's diagonal.
     pub cage: CageDistance,
+    /// Which high meshes each low mesh's texels look for. Default: the whole model.
+    pub matching: model::HighMatch,
 }
 
 /// A moved G-buffer and how many texels found no high surface.
