@@ -55,6 +55,12 @@ fn help_lists_every_option_with_default_and_range() {
         "--overlap",
         "--overlap-rays",
         "--falloff",
+        "--high",
+        "--cage-distance",
+        "--match",
+        "--bent-normals",
+        "--bent-space",
+        "--bent-rays",
     ] {
         assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
     }
@@ -74,6 +80,9 @@ fn help_lists_every_option_with_default_and_range() {
         "[default: hard]",
         "[default: 64]",
         "1..=65536",
+        "[default: 512]",
+        "[default: tangent]",
+        "[default: whole]",
     ] {
         assert!(help.contains(shown), "--help lacks {shown:?}:\n{help}");
     }

@@ -248,11 +248,10 @@ pub(crate) struct BakeArgs {
     pub(crate) texcoord: Option<u32>,
     #[arg(
         long,
-        default_value_t = UnwrapOptions::default().padding_texels,
         value_parser = clap::value_parser!(u32).range(0..=UnwrapOptions::MAX_PADDING as i64),
-        help = format!("Unwrap: empty texels around each chart (charts are twice this apart) [range: 0..={}]", UnwrapOptions::MAX_PADDING),
+        help = format!("Unwrap: empty texels around each chart (charts are twice this apart). Left out, it adapts: {}, lowered to 2 or 1 (the same charts repacked) while the charts cover less than {:.0}% of the map [range: 0..={}] [default: {}]", UnwrapOptions::default().padding_texels, 100.0 * UnwrapOptions::TARGET_COVERAGE, UnwrapOptions::MAX_PADDING, UnwrapOptions::default().padding_texels),
     )]
-    pub(crate) padding: u32,
+    pub(crate) padding: Option<u32>,
     /// Unwrap: fixed texel density in texels per world unit [default: the largest that fits one map].
     #[arg(long, value_name = "TEXELS")]
     pub(crate) texels_per_unit: Option<f32>,

@@ -63,7 +63,10 @@ impl BakeArgs {
             uv: match self.texcoord {
                 Some(set) => UvSource::Existing(set),
                 None => UvSource::Unwrap(UnwrapOptions {
-                    padding_texels: self.padding,
+                    padding_texels: self
+                        .padding
+                        .unwrap_or(UnwrapOptions::default().padding_texels),
+                    adaptive_padding: self.padding.is_none(),
                     texels_per_unit: self.texels_per_unit,
                     fast_packing: self.fast_pack,
                 }),

@@ -23,11 +23,21 @@ pub struct UnwrapOptions {
     /// Use uvunwrap's faster row packer instead of shape packing (less dense).
     /// Default false.
     pub fast_packing: bool,
+    /// Lower the padding (halving it, down to 1 texel) while the charts cover
+    /// less than [`UnwrapOptions::TARGET_COVERAGE`] of the map, by repacking
+    /// the same charts (no new unwrap). Default true; an explicit `--padding`
+    /// turns it off.
+    pub adaptive_padding: bool,
 }
 
 impl UnwrapOptions {
     /// The widest chart padding, texels.
     pub const MAX_PADDING: u32 = 64;
+    /// The share of the map's texels the charts should cover, below which
+    /// adaptive padding repacks them with less padding: a scene of many small
+    /// parts (merged Sponza: 12,100 charts) spends almost the whole map on
+    /// padding rings at 4 texels (0.6% covered at 1024²; 66.6% at 1).
+    pub const TARGET_COVERAGE: f64 = 0.5;
 }
 
 impl Default for UnwrapOptions {
@@ -36,6 +46,7 @@ impl Default for UnwrapOptions {
             padding_texels: 4,
             texels_per_unit: None,
             fast_packing: false,
+            adaptive_padding: true,
         }
     }
 }
@@ -129,6 +140,38 @@ pub struct PrimitiveUvs {
     pub positions: Vec<Vec3>,
     /// Triangles over bake vertices.
     pub triangles: Vec<[u32; 3]>,
+}
+
+/// Packs `atlas`'s charts again with `options` (its islands kept as they
+/// are, through uvunwrap's `existing_uvs`): `to_compact[m][v]` is the input
+/// vertex of `inputs[m]` that vertex `v` of the atlas's mesh `m` copies.
+fn repack(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    options: &uvunwrap::Options,
+) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
+    let data: Vec<(Vec<[f32; 3]>, Vec<[f32; 2]>)> = atlas
+        .meshes
+        .iter()
+        .zip(to_compact)
+        .zip(inputs)
+        .map(|((m, map), input)| {
+            (
+                map.iter().map(|&v| input.positions[v as usize]).collect(),
+                m.vertices.iter().map(|v| v.uv).collect(),
+            )
+        })
+        .collect();
+    let meshes: Vec<uvunwrap::MeshInput<'_>> = data
+        .iter()
+        .zip(&atlas.meshes)
+        .map(|((positions, uvs), m)| uvunwrap::MeshInput {
+            existing_uvs: Some(uvs),
+            ..uvunwrap::MeshInput::new(positions, &m.indices)
+        })
+        .collect();
+    uvunwrap::generate(&meshes, options)
 }
 
 /// The bake UV layout of one object.
@@ -298,6 +341,56 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         );
         atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
     }
+    // Too much of the map in padding rings: repack the same charts tighter.
+    let coverage = |a: &uvunwrap::Atlas| {
+        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
+    };
+    // Per output mesh, the compact vertex each vertex of the current layout copies.
+    let mut to_compact: Vec<Vec<u32>> = atlas
+        .meshes
+        .iter()
+        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
+        .collect();
+    if opts.adaptive_padding && opts.texels_per_unit.is_none() {
+        while atlas.page_count == 1
+            && coverage(&atlas) < UnwrapOptions::TARGET_COVERAGE
+            && options.padding > 1
+        {
+            let before = coverage(&atlas);
+            // Far below the target (many small charts), straight to 1 texel:
+            // each pack of the same charts costs about as much as the first.
+            let padding = if before < UnwrapOptions::TARGET_COVERAGE / 2.0 {
+                1
+            } else {
+                options.padding / 2
+            };
+            let tighter = uvunwrap::Options {
+                padding,
+                ..options.clone()
+            };
+            let next =
+                repack(&atlas, &to_compact, &inputs, &tighter).map_err(|e| fail(e.to_string()))?;
+            log::info!(
+                "mesh {:?}: charts cover {:.1}% of the map with {}-texel padding, {:.1}% repacked with {}",
+                object.name,
+                100.0 * before,
+                options.padding,
+                100.0 * coverage(&next),
+                tighter.padding
+            );
+            if next.page_count > 1 || coverage(&next) <= before {
+                break;
+            }
+            to_compact = next
+                .meshes
+                .iter()
+                .zip(&to_compact)
+                .map(|(m, prev)| m.vertices.iter().map(|v| prev[v.xref as usize]).collect())
+                .collect();
+            options = tighter;
+            atlas = next;
+        }
+    }
     if atlas.page_count > 1 {
         return Err(UvError::TooManyPages {
             mesh: object.name.clone(),
@@ -310,14 +403,14 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
     // the top rows of the size × size map.
     let v_scale = atlas.height as f32 / size as f32;
     let u_scale = atlas.width as f32 / size as f32;
-    let mut out_meshes = atlas.meshes.into_iter();
+    let mut out_meshes = atlas.meshes.into_iter().zip(to_compact);
     let mut prims = Vec::new();
     for (p, (used, _, _)) in object.primitives.iter().zip(&compact) {
         if p.triangles.is_empty() {
             continue;
         }
-        let m = out_meshes.next().expect("one output mesh per input mesh");
-        let xref: Vec<u32> = m.vertices.iter().map(|v| used[v.xref as usize]).collect();
+        let (m, compact_of) = out_meshes.next().expect("one output mesh per input mesh");
+        let xref: Vec<u32> = compact_of.iter().map(|&v| used[v as usize]).collect();
         prims.push(PrimitiveUvs {
             primitive: p.index,
             uvs: m
@@ -339,4 +432,89 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         primitives: prims,
         charts: atlas.chart_count,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Primitive;
+
+    /// `n × n` separate unit quads (every one its own chart), a gap apart.
+    fn scattered_quads(n: u32) -> Object {
+        let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (2.0 * i as f32, 2.0 * j as f32);
+                let base = positions.len() as u32;
+                positions.extend([
+                    Vec3::new(x, y, 0.0),
+                    Vec3::new(x + 1.0, y, 0.0),
+                    Vec3::new(x + 1.0, y + 1.0, 0.0),
+                    Vec3::new(x, y + 1.0, 0.0),
+                ]);
+                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+            }
+        }
+        Object {
+            name: "quads".into(),
+            mesh_index: 0,
+            instances: vec![glam::Mat4::IDENTITY],
+            nodes: vec![0],
+            primitives: vec![Primitive {
+                index: 0,
+                positions,
+                normals: None,
+                texcoords: Vec::new(),
+                triangles,
+            }],
+        }
+    }
+
+    fn coverage(object: &Object, opts: UnwrapOptions, size: u32) -> (f64, ObjectUvs) {
+        let size = MapSize::new(size).unwrap();
+        let uvs = bake_uvs(object, &UvSource::Unwrap(opts), size).unwrap();
+        let n = size.edge();
+        let stats = coverage_stats(n, n, uvs.uv_triangles().map(|t| t.uv));
+        assert_eq!(stats.overlapping, 0, "charts overlap");
+        (stats.covered as f64 / (n * n) as f64, uvs)
+    }
+
+    /// Many small charts on a small map: 4-texel rings leave little room, so
+    /// adaptive padding repacks the same charts tighter and covers far more
+    /// of the map; an explicit padding is kept as given.
+    #[test]
+    fn adaptive_padding_repacks_many_small_charts() {
+        let object = scattered_quads(16);
+        let fixed = UnwrapOptions {
+            adaptive_padding: false,
+            ..Default::default()
+        };
+        let (at_4, _) = coverage(&object, fixed.clone(), 256);
+        let (adaptive, uvs) = coverage(&object, UnwrapOptions::default(), 256);
+        assert!(at_4 < UnwrapOptions::TARGET_COVERAGE, "{at_4}");
+        eprintln!("16² quads at 256²: 4 texels {at_4:.3}, adaptive {adaptive:.3}");
+        assert!(
+            adaptive >= UnwrapOptions::TARGET_COVERAGE && adaptive > 1.5 * at_4,
+            "4 texels: {at_4:.3}, adaptive: {adaptive:.3}"
+        );
+        // The same charts, and every bake vertex still copies a vertex of its quad.
+        assert_eq!(uvs.charts, 16 * 16);
+        let p = &uvs.primitives[0];
+        let xref = p.xref.as_ref().unwrap();
+        for t in &p.triangles {
+            let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
+            assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
+            for &v in t {
+                assert_eq!(
+                    p.positions[v as usize],
+                    object.primitives[0].positions[xref[v as usize] as usize]
+                );
+            }
+        }
+        // A map the charts cover well is left at 4 texels.
+        let (big_fixed, _) = coverage(&scattered_quads(3), fixed, 256);
+        let (big_adaptive, _) = coverage(&scattered_quads(3), UnwrapOptions::default(), 256);
+        assert!(big_fixed >= UnwrapOptions::TARGET_COVERAGE, "{big_fixed}");
+        assert_eq!(big_fixed, big_adaptive);
+    }
 }
