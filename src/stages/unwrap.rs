@@ -366,7 +366,7 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             };
             let tighter = uvunwrap::Options {
                 padding,
-                ..options.clone()
+                ..options
             };
             let next =
                 repack(&atlas, &to_compact, &inputs, &tighter).map_err(|e| fail(e.to_string()))?;
