@@ -230,7 +230,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 }),
                                 "exr": ob.maps.exr,
                                 "png": ob.maps.png,
-                                "coverage": ob.maps.coverage,
+                                "coverage_png": ob.maps.coverage,
                                 "high_to_low": ob.transfer_missed.map(|missed| json!({
                                     "high": r.high,
                                     "cage_world": r.cage,

@@ -364,10 +364,7 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             } else {
                 options.padding / 2
             };
-            let tighter = uvunwrap::Options {
-                padding,
-                ..options
-            };
+            let tighter = uvunwrap::Options { padding, ..options };
             let next =
                 repack(&atlas, &to_compact, &inputs, &tighter).map_err(|e| fail(e.to_string()))?;
             log::info!(
