@@ -162,6 +162,7 @@ fn scene_of(path: &Path, a: &Aort) -> Scene {
                     index: 0,
                     positions,
                     normals: None,
+                    tangents: None,
                     texcoords: Vec::new(),
                     triangles: o
                         .indices

@@ -23,6 +23,10 @@ pub struct Primitive {
     /// attribute), `None` where the primitive has none (glTF then means flat
     /// shading). Read only by the bent-normal frames.
     pub normals: Option<Vec<Vec3>>,
+    /// Unit vertex tangents in the same world frame, w the bitangent's sign
+    /// (the glTF `TANGENT` attribute, read only with `NORMAL`s), `None`
+    /// where the primitive has none. Read only by the bent-normal frames.
+    pub tangents: Option<Vec<glam::Vec4>>,
     /// Every TEXCOORD_n set present, by set number (`None` where absent).
     pub texcoords: Vec<Option<Vec<[f32; 2]>>>,
     /// Valid triangles (finite, non-degenerate), indices into `positions`.
@@ -86,6 +90,17 @@ impl Object {
                     normals: p.normals.as_ref().map(|ns| {
                         ns.iter()
                             .map(|&n| (normal_rel * n).normalize_or_zero())
+                            .collect()
+                    }),
+                    tangents: p.tangents.as_ref().map(|ts| {
+                        let linear = glam::Mat3::from_mat4(rel);
+                        let flip = linear.determinant().signum();
+                        ts.iter()
+                            .map(|t| {
+                                (linear * t.truncate())
+                                    .normalize_or_zero()
+                                    .extend(t.w * flip)
+                            })
                             .collect()
                     }),
                     ..p.clone()

@@ -189,11 +189,42 @@ pub(crate) fn load_primitive(
         }
         None => None,
     };
+    // Tangents (xyz, handedness w) as the bent-normal frames need them: xyz
+    // to the world frame like any surface direction, w flipped by a mirroring
+    // transform. glTF ignores tangents without normals.
+    let tangents = match (accessor(gltf::Semantic::Tangents), &normals) {
+        (Some(acc), Some(_)) => {
+            let raw = read_vectors::<4>(&acc, buffers).map_err(|e| format!("TANGENT: {e}"))?;
+            if raw.len() != n {
+                return Err(format!(
+                    "TANGENT has {} entries for {n} vertices",
+                    raw.len()
+                ));
+            }
+            let linear = glam::Mat3::from_mat4(world);
+            let flip = if linear.determinant() < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            Some(
+                raw.into_iter()
+                    .map(|t| {
+                        let xyz = (linear * Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
+                        let w = if t[3] < 0.0 { -flip } else { flip };
+                        xyz.extend(w)
+                    })
+                    .collect(),
+            )
+        }
+        _ => None,
+    };
     let triangles = filter_triangles(&positions, raw, warnings);
     Ok(Some(Primitive {
         index: prim.index(),
         positions,
         normals,
+        tangents,
         texcoords,
         triangles,
     }))

@@ -461,6 +461,7 @@ mod tests {
                 index: 0,
                 positions,
                 normals: None,
+                tangents: None,
                 texcoords: Vec::new(),
                 triangles,
             }],

@@ -9,8 +9,9 @@
 //! each vertex's `NORMAL` (or the face normal, glTF's meaning of a mesh
 //! without normals), with v flipped (MikkTSpace's v runs up, glTF's down), so
 //! that +Y of the map points up the texture as glTF's normal maps do. A
-//! primitive baked in its own UV set that carries `TANGENT`s would match
-//! those where MikkTSpace made them; the crate's own are always used here.
+//! primitive that carries `TANGENT`s (with `NORMAL`s) gets those instead, as
+//! glTF says and engines do: they use a mesh's own tangents for every
+//! tangent-space map.
 //!
 //! Per texel the frame is interpolated at the texel centre with the G-buffer's
 //! barycentrics (T, N, the bitangent sign of the first corner), and the
@@ -55,8 +56,9 @@ impl Frame {
     }
 }
 
-/// Per texel of a `size` map, the MikkTSpace frame of the receiver
-/// [`gbuffer::rasterize`] gives it (`None` where uncovered).
+/// Per texel of a `size` map, the tangent frame of the receiver
+/// [`gbuffer::rasterize`] gives it (`None` where uncovered): from the file's
+/// `TANGENT`s where a primitive has them, else MikkTSpace's.
 pub fn tangent_frames(object: &Object, uvs: &ObjectUvs, size: MapSize) -> Vec<Option<Frame>> {
     let receivers: Vec<UvTriangle> = uvs.uv_triangles().collect();
     // Per bake triangle corner: tangent (xyz, sign) and normal.
@@ -64,6 +66,25 @@ pub fn tangent_frames(object: &Object, uvs: &ObjectUvs, size: MapSize) -> Vec<Op
     for p in &uvs.primitives {
         let original = object.primitives.iter().find(|q| q.index == p.primitive);
         let normals = original.and_then(|q| q.normals.as_ref());
+        // The file's own tangents, where it has them (with normals, as glTF
+        // requires): what an engine uses for every tangent-space map.
+        let own = original.and_then(|q| Some((q.tangents.as_ref()?, q.normals.as_ref()?)));
+        if let Some((tangents, normals)) = own {
+            corners.extend(p.triangles.iter().map(|t| {
+                t.map(|v| {
+                    let o = p.xref.as_ref().map_or(v, |x| x[v as usize]) as usize;
+                    let tangent = tangents.get(o).copied().unwrap_or(glam::Vec4::X);
+                    let normal = normals.get(o).copied().unwrap_or(Vec3::ZERO);
+                    let normal = if normal == Vec3::ZERO {
+                        face_normal(t.map(|i| p.positions[i as usize]))
+                    } else {
+                        normal
+                    };
+                    (tangent.to_array(), normal)
+                })
+            }));
+            continue;
+        }
         let mut mesh = BakeMesh {
             uvs: &p.uvs,
             positions: &p.positions,
@@ -176,6 +197,45 @@ mod tests {
         let back = (v.x * f.t + v.y * f.b + v.z * f.n).normalize();
         assert!((back - w).length() < 1e-5, "{back} vs {w}");
         assert!((v.length() - 1.0).abs() < 1e-6);
+    }
+
+    /// A quad in z = 0 with u along +x: MikkTSpace's tangent is +x, but the
+    /// file's own (+y, handedness −1) wins where it has them.
+    #[test]
+    fn the_files_own_tangents_are_used_where_present() {
+        use crate::scene::Primitive;
+        use crate::stages::unwrap::{bake_uvs, UvSource};
+        let quad = |tangents: Option<Vec<glam::Vec4>>| Object {
+            name: "quad".into(),
+            mesh_index: 0,
+            instances: vec![Mat4::IDENTITY],
+            nodes: vec![0],
+            primitives: vec![Primitive {
+                index: 0,
+                positions: vec![
+                    Vec3::new(0.0, 0.0, 0.0),
+                    Vec3::new(1.0, 0.0, 0.0),
+                    Vec3::new(1.0, 1.0, 0.0),
+                    Vec3::new(0.0, 1.0, 0.0),
+                ],
+                normals: Some(vec![Vec3::Z; 4]),
+                tangents,
+                texcoords: vec![Some(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])],
+                triangles: vec![[0, 1, 2], [0, 2, 3]],
+            }],
+        };
+        let size = MapSize::new(16).unwrap();
+        let frame = |o: &Object| {
+            let uvs = bake_uvs(o, &UvSource::Existing(0), size).unwrap();
+            tangent_frames(o, &uvs, size)[8 * 16 + 8].unwrap()
+        };
+        let mikk = frame(&quad(None));
+        assert!((mikk.t.normalize() - Vec3::X).length() < 1e-5, "{mikk:?}");
+        assert!((mikk.b.normalize() - Vec3::Y).length() < 1e-5, "{mikk:?}");
+        let own = frame(&quad(Some(vec![glam::Vec4::new(0.0, 1.0, 0.0, -1.0); 4])));
+        assert!((own.t - Vec3::Y).length() < 1e-5, "{own:?}");
+        // B = w · (N × T) = −(z × y) = +x.
+        assert!((own.b - Vec3::X).length() < 1e-5, "{own:?}");
     }
 
     #[test]

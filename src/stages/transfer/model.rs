@@ -127,6 +127,7 @@ mod tests {
                     Vec3::new(0.0, 1.0, z),
                 ],
                 normals: None,
+                tangents: None,
                 texcoords: Vec::new(),
                 triangles: vec![[0, 1, 2]],
             }],
