@@ -3,31 +3,45 @@
 //! the dense single-mesh benchmark cases: a scene of many small meshes baked
 //! as one object is what a lightmapper sees in a level.
 //!
-//!     cargo run --release --example merge_meshes -- IN.glb OUT.glb
+//!     cargo run --release --example merge_meshes -- IN.glb [IN2.glb ...] OUT.glb
+//!
+//! Several inputs are placed side by side along +x (each shifted past the
+//! previous one's bounds), so a large test mesh can be made of shared models.
 
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
-    let [input, output] = &args[..] else {
-        anyhow::bail!("usage: merge_meshes IN.glb OUT.glb");
+    let Some((output, inputs)) = args.split_last().filter(|(_, i)| !i.is_empty()) else {
+        anyhow::bail!("usage: merge_meshes IN.glb [IN2.glb ...] OUT.glb");
     };
-    let scene = aobake::stages::load::load(input)?;
     let (mut positions, mut indices): (Vec<[f32; 3]>, Vec<u32>) = (Vec::new(), Vec::new());
-    for object in &scene.objects {
-        for k in 0..object.instances.len() {
-            let rel = object.instance_from_first(k);
-            for p in &object.primitives {
-                let base = positions.len() as u32;
-                positions.extend(
-                    p.positions
-                        .iter()
-                        .map(|&q| rel.transform_point3(q).to_array()),
-                );
-                indices.extend(p.triangles.iter().flatten().map(|&i| base + i));
+    let (mut meshes, mut next_x) = (0, f32::NEG_INFINITY);
+    for input in inputs {
+        let scene = aobake::stages::load::load(input)?;
+        meshes += scene.objects.len();
+        // Side by side: this model's min x just past the previous one's max x.
+        let shift = if next_x.is_finite() {
+            next_x - scene.bounds.min.x + 0.1 * scene.bounds.diagonal()
+        } else {
+            0.0
+        };
+        for object in &scene.objects {
+            for k in 0..object.instances.len() {
+                let rel = object.instance_from_first(k);
+                for p in &object.primitives {
+                    let base = positions.len() as u32;
+                    positions.extend(p.positions.iter().map(|&q| {
+                        let w = rel.transform_point3(q);
+                        [w.x + shift, w.y, w.z]
+                    }));
+                    indices.extend(p.triangles.iter().flatten().map(|&i| base + i));
+                }
             }
         }
+        next_x = scene.bounds.max.x + shift;
     }
+    let input = &inputs[0];
     let mut bin: Vec<u8> = positions
         .iter()
         .flatten()
@@ -82,7 +96,7 @@ fn main() -> anyhow::Result<()> {
         output.display(),
         indices.len() / 3,
         positions.len(),
-        scene.objects.len()
+        meshes
     );
     Ok(())
 }
