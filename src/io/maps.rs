@@ -179,14 +179,23 @@ pub fn write_exr(
         Encoding::SMALL_LOSSLESS,
         channels,
     );
+    write_exr_with(path, |buf| {
+        Image::from_layer(layer).write().to_buffered(buf)
+    })
+}
+
+/// Encodes an EXR in memory with `encode` (which writes into the buffer it
+/// is given), then writes it to `path` atomically: the one tail of every EXR
+/// aobake writes (maps and bent normals).
+pub(crate) fn write_exr_with(
+    path: &Path,
+    encode: impl FnOnce(Cursor<&mut Vec<u8>>) -> Result<(), exr::error::Error>,
+) -> Result<(), MapWriteError> {
     let mut bytes = Vec::new();
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(Cursor::new(&mut bytes))
-        .map_err(|source| MapWriteError::EncodeExr {
-            path: path.to_path_buf(),
-            source,
-        })?;
+    encode(Cursor::new(&mut bytes)).map_err(|source| MapWriteError::EncodeExr {
+        path: path.to_path_buf(),
+        source,
+    })?;
     write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| MapWriteError::WriteExr {
         path: path.to_path_buf(),
         source,

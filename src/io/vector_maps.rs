@@ -6,12 +6,11 @@
 //! maps with their own clamping rules; these hold signed components, and
 //! the PNG's encoding is the one every normal-map reader expects.
 
-use std::io::Cursor;
 use std::path::Path;
 
 use glam::Vec3;
 
-use super::maps::{png_bytes, write_atomic, MapWriteError};
+use super::maps::{png_bytes, write_atomic, write_exr_with, MapWriteError};
 
 /// Writes `values` (`width × height`, row 0 = top) as an RGB float32 EXR,
 /// lossless, atomically.
@@ -34,17 +33,8 @@ pub fn write_vector_exr(
         Encoding::SMALL_LOSSLESS,
         channels,
     );
-    let mut bytes = Vec::new();
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(Cursor::new(&mut bytes))
-        .map_err(|source| MapWriteError::EncodeExr {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    write_atomic(path, |out| out.write_all(&bytes)).map_err(|source| MapWriteError::WriteExr {
-        path: path.to_path_buf(),
-        source,
+    write_exr_with(path, |buf| {
+        Image::from_layer(layer).write().to_buffered(buf)
     })
 }
 
