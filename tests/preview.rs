@@ -12,12 +12,14 @@ fn root(rel: &str) -> PathBuf {
 
 /// Bakes the bundled Cornell box (CPU backend: deterministic maps) at 64².
 fn baked_cornell(dir: &Path) -> PathBuf {
+    baked_cornell_with(dir, &[])
+}
+
+/// [`baked_cornell`] with `extra` bake options.
+fn baked_cornell_with(dir: &Path, extra: &[&str]) -> PathBuf {
     let input = root("assets/cornell-box/cornell-box.glb");
-    let o = aobake(&[
-        "bake",
-        input.to_str().unwrap(),
-        "-o",
-        dir.to_str().unwrap(),
+    let mut args = vec!["bake", input.to_str().unwrap(), "-o", dir.to_str().unwrap()];
+    args.extend([
         "--backend",
         "cpu",
         "--size",
@@ -26,6 +28,8 @@ fn baked_cornell(dir: &Path) -> PathBuf {
         "scene",
         "-q",
     ]);
+    args.extend(extra);
+    let o = aobake(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     dir.join("cornell-box.baked.glb")
 }
@@ -165,28 +169,11 @@ fn the_bent_view_shows_the_bent_normal_map() {
     // extras; the bent view shows it: the room's corners bend away from the
     // walls (colours off the flat (128, 128, 255)), and without it all is flat.
     let dir = tempfile::tempdir().unwrap();
-    let input = root("assets/cornell-box/cornell-box.glb");
-    let bake = |out: &Path, extra: &[&str]| {
-        let mut args = vec!["bake", input.to_str().unwrap(), "-o", out.to_str().unwrap()];
-        args.extend([
-            "--backend",
-            "cpu",
-            "--size",
-            "64",
-            "--occluders",
-            "scene",
-            "-q",
-        ]);
-        args.extend(extra);
-        let o = aobake(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
-        out.join("cornell-box.baked.glb")
-    };
-    let with = bake(
+    let with = baked_cornell_with(
         &dir.path().join("bent"),
         &["--bent-normals", "--bent-rays", "64"],
     );
-    let without = bake(&dir.path().join("plain"), &[]);
+    let without = baked_cornell(&dir.path().join("plain"));
     let json = |glb: &Path| {
         let g = gltf::Gltf::open(glb).unwrap();
         g.document.into_json()

@@ -121,7 +121,7 @@ pub fn plan(
     mode: CullMode,
 ) -> CullPlan {
     let receivers = Receivers::Triangles(receivers);
-    plan_every(size, receivers, occluders, params, delta, mode, 1)
+    plan_for(size, receivers, occluders, params, delta, mode)
 }
 
 /// [`plan`] with the tiles bounded by `receivers` as given.
