@@ -1,12 +1,14 @@
 //! Tile culling keeps the answer: `--cull tiles` and `--cull none` agree within
 //! 1e-6 on every texel, on both backends, while evaluating far fewer pairs,
 //! and no pair that either skips would have contributed.
+//! Tiles that rays evaluate instead of the sum (dense tiles) are chosen
+//! alike in both modes, and the whole stage's maps agree there too.
 
 mod common;
 
 use aobake::{
     AnalyticOptions, BakeConfig, CullMode, Evaluator, Falloff, MaxDistance, OccluderScope,
-    Occlusion,
+    Occlusion, OverlapMode, UnionRays,
 };
 use common::{map_size, shared};
 use std::path::Path;
@@ -18,13 +20,19 @@ fn compare(
     evaluator: &Evaluator,
     min_saving: f64,
     (falloff, tol): (Falloff, f32),
+    dense: u32,
 ) {
     let (mut culled_pairs, mut full_pairs, mut texels, mut occluded) = (0u64, 0u64, 0usize, 0usize);
+    let mut ray_tiles = 0;
     let mut worst = 0.0f32;
     let with_cull = |cull| BakeConfig {
         occlusion: Occlusion::Analytic(AnalyticOptions {
             cull,
             falloff,
+            overlap: OverlapMode::Union(UnionRays {
+                dense,
+                ..Default::default()
+            }),
             ..Default::default()
         }),
         ..config.clone()
@@ -36,13 +44,39 @@ fn compare(
         let tiles = common::evaluate(evaluator, &tiles_cfg, ti);
         let none = common::evaluate(evaluator, &none_cfg, ni);
         culled_pairs += ti.plan.texel_pairs();
+        // Both plans choose the same tiles for rays (on the culling grid).
+        assert_eq!(ti.plan.ray_tiles, ni.plan.ray_tiles, "{name}/{object}");
+        ray_tiles += ti.plan.ray_tiles.count();
         full_pairs += ni.plan.texel_pairs();
         assert_eq!(
             tiles.covered, none.covered,
             "{name}/{object}: coverage differs"
         );
+        // Rays evaluate the ray tiles (their sums are not used): there the
+        // whole stage's maps are compared instead.
+        let w = tiles.size as usize;
+        let summed = |k: usize| !ti.plan.ray_tiles.texel(k % w, k / w);
+        if ti.plan.ray_tiles.count() > 0 {
+            let (a, b) = (
+                common::evaluate_map(evaluator, &tiles_cfg, ti),
+                common::evaluate_map(evaluator, &none_cfg, ni),
+            );
+            assert_eq!(a.covered, b.covered, "{name}/{object}: coverage differs");
+            for k in (0..a.texels.len()).filter(|&k| a.covered[k]) {
+                if !summed(k) {
+                    texels += 1;
+                    occluded += (b.texels[k] < 0.99) as usize;
+                }
+                let d = (a.texels[k] - b.texels[k]).abs();
+                worst = worst.max(d);
+                assert!(
+                    d <= tol,
+                    "{name}/{object} {falloff:?}: map texel {k} differs by {d}"
+                );
+            }
+        }
         for k in 0..tiles.covered.len() {
-            if tiles.covered[k] {
+            if tiles.covered[k] && summed(k) {
                 texels += 1;
                 occluded += (none.accessibility[k] < 0.99) as usize;
                 let d = (tiles.accessibility[k] - none.accessibility[k]).abs();
@@ -55,7 +89,11 @@ fn compare(
         }
     }
     let saving = full_pairs as f64 / culled_pairs.max(1) as f64;
-    eprintln!("{name} {falloff:?}: {texels} texels ({occluded} occluded), {culled_pairs} of {full_pairs} pairs ({saving:.1}x fewer), largest difference {worst:e}");
+    eprintln!("{name} {falloff:?}: {texels} texels ({occluded} occluded), {culled_pairs} of {full_pairs} pairs ({saving:.1}x fewer), {ray_tiles} ray tiles, largest difference {worst:e}");
+    // A low dense limit with the hard cut sends tiles to rays.
+    if falloff == Falloff::HardCut && dense <= 64 {
+        assert!(ray_tiles > 0, "{name}: no tile was traced");
+    }
     assert!(
         occluded > texels / 50,
         "{name}: too little occlusion to prove anything"
@@ -79,18 +117,28 @@ fn cases(evaluator: &Evaluator, falloff: (Falloff, f32)) {
         evaluator,
         3.0,
         falloff,
+        UnionRays::default().dense,
     );
     let bunny = BakeConfig {
         size: map_size(128),
         ..Default::default()
     };
+    let bunny_glb = shared("stanford-bunny-lowres/stanford-bunny-lowres.glb");
+    let dense = UnionRays::default().dense;
     compare(
         "bunny self 10%",
-        &shared("stanford-bunny-lowres/stanford-bunny-lowres.glb"),
-        bunny,
+        &bunny_glb,
+        bunny.clone(),
         evaluator,
         3.0,
         falloff,
+        dense,
+    );
+    // Tiles whose texels meet more than 4 × 64 occluders are traced: the
+    // same tiles, and the same map, whether culling or not.
+    let traced = ("bunny self 10%, dense above 256", 1.0);
+    compare(
+        traced.0, &bunny_glb, bunny, evaluator, traced.1, falloff, 64,
     );
     // δ = ∞: only the plane test culls.
     let inf = BakeConfig {
@@ -104,6 +152,7 @@ fn cases(evaluator: &Evaluator, falloff: (Falloff, f32)) {
         evaluator,
         1.0,
         falloff,
+        UnionRays::default().dense,
     );
 }
 

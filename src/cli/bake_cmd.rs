@@ -225,8 +225,10 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "useful_pairs": ob.counts.useful,
                                 "evaluated_pairs": ob.counts.evaluated,
                                 "texels_traced": ob.counts.traced_texels,
+                                "texels_dense": ob.counts.dense_texels,
                                 "analytic_share": ob.counts.traced_texels.map(|t| {
-                                    1.0 - t as f64 / ob.texels_covered.max(1) as f64
+                                    let dense = ob.counts.dense_texels.unwrap_or(0);
+                                    1.0 - (t + dense) as f64 / ob.texels_covered.max(1) as f64
                                 }),
                                 "exr": ob.maps.exr,
                                 "png": ob.maps.png,

@@ -296,9 +296,14 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
     let traced: Option<u64> = report.objects.iter().map(|o| o.counts.traced_texels).sum();
     if let Some(t) = traced {
         let covered: usize = report.objects.iter().map(|o| o.texels_covered).sum();
+        let dense: u64 = report
+            .objects
+            .iter()
+            .filter_map(|o| o.counts.dense_texels)
+            .sum();
         eprintln!(
-            "overlap: {:.1}% of {covered} covered texels solved analytically, {t} took rays for the double count",
-            100.0 * (1.0 - t as f64 / covered.max(1) as f64)
+            "overlap: {:.1}% of {covered} covered texels solved analytically, {t} took rays for the double count, {dense} in dense tiles were traced instead of summed",
+            100.0 * (1.0 - (t + dense) as f64 / covered.max(1) as f64)
         );
     }
     let quads: u64 = report.objects.iter().map(|o| o.pairs_quads).sum();

@@ -34,6 +34,7 @@ impl BakeArgs {
                     OverlapArg::Union => OverlapMode::Union(UnionRays {
                         rays: self.overlap_rays,
                         seed: self.seed,
+                        dense: self.dense_rays,
                     }),
                 },
                 backend: match self.backend {

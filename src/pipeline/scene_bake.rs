@@ -88,7 +88,7 @@ impl ObjectInputs {
             &self.occluders,
             &self.params,
             self.delta,
-            config.occlusion.cull(),
+            config.occlusion.plan_options(),
         )
     }
 
@@ -100,7 +100,7 @@ impl ObjectInputs {
             &self.occluders,
             &self.params,
             self.delta,
-            config.occlusion.cull(),
+            config.occlusion.plan_options(),
         )
     }
 }

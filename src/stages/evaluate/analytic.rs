@@ -131,6 +131,7 @@ pub struct SkippedPair {
 /// to the texel's tile whose term is not 0.0 (none, if culling is exact). The
 /// per-pair early outs need no audit: they are the reference's own tests
 /// ([`PreparedOccluder`] is bit-identical to it). Costs an exhaustive bake.
+/// Texels of the plan's ray tiles are left out: rays evaluate them.
 pub fn skipped_contributions(
     gbuffer: &TexelBuffer,
     occluders: &[[Vec3; 3]],
@@ -146,7 +147,8 @@ pub fn skipped_contributions(
     );
     (0..gbuffer.covered.len())
         .into_par_iter()
-        .filter(|&k| gbuffer.covered[k])
+        // Rays evaluate the plan's ray tiles: their sums are not used.
+        .filter(|&k| gbuffer.covered[k] && !plan.ray_tiles.texel(k % w, k / w))
         .flat_map_iter(|k| {
             let (i, j) = (k % w, k / w);
             let (x, n) = (gbuffer.position[k], gbuffer.normal[k]);

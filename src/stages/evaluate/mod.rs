@@ -24,7 +24,7 @@ use crate::distance::Delta;
 use crate::gpu::{GpuError, OcclusionInputs, TexelSums};
 use crate::map::{AoMap, MapSize};
 use crate::stages::gbuffer::{self, UvTriangle};
-use crate::stages::plan::{CullMode, CullPlan};
+use crate::stages::plan::{CullMode, CullPlan, PlanOptions, PAIRS_PER_RAY};
 use overlap::OverlapMode;
 use raytrace::RayOptions;
 
@@ -122,6 +122,9 @@ pub struct PairCounts {
     /// what the sum counts twice ([`OverlapMode::Union`]; the rest were
     /// solved analytically).
     pub traced_texels: Option<u64>,
+    /// Covered texels of tiles whose occluders were too many for the sum,
+    /// traced with rays instead ([`crate::stages::plan::RayTiles`]).
+    pub dense_texels: Option<u64>,
 }
 
 /// Why the evaluate stage failed.
@@ -152,13 +155,27 @@ impl Occlusion {
         }
     }
 
-    /// The pair culling of the plan stage: the ray tracer reads no plan, so it
-    /// gets the one-tile plan of [`CullMode::None`], a pass over the occluders
-    /// instead of occluders × tiles.
-    pub fn cull(&self) -> CullMode {
+    /// The plan stage's options: the method's pair culling, and for the
+    /// union of the hard cut (where rays and the sum compute one quantity)
+    /// the occluders per texel above which a tile is traced instead,
+    /// [`union::UnionRays::dense`] × [`PAIRS_PER_RAY`]. The ray tracer reads
+    /// no plan, so it gets the one-tile plan of [`CullMode::None`], a pass
+    /// over the occluders instead of occluders × tiles.
+    pub fn plan_options(&self) -> PlanOptions {
         match self {
-            Occlusion::Analytic(a) => a.cull,
-            Occlusion::Raytrace(_) => CullMode::None,
+            Occlusion::Analytic(a) => PlanOptions {
+                cull: a.cull,
+                rays_above: match (a.falloff, a.overlap) {
+                    (Falloff::HardCut, OverlapMode::Union(u)) if u.dense > 0 => {
+                        Some(u.dense.saturating_mul(PAIRS_PER_RAY))
+                    }
+                    _ => None,
+                },
+            },
+            Occlusion::Raytrace(_) => PlanOptions {
+                cull: CullMode::None,
+                rays_above: None,
+            },
         }
     }
 
@@ -240,6 +257,7 @@ impl Occlusion {
                     inputs.occluders,
                     (&sums.sum, &sums.max),
                     rays,
+                    &inputs.plan.ray_tiles,
                     inputs.delta,
                     inputs.object_size,
                     progress,
@@ -251,6 +269,7 @@ impl Occlusion {
                     .collect();
                 let mut evaluated = Evaluated::from_sums(texels, &sums, gbuffer.size());
                 evaluated.counts.traced_texels = Some(resolved.traced);
+                evaluated.counts.dense_texels = Some(resolved.dense);
                 Ok(evaluated)
             }
             Occlusion::Raytrace(options) => {
@@ -339,6 +358,7 @@ impl Evaluated {
                 useful: sums.useful_pairs,
                 evaluated: sums.evaluated_pairs,
                 traced_texels: None,
+                dense_texels: None,
             },
         }
     }

@@ -38,6 +38,12 @@
 //! 64 stratified rays now and then); such a texel keeps S, too dark by that
 //! measure.
 //!
+//! Dense tiles: where the plan found a tile's texels each meeting more
+//! occluders than [`UnionRays::dense`] rays cost ([`crate::stages::plan::RayTiles`]),
+//! the sum was not computed there, and each covered texel of the tile traces
+//! `dense` rays of the same set, any hit on a front face within δ blocking:
+//! plain ray tracing of the same quantity, stratified, with no control variate.
+//!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal) and use its contact probe: a texel touching a
 //! triangle that faces it is fully occluded, as in `--method raytrace`.
@@ -45,9 +51,10 @@
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::raytrace::{directions, ray_offset, Scene};
+use super::raytrace::{directions, ray_offset, Scene, Sides};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
+use crate::stages::plan::RayTiles;
 
 /// Largest S − L (occlusion units) at which a texel is taken as solved by the
 /// analytic bracket: its sum is then within this of the union.
@@ -57,7 +64,8 @@ pub const EXACT_GAP: f32 = 1e-4;
 /// have found occluders that overlap.
 pub const REFINE: u32 = 8;
 
-/// Rays of the overlap correction. Default: 64 rays, seed 0.
+/// Rays of the overlap correction and of dense tiles. Default: 64 rays,
+/// 512 in dense tiles, seed 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UnionRays {
     /// Cosine-weighted rays per texel whose bracket is open, a first look
@@ -68,11 +76,20 @@ pub struct UnionRays {
     pub rays: u32,
     /// Seed of the per-texel ray sets.
     pub seed: u64,
+    /// Rays per texel of a tile traced instead of summed, and the cost that
+    /// chooses those tiles (0: the sum everywhere). Default 512, the
+    /// refined set's count ([`REFINE`] × 64), whose stratified estimate on
+    /// dragon-100k at 256² came within RMSE 0.0035 of 4096 rays.
+    pub dense: u32,
 }
 
 impl Default for UnionRays {
     fn default() -> Self {
-        UnionRays { rays: 64, seed: 0 }
+        UnionRays {
+            rays: 64,
+            seed: 0,
+            dense: 512,
+        }
     }
 }
 
@@ -84,6 +101,8 @@ pub struct Resolved {
     pub occlusion: Vec<f32>,
     /// Covered texels whose bracket was open, so rays measured the double count.
     pub traced: u64,
+    /// Covered texels of dense tiles, traced instead of summed.
+    pub dense: u64,
 }
 
 /// Resolves the union from the unclamped sums `sum` (−1: uncovered) and the
@@ -99,6 +118,7 @@ pub fn resolve(
     occluders: &[[glam::Vec3; 3]],
     (sum, largest): (&[f32], &[f32]),
     options: UnionRays,
+    ray_tiles: &RayTiles,
     delta: Delta,
     object_size: f32,
     progress: &(dyn Fn(u64, u64) + Sync),
@@ -108,7 +128,10 @@ pub fn resolve(
     assert_eq!(largest.len(), w * h, "largest length");
     assert_eq!(gbuffer.position.len(), w * h, "TexelBuffer.position length");
     assert_eq!(gbuffer.normal.len(), w * h, "TexelBuffer.normal length");
-    let open = |k: usize| sum[k] >= 0.0 && largest[k] < 1.0 && sum[k] - largest[k] > EXACT_GAP;
+    let dense = |k: usize| sum[k] >= 0.0 && ray_tiles.texel(k % w.max(1), k / w.max(1));
+    let open = |k: usize| {
+        dense(k) || (sum[k] >= 0.0 && largest[k] < 1.0 && sum[k] - largest[k] > EXACT_GAP)
+    };
     let mut occlusion: Vec<f32> = sum
         .iter()
         .map(|&s| if s < 0.0 { -1.0 } else { s.min(1.0) })
@@ -117,13 +140,14 @@ pub fn resolve(
         return Resolved {
             occlusion,
             traced: 0,
+            dense: 0,
         };
     }
     let scene = Scene::new(occluders);
     let rays = options.rays.max(1);
     let t_max = delta.finite().unwrap_or(f32::INFINITY);
     let offset = ray_offset(object_size);
-    let (done, traced) = (AtomicU64::new(0), AtomicU64::new(0));
+    let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     occlusion
         .par_chunks_mut(w)
         .enumerate()
@@ -131,7 +155,7 @@ pub fn resolve(
             if crate::cancel::requested() {
                 return;
             }
-            let mut row_traced = 0;
+            let (mut row_traced, mut row_dense) = (0, 0);
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
                 if !open(k) {
@@ -141,10 +165,22 @@ pub fn resolve(
                 if !x.is_finite() || nrm == glam::Vec3::ZERO || scene.is_empty() {
                     continue;
                 }
-                row_traced += 1;
+                let in_dense = dense(k);
+                match in_dense {
+                    true => row_dense += 1,
+                    false => row_traced += 1,
+                }
                 let origin = x + offset * nrm;
                 if scene.contact(origin, nrm, offset) {
                     *o = 1.0;
+                    continue;
+                }
+                if in_dense {
+                    let n = options.dense.max(1);
+                    let blocked = directions(nrm, options.seed, k as u64, n)
+                        .filter(|&dir| scene.any_hit(origin, dir, t_max, Sides::Front))
+                        .count();
+                    *o = blocked as f32 / n as f32;
                     continue;
                 }
                 let scene = &scene;
@@ -164,12 +200,14 @@ pub fn resolve(
                 *o = m.union(sum[k]).clamp(largest[k].clamp(0.0, 1.0), 1.0);
             }
             traced.fetch_add(row_traced, Ordering::Relaxed);
+            dense_texels.fetch_add(row_dense, Ordering::Relaxed);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(d, h as u64);
         });
     Resolved {
         occlusion,
         traced: traced.into_inner(),
+        dense: dense_texels.into_inner(),
     }
 }
 

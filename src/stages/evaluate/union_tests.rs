@@ -63,7 +63,12 @@ fn stacked_squares_t14() {
             &g,
             &all,
             (&sum, &truth),
-            UnionRays { rays, seed: 7 },
+            UnionRays {
+                rays,
+                seed: 7,
+                dense: 0,
+            },
+            &RayTiles::default(),
             Delta::INFINITE,
             3.0,
             &no_progress,
@@ -86,7 +91,12 @@ fn stacked_squares_t14() {
         &centre,
         &all,
         (&s, &l),
-        UnionRays { rays: 512, seed: 1 },
+        UnionRays {
+            rays: 512,
+            seed: 1,
+            dense: 0,
+        },
+        &RayTiles::default(),
         Delta::INFINITE,
         3.0,
         &no_progress,
@@ -122,7 +132,12 @@ fn partial_overlap_matches_rays() {
         &g,
         &all,
         (&sum, &largest),
-        UnionRays { rays: 256, seed: 3 },
+        UnionRays {
+            rays: 256,
+            seed: 3,
+            dense: 0,
+        },
+        &RayTiles::default(),
         Delta::INFINITE,
         3.0,
         &no_progress,
@@ -157,6 +172,7 @@ fn lone_occluder_takes_no_ray() {
         &tris,
         (&sum, &sum),
         UnionRays::default(),
+        &RayTiles::default(),
         Delta::INFINITE,
         3.0,
         &no_progress,
@@ -182,7 +198,12 @@ fn deterministic() {
             &g,
             &all,
             (&sum, &largest),
-            UnionRays { rays: 64, seed },
+            UnionRays {
+                rays: 64,
+                seed,
+                dense: 0,
+            },
+            &RayTiles::default(),
             Delta::INFINITE,
             3.0,
             &no_progress,
@@ -196,4 +217,63 @@ fn deterministic() {
     assert_ne!(a.occlusion, c.occlusion);
     assert_eq!(a.occlusion[5], -1.0);
     assert_eq!(a.traced, 31);
+}
+
+/// A texel of a dense tile is traced, not summed: exactly the ray tracer's
+/// front-face estimate with [`UnionRays::dense`] rays and the same seed,
+/// whatever its sum says, while a texel outside the tile keeps its exact sum.
+#[test]
+fn dense_tiles_take_plain_rays() {
+    let g = {
+        let mut g = floor_row(16, 1.5);
+        g.width = 8;
+        g.height = 2;
+        g
+    };
+    let tris: Vec<[Vec3; 3]> = square(1.0, 0.0, 1.0)
+        .into_iter()
+        .chain(square(0.5, 0.8, 0.5))
+        .collect();
+    let sum = vec![0.25f32; 16];
+    let largest = sum.clone();
+    // 4-texel tiles, two per row: the first tile is traced.
+    let ray_tiles = RayTiles {
+        tile: 4,
+        per_row: 2,
+        traced: vec![true, false, false, false],
+    };
+    let options = UnionRays {
+        rays: 64,
+        seed: 5,
+        dense: 256,
+    };
+    let r = resolve(
+        &g,
+        &tris,
+        (&sum, &largest),
+        options,
+        &ray_tiles,
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    let rays = RayOptions {
+        rays: 256,
+        seed: 5,
+        backfaces: Backfaces::Ignore,
+    };
+    let want = occlusion_fraction(&g, &tris, &rays, Delta::INFINITE, 3.0, &no_progress);
+    assert_eq!(r.dense, 8, "the tile holds both rows' first four texels");
+    assert_eq!(r.traced, 0, "the other texels' brackets are closed");
+    for k in 0..16 {
+        let in_tile = k % 8 < 4;
+        match in_tile {
+            true => assert_eq!(r.occlusion[k], want[k], "texel {k}"),
+            false => assert_eq!(r.occlusion[k], 0.25, "texel {k} keeps its sum"),
+        }
+    }
+    assert!(
+        want[..4].iter().any(|&o| o > 0.3),
+        "the squares occlude the tile"
+    );
 }

@@ -93,6 +93,7 @@ fn plan_exhaustive(
         groups,
         covered_per_tile,
         exhaustive: mode == CullMode::None,
+        ray_tiles: Default::default(),
     }
 }
 

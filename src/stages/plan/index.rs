@@ -183,6 +183,41 @@ impl TileIndex {
             }
         }
     }
+
+    /// Calls `f(k)` for each box `k` kept out of the tree, then for every box
+    /// of the leaves reached through nodes whose box passes `may_hold` (the
+    /// same boxes as [`TileIndex::candidates`], each once, in no set order),
+    /// until `f` returns false.
+    pub(super) fn visit(
+        &self,
+        may_hold: impl Fn(&Aabb) -> bool,
+        stack: &mut Vec<u32>,
+        mut f: impl FnMut(u32) -> bool,
+    ) {
+        if !self.always.iter().all(|&k| f(k)) {
+            return;
+        }
+        if self.nodes.is_empty() || !may_hold(&self.nodes[0].bounds) {
+            return;
+        }
+        stack.clear();
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            let node = self.nodes[i as usize];
+            if node.count > 0 {
+                let (first, count) = (node.first as usize, node.count as usize);
+                if !self.leaf_boxes[first..first + count].iter().all(|&b| f(b)) {
+                    return;
+                }
+                continue;
+            }
+            for child in [node.first, node.first + 1] {
+                if may_hold(&self.nodes[child as usize].bounds) {
+                    stack.push(child);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -251,6 +286,43 @@ mod tests {
                     "{tested} for {found}"
                 );
             }
+        }
+    }
+
+    /// `visit` sees the candidates' boxes, each once, and stops when asked.
+    #[test]
+    fn visit_sees_the_candidates_and_stops() {
+        let mut rnd = crate::test_rng::signed(0x51u64);
+        let mut boxes: Vec<Aabb> = (0..800).map(|_| random_box(&mut rnd, 1.0, 0.05)).collect();
+        boxes[3].min.x = f32::NAN;
+        let index = TileIndex::new(&boxes);
+        let (mut scratch, mut stack) = (Scratch::default(), Vec::new());
+        for _ in 0..200 {
+            let query = random_box(&mut rnd, 1.2, 0.2);
+            index.candidates(|b| overlaps(&query, b), &mut scratch);
+            let want: Vec<u32> = scratch.drain().collect();
+            let mut seen = Vec::new();
+            index.visit(
+                |b| overlaps(&query, b),
+                &mut stack,
+                |k| {
+                    seen.push(k);
+                    true
+                },
+            );
+            assert_eq!(seen[0], 3, "the box out of the tree comes first");
+            seen.sort_unstable();
+            assert_eq!(seen, want);
+            let mut calls = 0;
+            index.visit(
+                |b| overlaps(&query, b),
+                &mut stack,
+                |_| {
+                    calls += 1;
+                    calls < 2
+                },
+            );
+            assert_eq!(calls, want.len().min(2));
         }
     }
 

@@ -22,9 +22,12 @@ use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
+mod choice;
 mod index;
 mod rules;
 mod tiles;
+
+pub use choice::{RayTiles, PAIRS_PER_RAY};
 
 pub use rules::{below_horizon, edge_normals, outside_falloff, volume_bounds};
 pub use tiles::{texel_bounds, tile_bounds, tile_size, NormalCone, TileBounds};
@@ -34,7 +37,7 @@ use crate::map::MapSize;
 use crate::scene::Aabb;
 use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 use index::{Scratch, TileIndex};
-use rules::{max_height, overlaps};
+use rules::{overlaps, Reach};
 
 /// Whether to cull (texel, occluder) pairs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -44,6 +47,18 @@ pub enum CullMode {
     Tiles,
     /// Every occluder over every texel: the seed's exhaustive method.
     None,
+}
+
+/// Options of the plan stage. Default: tile culling, the sum over every tile.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Pair culling. Default: [`CullMode::Tiles`].
+    pub cull: CullMode,
+    /// Occluders per texel (of one tile, after the culling rules) above
+    /// which rays evaluate the tile instead of the sum ([`choice`]); None:
+    /// the sum everywhere (the default here; the default bake's method sets
+    /// it, `Occlusion::plan_options`).
+    pub rays_above: Option<u32>,
 }
 
 /// Tiles of a `size × size` map and the occluders each one evaluates.
@@ -65,6 +80,10 @@ pub struct CullPlan {
     /// written (the CPU backend does not use its prepared fast path), so the
     /// bake is the seed's method.
     pub exhaustive: bool,
+    /// Tiles that rays evaluate instead of the sum (they hold no pairs when
+    /// culling by tiles; with `CullMode::None` their sums are computed and
+    /// not used). Empty without [`PlanOptions::rays_above`].
+    pub ray_tiles: RayTiles,
 }
 
 impl CullPlan {
@@ -121,7 +140,11 @@ pub fn plan(
     mode: CullMode,
 ) -> CullPlan {
     let receivers = Receivers::Triangles(receivers);
-    plan_for(size, receivers, occluders, params, delta, mode)
+    let options = PlanOptions {
+        cull: mode,
+        rays_above: None,
+    };
+    plan_for(size, receivers, occluders, params, delta, options)
 }
 
 /// [`plan`] with the tiles bounded by `receivers` as given.
@@ -131,9 +154,9 @@ pub fn plan_for(
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    mode: CullMode,
+    options: PlanOptions,
 ) -> CullPlan {
-    plan_every(size, receivers, occluders, params, delta, mode, 1)
+    plan_every(size, receivers, occluders, params, delta, options, 1)
 }
 
 /// Groups the plan-size estimate plans, at most (sampled evenly along the
@@ -150,11 +173,11 @@ pub fn estimate_triples(
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    mode: CullMode,
+    options: PlanOptions,
 ) -> u64 {
     let groups = occluders.len().div_ceil(32).max(1);
     let every = groups.div_ceil(SAMPLED_GROUPS).max(1);
-    let sample = plan_every(size, receivers, occluders, params, delta, mode, every);
+    let sample = plan_every(size, receivers, occluders, params, delta, options, every);
     let all = sample.groups.len().saturating_sub(1);
     let planned = all.div_ceil(every).max(1);
     (sample.pairs.len() as f64 * all as f64 / planned as f64).round() as u64
@@ -167,25 +190,42 @@ fn plan_every(
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    mode: CullMode,
+    options: PlanOptions,
     every: usize,
 ) -> CullPlan {
+    let mode = options.cull;
     let size = size.get();
     let tile = match mode {
         CullMode::Tiles => tile_size(size),
         CullMode::None => size,
     };
-    let tb = match receivers {
+    let bounds = |tile: u32| match receivers {
         Receivers::Triangles(t) => tile_bounds(size, tile, t),
         Receivers::Texels(t) => texel_bounds(size, tile, t),
     };
-    let covered_per_tile = tb.covered;
+    let tb = bounds(tile);
     let per_row = size.div_ceil(tile);
+    // The method choice, on the culling grid whatever the mode.
+    let ray_tiles = match options.rays_above {
+        None => RayTiles::default(),
+        Some(limit) => {
+            let choice_tile = tile_size(size);
+            let grid = (choice_tile, size.div_ceil(choice_tile));
+            let chosen = |b: &TileBounds| choice::choose(b, grid, occluders, params, delta, limit);
+            match mode {
+                CullMode::Tiles => chosen(&tb),
+                CullMode::None => chosen(&bounds(choice_tile)),
+            }
+        }
+    };
+    let summed =
+        |k: usize| mode == CullMode::None || !ray_tiles.traced.get(k).copied().unwrap_or(false);
     let live: Vec<(u32, Aabb, &[(Aabb, NormalCone)])> = tb
         .bounds
         .iter()
         .zip(&tb.parts)
         .enumerate()
+        .filter(|(k, _)| summed(*k))
         .filter_map(|(k, (b, p))| Some((k as u32, (*b)?, &p[..])))
         .collect();
     // δ = ∞ or no culling: every live tile is a candidate, as without the index.
@@ -193,36 +233,13 @@ fn plan_every(
         .then(|| TileIndex::new(live.iter().map(|(_, b, _)| b)));
     // One occluder's tiles, ascending, appended to `out` with its bit in the group.
     let tiles_of = |ti: usize, bit: u32, scratch: &mut Scratch, out: &mut Vec<(u32, u32)>| {
-        let t = &occluders[ti];
-        let vol = match mode {
-            CullMode::Tiles => volume_bounds(t, params, delta),
+        let reach = match mode {
+            CullMode::Tiles => Some(Reach::new(&occluders[ti], params, delta)),
             CullMode::None => None,
         };
-        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
-        let p0 = t[0];
-        let q = t.map(|p| p - params.offset * n);
-        let m = edge_normals(&q, n);
-        let delta = delta.finite();
+        let vol = reach.as_ref().and_then(|r| r.volume);
         let keep = |(_, b, parts): &&(u32, Aabb, &[(Aabb, NormalCone)])| {
-            if mode == CullMode::None {
-                return true;
-            }
-            if let Some(v) = vol {
-                if !overlaps(&v, b) {
-                    return false;
-                }
-            }
-            // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-            let in_front = |b: &Aabb| max_height(b, p0, n) + params.offset > params.eps_front * 0.5;
-            // Some part of the tile's receivers must be above the
-            // occluder's horizon test and inside its falloff region.
-            n != Vec3::ZERO
-                && in_front(b)
-                && parts.iter().any(|(pb, cone)| {
-                    in_front(pb)
-                        && !below_horizon(&q, pb, cone, params.eps_clip)
-                        && !delta.is_some_and(|d| outside_falloff(&q, n, &m, pb, d))
-                })
+            reach.as_ref().is_none_or(|r| r.may_reach(b, parts))
         };
         let tile = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| (*k, bit);
         match (vol, &index) {
@@ -260,8 +277,9 @@ fn plan_every(
         tiles_per_row: per_row,
         pairs,
         groups,
-        covered_per_tile,
+        covered_per_tile: tb.covered,
         exhaustive: mode == CullMode::None,
+        ray_tiles,
     }
 }
 
@@ -293,6 +311,7 @@ mod tests {
             groups: vec![0, 3],
             covered_per_tile: vec![1; (tiles_per_row * tiles_per_row) as usize],
             exhaustive: false,
+            ray_tiles: RayTiles::default(),
         };
         // 20² map, 8-texel tiles: 3 per row, the last row and column 4 wide.
         let p = plan(8, 3, vec![[0, 0, 0b11], [0, 2, 0b1], [0, 8, 0b111]]);

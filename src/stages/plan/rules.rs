@@ -91,6 +91,65 @@ pub fn volume_bounds(t: &[Vec3; 3], params: &AoParams, delta: Delta) -> Option<A
     Some(b)
 }
 
+/// One occluder's culling data, made once and tested against many tiles:
+/// its volume bounds, its (offset) plane and edges.
+pub(super) struct Reach {
+    /// [`volume_bounds`] (None: δ = ∞ or a needle corner).
+    pub(super) volume: Option<Aabb>,
+    n: Vec3,
+    p0: Vec3,
+    q: [Vec3; 3],
+    m: [Vec3; 3],
+    offset: f32,
+    eps_front: f32,
+    eps_clip: f32,
+    delta: Option<f32>,
+}
+
+impl Reach {
+    /// The culling data of occluder `t`.
+    pub(super) fn new(t: &[Vec3; 3], params: &AoParams, delta: Delta) -> Reach {
+        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+        let q = t.map(|p| p - params.offset * n);
+        Reach {
+            volume: volume_bounds(t, params, delta),
+            n,
+            p0: t[0],
+            m: edge_normals(&q, n),
+            q,
+            offset: params.offset,
+            eps_front: params.eps_front,
+            eps_clip: params.eps_clip,
+            delta: delta.finite(),
+        }
+    }
+
+    /// Whether the occluder may contribute to a texel of a tile whose
+    /// receivers lie in `b`, in the pieces `parts`: its volume meets `b`,
+    /// `b` is not wholly behind its (offset) plane, and some part is above
+    /// its horizon test and inside its falloff region. False means every
+    /// texel of the tile gets exactly 0 from it.
+    pub(super) fn may_reach(&self, b: &Aabb, parts: &[(Aabb, NormalCone)]) -> bool {
+        if let Some(v) = &self.volume {
+            if !overlaps(v, b) {
+                return false;
+            }
+        }
+        // Wholly behind the (offset) plane: the one-sided test rejects every texel.
+        let in_front =
+            |b: &Aabb| max_height(b, self.p0, self.n) + self.offset > self.eps_front * 0.5;
+        self.n != Vec3::ZERO
+            && in_front(b)
+            && parts.iter().any(|(pb, cone)| {
+                in_front(pb)
+                    && !below_horizon(&self.q, pb, cone, self.eps_clip)
+                    && !self
+                        .delta
+                        .is_some_and(|d| outside_falloff(&self.q, self.n, &self.m, pb, d))
+            })
+    }
+}
+
 pub(super) fn overlaps(a: &Aabb, b: &Aabb) -> bool {
     a.min.cmple(b.max).all() && b.min.cmple(a.max).all()
 }

@@ -1,0 +1,208 @@
+//! The method choice per tile: a tile whose texels each see more occluders
+//! than a set of rays costs is traced by rays instead of summed.
+//!
+//! Why: the analytic sum costs one term per (texel, occluder) pair, and the
+//! pairs grow with triangle density: on dragon-100k (512², δ = 10% of the
+//! diagonal) a covered texel evaluated 17,800 occluders, 204 s of a 250 s
+//! bake, while 512 rays per texel (each a BVH walk, log N) took 3.9 s at
+//! 256² against the sum's 47 s. Where the sum and the rays compute the same
+//! quantity (the hard cut at δ with the union of the occluders: binary
+//! visibility, front faces) the choice changes the time and the kind of
+//! error (none where the sum is exact, stratified noise where rays are used),
+//! not the answer. The limit is measured in pairs: one ray costs about
+//! [`PAIRS_PER_RAY`] sum terms, so a tile is traced when its texels each meet
+//! more than `rays × PAIRS_PER_RAY` occluders.
+//!
+//! The count is exact: the occluders that pass the plan's own culling rules
+//! for the tile (the pairs the sum would evaluate), found through a BVH over
+//! the occluders' volume boxes and stopped at the limit, so the choice costs
+//! at most that many rule tests per tile. It is made on the tile grid of
+//! [`super::tile_size`] whatever the cull mode, so `--cull none` chooses the
+//! same tiles and gives the same map.
+
+use aobake_shaders::AoParams;
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::index::TileIndex;
+use super::rules::{overlaps, volume_bounds, Reach};
+use super::tiles::TileBounds;
+use crate::distance::Delta;
+use crate::scene::Aabb;
+
+/// Sum terms one ray costs (CPU, 2 cores, dragon-100k at 512²: 0.14 µs per
+/// evaluated pair against 0.6 µs per any-hit ray; 4.4, rounded down so that
+/// the noise-free sum is kept a little longer).
+pub const PAIRS_PER_RAY: u32 = 4;
+
+/// The tiles whose texels rays evaluate instead of the sum.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RayTiles {
+    /// Tile edge in texels (0: no tile is traced).
+    pub tile: u32,
+    /// Tiles per row.
+    pub per_row: u32,
+    /// Per tile, whether rays evaluate it.
+    pub traced: Vec<bool>,
+}
+
+impl RayTiles {
+    /// Whether rays evaluate texel (x, y).
+    pub fn texel(&self, x: usize, y: usize) -> bool {
+        if self.tile == 0 {
+            return false;
+        }
+        let (tx, ty) = (x / self.tile as usize, y / self.tile as usize);
+        self.traced
+            .get(ty * self.per_row as usize + tx)
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// How many tiles rays evaluate.
+    pub fn count(&self) -> usize {
+        self.traced.iter().filter(|&&t| t).count()
+    }
+}
+
+/// Per tile of `bounds` (tile edge `tile`, `per_row` per row), whether more
+/// than `limit` occluders pass the culling rules for it.
+pub(super) fn choose(
+    bounds: &TileBounds,
+    (tile, per_row): (u32, u32),
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    limit: u32,
+) -> RayTiles {
+    // δ = ∞ (or a needle corner): an unbounded box, kept out of the tree and
+    // visited for every tile.
+    let unbounded = Aabb {
+        min: Vec3::NEG_INFINITY,
+        max: Vec3::INFINITY,
+    };
+    let volumes: Vec<Aabb> = occluders
+        .par_iter()
+        .map(|t| volume_bounds(t, params, delta).unwrap_or(unbounded))
+        .collect();
+    let index = TileIndex::new(&volumes);
+    let traced = bounds
+        .bounds
+        .par_iter()
+        .zip(&bounds.parts)
+        .map_init(Vec::new, |stack, (b, parts)| {
+            let Some(b) = b else {
+                return false;
+            };
+            let mut count = 0u32;
+            index.visit(
+                |node| overlaps(node, b),
+                stack,
+                |k| {
+                    let k = k as usize;
+                    if overlaps(&volumes[k], b)
+                        && Reach::new(&occluders[k], params, delta).may_reach(b, parts)
+                    {
+                        count += 1;
+                    }
+                    count <= limit
+                },
+            );
+            count > limit
+        })
+        .collect();
+    RayTiles {
+        tile,
+        per_row,
+        traced,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::MapSize;
+    use crate::stages::gbuffer::UvTriangle;
+    use crate::stages::plan::{plan, tile_bounds, CullMode};
+    use glam::Vec2;
+
+    /// A floor over the whole map and `n` small triangles standing on it in
+    /// its left half, facing +x.
+    fn scene(n: usize) -> (Vec<UvTriangle>, Vec<[Vec3; 3]>) {
+        let p = |x: f32, y: f32| Vec3::new(x, y, 0.0);
+        let uv = |x: f32, y: f32| Vec2::new(x, 1.0 - y);
+        let floor = [
+            UvTriangle {
+                uv: [uv(0.0, 0.0), uv(1.0, 0.0), uv(1.0, 1.0)],
+                world: [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)],
+            },
+            UvTriangle {
+                uv: [uv(0.0, 0.0), uv(1.0, 1.0), uv(0.0, 1.0)],
+                world: [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)],
+            },
+        ];
+        let mut occ: Vec<[Vec3; 3]> = floor.iter().map(|t| t.world).collect();
+        for k in 0..n {
+            let (x, y) = (
+                0.05 + 0.4 * (k % 20) as f32 / 20.0,
+                (k / 20) as f32 / (n / 20 + 1) as f32,
+            );
+            // Upright, facing +x, just above the floor.
+            occ.push([
+                Vec3::new(x, y, 0.01),
+                Vec3::new(x, y + 0.02, 0.01),
+                Vec3::new(x, y + 0.01, 0.03),
+            ]);
+        }
+        (floor.to_vec(), occ)
+    }
+
+    /// The count is the plan's own: a tile is traced exactly when the plan
+    /// gives it more occluders than the limit (the plan of the same tiles with
+    /// no choice), and tiles in front of the triangles are traced while those
+    /// far from them are not.
+    #[test]
+    fn traced_tiles_are_those_the_plan_gives_more_than_the_limit() {
+        let (receivers, occluders) = scene(600);
+        let size = MapSize::new(64).unwrap();
+        let params = AoParams::for_scene(1.0, Some(0.2));
+        let delta = Delta::world(0.2).unwrap();
+        let full = plan(
+            size,
+            &receivers,
+            &occluders,
+            &params,
+            delta,
+            CullMode::Tiles,
+        );
+        let per_tile: Vec<u32> = full
+            .per_tile()
+            .iter()
+            .map(|v| v.iter().map(|(_, m)| m.count_ones()).sum())
+            .collect();
+        let tile = super::super::tile_size(64);
+        let per_row = 64u32.div_ceil(tile);
+        let tb = tile_bounds(64, tile, &receivers);
+        for limit in [0, 10, 100, 300, 10_000] {
+            let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, limit);
+            let want: Vec<bool> = per_tile.iter().map(|&c| c > limit).collect();
+            assert_eq!(rays.traced, want, "limit {limit}");
+        }
+        let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, 50);
+        // In front of the triangles (they face +x) and within δ of many:
+        // traced; farther than δ to their right: summed.
+        assert!(rays.texel(19, 40), "in front of the triangles");
+        assert!(!rays.texel(60, 40), "far from them");
+        assert!(rays.count() > 0 && rays.count() < rays.traced.len());
+        // δ = ∞: every occluder in front of a tile counts.
+        let inf = choose(
+            &tb,
+            (tile, per_row),
+            &occluders,
+            &params,
+            Delta::INFINITE,
+            100,
+        );
+        assert!(inf.count() >= rays.count());
+    }
+}
