@@ -312,9 +312,9 @@ pub(crate) struct BakeArgs {
     /// The memory the bake may use: a size (8G, 512M, 1.5GiB), auto (80% of the memory available when it starts, a container's limit included) or none. A bake whose estimated peak exceeds it is refused before its large allocations, with the estimate and what to lower; --report gives the estimate against the measured peak.
     #[arg(long, default_value = "auto", value_parser = parse_memory)]
     pub(crate) max_memory: MemoryLimit,
-    /// Raytrace: whether hits on a triangle's back side block.
-    #[arg(long, value_enum, default_value_t = BackfacesArg::Count)]
-    pub(crate) backfaces: BackfacesArg,
+    /// Whether a triangle's back side blocks, as its front does. count (default; with --falloff linear: ignore, the seed's one-sided AOV): what Blender computes; for AOV the open parts of the occluders (those not closed, such as a ground plane or a mesh with a hole) get flipped copies; ignore: front sides only.
+    #[arg(long, value_enum)]
+    pub(crate) backfaces: Option<BackfacesArg>,
     /// Batch: files baked at the same time; each still uses every core for its occlusion stage [range: 1..=64].
     #[arg(short, long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub(crate) jobs: u32,

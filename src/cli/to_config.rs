@@ -19,6 +19,15 @@ use aobake::{
 use super::args::*;
 
 impl BakeArgs {
+    /// `--backfaces` as given, else the method's default `default`.
+    fn backfaces_or(&self, default: Backfaces) -> Backfaces {
+        match self.backfaces {
+            Some(BackfacesArg::Count) => Backfaces::Count,
+            Some(BackfacesArg::Ignore) => Backfaces::Ignore,
+            None => default,
+        }
+    }
+
     /// Resolves the arguments into the library's configuration (input and
     /// output folder are set per file by the batch).
     pub(crate) fn to_config(&self) -> BakeConfig {
@@ -46,13 +55,15 @@ impl BakeArgs {
                     CullArg::Tiles => CullMode::Tiles,
                     CullArg::None => CullMode::None,
                 },
+                // McGuire's g_P is defined one-sided (the seed's method).
+                backfaces: self.backfaces_or(match self.falloff {
+                    FalloffArg::Linear => Backfaces::Ignore,
+                    FalloffArg::Hard => Backfaces::Count,
+                }),
             }),
             MethodArg::Raytrace => Occlusion::Raytrace(RayOptions {
                 rays: self.rays,
-                backfaces: match self.backfaces {
-                    BackfacesArg::Count => Backfaces::Count,
-                    BackfacesArg::Ignore => Backfaces::Ignore,
-                },
+                backfaces: self.backfaces_or(Backfaces::Count),
                 seed: self.seed,
             }),
         };

@@ -25,7 +25,7 @@ use crate::stages::evaluate::{
 use crate::stages::gbuffer::UvTriangle;
 use crate::stages::load;
 use crate::stages::pad;
-use crate::stages::plan::{self, CullPlan};
+use crate::stages::plan::{self, CullPlan, RayTiles};
 use crate::stages::transfer::model::HighModel;
 use crate::stages::transfer::{self, Transferred};
 use crate::stages::unwrap::{self, ObjectUvs};
@@ -37,8 +37,11 @@ pub struct ObjectInputs {
     pub uvs: ObjectUvs,
     /// Receiver triangles (UVs + world positions).
     pub receivers: Vec<UvTriangle>,
-    /// Occluder triangles, world space.
+    /// Occluder triangles, world space, then the flipped copies of their
+    /// open parts' back faces where the method counts back faces.
     pub occluders: Vec<[Vec3; 3]>,
+    /// Where those copies start (`occluders.len()` without them).
+    pub copies_from: usize,
     /// Epsilons (relative to the object's size), offset and 1/δ.
     pub params: AoParams,
     /// δ, world units.
@@ -73,6 +76,7 @@ impl ObjectInputs {
     pub fn eval_inputs<'a>(&'a self, plan: &'a CullPlan) -> EvalInputs<'a> {
         EvalInputs {
             occluders: &self.occluders,
+            copies_from: self.copies_from,
             params: self.params,
             plan,
             delta: self.delta,
@@ -80,9 +84,10 @@ impl ObjectInputs {
         }
     }
 
-    /// The number of plan triples [`ObjectInputs::plan`] will make, sampled.
-    pub fn estimate_triples(&self, config: &BakeConfig) -> u64 {
-        plan::estimate_triples(
+    /// The tiles that rays evaluate instead of the sum, as `config`'s
+    /// method chooses them (made once, for the estimate and the plan).
+    pub fn ray_tiles(&self, config: &BakeConfig) -> RayTiles {
+        plan::choose_rays(
             config.size,
             self.plan_receivers(),
             &self.occluders,
@@ -92,15 +97,37 @@ impl ObjectInputs {
         )
     }
 
-    /// The plan stage for these inputs, culling as `config`'s method asks.
-    pub fn plan(&self, config: &BakeConfig) -> CullPlan {
-        plan::plan_for(
+    /// The number of plan triples [`ObjectInputs::plan`] will make with
+    /// `ray_tiles`, sampled.
+    pub fn estimate_triples(&self, config: &BakeConfig, ray_tiles: &RayTiles) -> u64 {
+        plan::estimate_triples(
             config.size,
             self.plan_receivers(),
             &self.occluders,
             &self.params,
             self.delta,
-            config.occlusion.plan_options(),
+            config.occlusion.plan_options().cull,
+            ray_tiles,
+        )
+    }
+
+    /// The plan stage for these inputs, culling and choosing as `config`'s
+    /// method asks.
+    pub fn plan(&self, config: &BakeConfig) -> CullPlan {
+        self.plan_chosen(config, self.ray_tiles(config))
+    }
+
+    /// [`ObjectInputs::plan`] with the method choice `ray_tiles` made (by
+    /// [`ObjectInputs::ray_tiles`]).
+    pub fn plan_chosen(&self, config: &BakeConfig, ray_tiles: RayTiles) -> CullPlan {
+        plan::plan_chosen(
+            config.size,
+            self.plan_receivers(),
+            &self.occluders,
+            &self.params,
+            self.delta,
+            config.occlusion.plan_options().cull,
+            ray_tiles,
         )
     }
 }
@@ -116,8 +143,11 @@ pub struct SceneBake<'a> {
     pub evaluator: &'a Evaluator,
     /// δ, world units.
     pub delta: Delta,
-    /// Every triangle of every instance (only for [`OccluderScope::Scene`]).
+    /// Every triangle of every instance (only for [`OccluderScope::Scene`]),
     scene_occluders: Vec<[Vec3; 3]>,
+    /// Which of them lie in open parts, where the method copies back faces
+    /// ([`crate::stages::evaluate::sides`]; empty otherwise).
+    scene_open: Vec<bool>,
     /// The memory the bake may use (None: no check).
     pub budget: Option<Budget>,
     /// The high-poly model of a high-to-low bake.
@@ -160,12 +190,17 @@ impl<'a> SceneBake<'a> {
                 .collect(),
             OccluderScope::SelfOnly => Vec::new(),
         };
+        let scene_open = match config.occlusion.copies_back_faces() {
+            true => crate::stages::evaluate::sides::open_triangles(&scene_occluders),
+            false => Vec::new(),
+        };
         Ok(SceneBake {
             scene,
             config,
             evaluator,
             delta,
             scene_occluders,
+            scene_open,
             budget: config.memory.budget(),
             high,
         })
@@ -175,15 +210,21 @@ impl<'a> SceneBake<'a> {
     /// when not yet known).
     pub fn counts(&self, object: &Object, triples: u64) -> ObjectCounts {
         let triangles = object.triangle_count() as u64;
+        // Flipped copies of open parts at most double an object's own (the
+        // scene's open parts are known).
+        let sides = 1 + self.config.occlusion.copies_back_faces() as u64;
         ObjectCounts {
             triangles,
             unwrap: !matches!(self.config.uv, crate::stages::unwrap::UvSource::Existing(_)),
             occluders: match self.config.occluders {
                 _ if self.high.is_some() => {
-                    self.high.as_ref().map_or(0, |h| h.triangles.len()) as u64
+                    self.high.as_ref().map_or(0, |h| h.triangles.len()) as u64 * sides
                 }
-                OccluderScope::Scene => self.scene_occluders.len() as u64,
-                OccluderScope::SelfOnly => triangles,
+                OccluderScope::Scene => {
+                    let copies = self.scene_open.iter().filter(|&&o| o).count();
+                    (self.scene_occluders.len() + copies) as u64
+                }
+                OccluderScope::SelfOnly => triangles * sides,
             },
             texels: self.config.size.texels() as u64,
             triples,
@@ -243,19 +284,25 @@ impl<'a> SceneBake<'a> {
         let bounds = Aabb::of_triangles(&own);
         let far = bounds.min.abs().max(bounds.max.abs()).max_element();
         let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
-        let occluders = match config.occluders {
-            _ if self.high.is_some() => self
-                .high
-                .as_ref()
-                .map_or(Vec::new(), |h| h.triangles.clone()),
-            OccluderScope::SelfOnly => own,
-            OccluderScope::Scene => self.scene_occluders.clone(),
+        let params = AoParams::for_scene(extent, self.delta.finite());
+        // Back faces' copies sit behind their originals by this receiver's offset.
+        let sided = |t, open| config.occlusion.sided_occluders(t, open, params.offset);
+        let (occluders, copies_from) = match config.occluders {
+            _ if self.high.is_some() => sided(
+                self.high
+                    .as_ref()
+                    .map_or(Vec::new(), |h| h.triangles.clone()),
+                None,
+            ),
+            OccluderScope::SelfOnly => sided(own, None),
+            OccluderScope::Scene => sided(self.scene_occluders.clone(), Some(&self.scene_open)),
         };
         ObjectInputs {
             uvs,
             receivers,
             occluders,
-            params: AoParams::for_scene(extent, self.delta.finite()),
+            copies_from,
+            params,
             delta: self.delta,
             object_size: extent,
             high_texels: None,
@@ -321,10 +368,11 @@ impl<'a> SceneBake<'a> {
                 .gbuffer(evaluator, config.size, &inputs.receivers),
         };
         on_stage(Stage::Plan, 0);
+        let ray_tiles = inputs.ray_tiles(config);
         // The plan's size, sampled, before the plan and the sum allocate.
         let memory = match self.budget {
             Some(_) => {
-                let triples = inputs.estimate_triples(config);
+                let triples = inputs.estimate_triples(config, &ray_tiles);
                 log::debug!("plan estimate: {triples} triples");
                 let counts = self.counts(object, triples);
                 // Where the OS does not say what is held, all of it is estimated.
@@ -336,7 +384,7 @@ impl<'a> SceneBake<'a> {
             }
             None => None,
         };
-        let plan = inputs.plan(config);
+        let plan = inputs.plan_chosen(config, ray_tiles);
         // Once more with the plan held (measured): the estimate the report
         // gives, made before the sum and the rays, the stages it models.
         let memory = match (memory, memory::resident()) {
@@ -426,7 +474,8 @@ impl SceneBake<'_> {
             object,
             uvs: &inputs.uvs,
             gbuffer: &gbuffer,
-            occluders: &inputs.occluders,
+            // The originals: bent rays test both sides themselves.
+            occluders: &inputs.occluders[..inputs.copies_from],
             backfaces: self.config.occlusion.backfaces(),
             delta: self.delta,
             object_size: inputs.object_size,

@@ -13,6 +13,7 @@ pub mod analytic;
 mod backend;
 pub mod overlap;
 pub mod raytrace;
+pub mod sides;
 pub mod union;
 
 pub use backend::{encode_gpu, Backend, Evaluator, OnGpuFailure, TexelGBuffer};
@@ -60,6 +61,10 @@ pub struct AnalyticOptions {
     pub backend: Backend,
     /// Pair culling. Default: tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
+    /// Whether back sides block: [`Backfaces::Count`] (the default) gives
+    /// the open parts of the occluders flipped copies ([`sides`]); the
+    /// seed's method ignores them.
+    pub backfaces: raytrace::Backfaces,
 }
 
 impl Default for AnalyticOptions {
@@ -69,6 +74,7 @@ impl Default for AnalyticOptions {
             overlap: OverlapMode::Union(union::UnionRays::default()),
             backend: Backend::default(),
             cull: CullMode::default(),
+            backfaces: raytrace::Backfaces::Count,
         }
     }
 }
@@ -79,6 +85,7 @@ impl AnalyticOptions {
         AnalyticOptions {
             falloff: Falloff::Linear,
             overlap: OverlapMode::None,
+            backfaces: raytrace::Backfaces::Ignore,
             ..Default::default()
         }
     }
@@ -89,6 +96,9 @@ impl AnalyticOptions {
 pub struct EvalInputs<'a> {
     /// Occluder triangles, world space.
     pub occluders: &'a [[Vec3; 3]],
+    /// Where the flipped copies of back faces start in `occluders`
+    /// ([`sides`]; its length when there are none).
+    pub copies_from: usize,
     /// Epsilons, offset and 1/δ of the occlusion function.
     pub params: AoParams,
     /// Which occluders each map tile evaluates (read by the analytic method).
@@ -188,12 +198,36 @@ impl Occlusion {
         }
     }
 
-    /// Which triangle sides block: the analytic method's one-sided rule, or
-    /// the ray tracer's option (bent normals follow it).
+    /// Which triangle sides block (bent normals follow it).
     pub fn backfaces(&self) -> raytrace::Backfaces {
         match self {
-            Occlusion::Analytic(_) => raytrace::Backfaces::Ignore,
+            Occlusion::Analytic(a) => a.backfaces,
             Occlusion::Raytrace(o) => o.backfaces,
+        }
+    }
+
+    /// Whether the occluders need flipped copies of their open parts
+    /// ([`sides::with_back_faces`]): AOV, which sees front faces only, with
+    /// back faces counted. The ray tracer tests both sides itself.
+    pub fn copies_back_faces(&self) -> bool {
+        matches!(self, Occlusion::Analytic(a) if a.backfaces == raytrace::Backfaces::Count)
+    }
+
+    /// `occluders` as this method evaluates them for a receiver of AOV
+    /// offset `offset` (world units): with the flipped copies of
+    /// [`Occlusion::copies_back_faces`] after them, else as given; and where
+    /// the copies start (the given length). `open`: which occluders
+    /// [`sides::open_triangles`] found open, where already known.
+    pub fn sided_occluders(
+        &self,
+        occluders: Vec<[Vec3; 3]>,
+        open: Option<&[bool]>,
+        offset: f32,
+    ) -> (Vec<[Vec3; 3]>, usize) {
+        let n = occluders.len();
+        match self.copies_back_faces() {
+            true => (sides::with_back_faces(occluders, open, offset), n),
+            false => (occluders, n),
         }
     }
 
@@ -254,7 +288,7 @@ impl Occlusion {
                 on_start(texels.height as u64);
                 let resolved = union::resolve(
                     texels,
-                    inputs.occluders,
+                    (inputs.occluders, inputs.copies_from),
                     (&sums.sum, &sums.max),
                     rays,
                     &inputs.plan.ray_tiles,

@@ -208,6 +208,8 @@ struct Tri {
     p0: Vec3,
     e1: Vec3,
     e2: Vec3,
+    /// Whether the contact probe sees it (not a flipped copy).
+    probed: bool,
 }
 
 impl Tri {
@@ -276,12 +278,22 @@ pub struct Scene {
 impl Scene {
     /// Drops degenerate triangles and builds the BVH over the rest.
     pub fn new(occluders: &[[Vec3; 3]]) -> Self {
+        Self::with_copies(occluders, occluders.len())
+    }
+
+    /// [`Scene::new`] where `occluders[copies_from..]` are flipped copies of
+    /// back faces ([`super::sides`]): they block rays, but the contact probe
+    /// passes them, since the copy of the receiver's own open surface lies
+    /// where the probe looks and faces it.
+    pub fn with_copies(occluders: &[[Vec3; 3]], copies_from: usize) -> Self {
         let kept: Vec<Tri> = occluders
             .iter()
-            .map(|&[p0, p1, p2]| Tri {
+            .enumerate()
+            .map(|(k, &[p0, p1, p2])| Tri {
                 p0,
                 e1: p1 - p0,
                 e2: p2 - p0,
+                probed: k < copies_from,
             })
             .filter(|t| !t.degenerate())
             .collect();
@@ -328,7 +340,7 @@ impl Scene {
     /// meet it. A probe back along −n, up to 1.5 offsets, finds it; its front
     /// side faces the receiver, so the probe meets its back (det < 0).
     pub(crate) fn contact(&self, origin: Vec3, nrm: Vec3, offset: f32) -> bool {
-        offset > 0.0 && self.any_hit(origin, -nrm, 1.5 * offset, Sides::Back)
+        offset > 0.0 && self.any_hit_where(origin, -nrm, 1.5 * offset, Sides::Back, |t| t.probed)
     }
 
     /// The number of front sides (det > 0) the ray o + t·d (d unit) meets for
@@ -353,6 +365,19 @@ impl Scene {
     /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max
     /// on a side `sides` accepts.
     pub(crate) fn any_hit(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> bool {
+        self.any_hit_where(o, d, t_max, sides, |_| true)
+    }
+
+    /// [`Scene::any_hit`] on the triangles `keep` accepts.
+    #[inline(always)]
+    fn any_hit_where(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        t_max: f32,
+        sides: Sides,
+        keep: impl Fn(&Tri) -> bool,
+    ) -> bool {
         let Some(bvh) = &self.bvh else {
             return false;
         };
@@ -363,7 +388,7 @@ impl Scene {
         let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
         let tris = &self.tris;
         !bvh.ray_traverse_miss(ray, |_, slot| {
-            if tris[slot].hit(o, d, t_max, sides) {
+            if keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides) {
                 0.0 // any value below ray.tmax stops traversal as a hit
             } else {
                 f32::INFINITY

@@ -32,7 +32,9 @@
 //! the mean double count, exact where nothing overlaps; where layers cover
 //! the same directions again and again c falls toward 0, plain ray tracing,
 //! whose indicator hardly varies there. The rays see front faces only: AOV's
-//! one-sided rule, so the sum and the count describe the same occluders.
+//! one-sided rule, so the sum and the count describe the same occluders
+//! (with `--backfaces count` the occluders hold flipped copies of their open
+//! parts, [`super::sides`], so both see either side of those).
 //!
 //! The first look can miss a small overlap (a region of measure 0.03 escapes
 //! 64 stratified rays now and then); such a texel keeps S, too dark by that
@@ -107,15 +109,17 @@ pub struct Resolved {
 
 /// Resolves the union from the unclamped sums `sum` (−1: uncovered) and the
 /// largest disjoint-group sums `largest`, given as `(sum, largest)`, of an analytic evaluation over
-/// `occluders` (world space, the same triangles), on the G-buffer `gbuffer`.
+/// `occluders` (world space, the same triangles; those from `copies_from` on
+/// are flipped copies, [`super::sides`]), on the G-buffer `gbuffer`.
 /// δ is measured from the offset ray origin. `progress(done_rows,
 /// total_rows)` as rows finish (from worker threads).
 ///
 /// # Panics
 /// If `sum`, `largest` or a G-buffer plane does not hold `width * height` entries.
+#[allow(clippy::too_many_arguments)]
 pub fn resolve(
     gbuffer: &TexelBuffer,
-    occluders: &[[glam::Vec3; 3]],
+    (occluders, copies_from): (&[[glam::Vec3; 3]], usize),
     (sum, largest): (&[f32], &[f32]),
     options: UnionRays,
     ray_tiles: &RayTiles,
@@ -143,7 +147,7 @@ pub fn resolve(
             dense: 0,
         };
     }
-    let scene = Scene::new(occluders);
+    let scene = Scene::with_copies(occluders, copies_from);
     let rays = options.rays.max(1);
     let t_max = delta.finite().unwrap_or(f32::INFINITY);
     let offset = ray_offset(object_size);

@@ -61,7 +61,7 @@ fn stacked_squares_t14() {
     for (rays, worst) in [(64, &mut worst64), (1024, &mut worst1k)] {
         let r = resolve(
             &g,
-            &all,
+            (&all, usize::MAX),
             (&sum, &truth),
             UnionRays {
                 rays,
@@ -89,7 +89,7 @@ fn stacked_squares_t14() {
     let (s, l) = (sums(&centre, &all, params), sums(&centre, &lower, params));
     let r = resolve(
         &centre,
-        &all,
+        (&all, usize::MAX),
         (&s, &l),
         UnionRays {
             rays: 512,
@@ -130,7 +130,7 @@ fn partial_overlap_matches_rays() {
         .collect();
     let r = resolve(
         &g,
-        &all,
+        (&all, usize::MAX),
         (&sum, &largest),
         UnionRays {
             rays: 256,
@@ -169,7 +169,7 @@ fn lone_occluder_takes_no_ray() {
     let sum = sums(&g, &tris, AoParams::for_scene(3.0, None));
     let r = resolve(
         &g,
-        &tris,
+        (&tris, usize::MAX),
         (&sum, &sum),
         UnionRays::default(),
         &RayTiles::default(),
@@ -196,7 +196,7 @@ fn deterministic() {
     let run = |seed| {
         resolve(
             &g,
-            &all,
+            (&all, usize::MAX),
             (&sum, &largest),
             UnionRays {
                 rays: 64,
@@ -249,7 +249,7 @@ fn dense_tiles_take_plain_rays() {
     };
     let r = resolve(
         &g,
-        &tris,
+        (&tris, usize::MAX),
         (&sum, &largest),
         options,
         &ray_tiles,

@@ -13,19 +13,23 @@
 //! [`PAIRS_PER_RAY`] sum terms, so a tile is traced when its texels each meet
 //! more than `rays × PAIRS_PER_RAY` occluders.
 //!
-//! The count is exact: the occluders that pass the plan's own culling rules
-//! for the tile (the pairs the sum would evaluate), found through a BVH over
-//! the occluders' volume boxes and stopped at the limit, so the choice costs
-//! at most that many rule tests per tile. It is made on the tile grid of
-//! [`super::tile_size`] whatever the cull mode, so `--cull none` chooses the
-//! same tiles and gives the same map.
+//! The count is the plan's own: the occluders that pass the plan's culling
+//! rules for the tile (the pairs the sum would evaluate), found through a BVH
+//! over the occluders' volume boxes and stopped at the limit. With a large
+//! limit it is taken over every k-th occluder only (k = limit /
+//! [`SAMPLED_LIMIT`], at most [`MAX_STRIDE`]) and scaled by k: the choice is
+//! a cost estimate, and testing every candidate took 5 s of a 34 s bake
+//! (dragon-100k at 512², about 15,000 candidates per tile within δ). It is
+//! deterministic, and made on the tile grid of [`super::tile_size`] whatever
+//! the cull mode, so `--cull none` chooses the same tiles and gives the same
+//! map.
 
 use aobake_shaders::AoParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
 use super::index::TileIndex;
-use super::rules::{overlaps, volume_bounds, Reach};
+use super::rules::{overlaps, Reach};
 use super::tiles::TileBounds;
 use crate::distance::Delta;
 use crate::scene::Aabb;
@@ -34,6 +38,14 @@ use crate::scene::Aabb;
 /// evaluated pair against 0.6 µs per any-hit ray; 4.4, rounded down so that
 /// the noise-free sum is kept a little longer).
 pub const PAIRS_PER_RAY: u32 = 4;
+
+/// Occluders counted, at least, before a tile's count reaches a large limit:
+/// every k-th one is tested with k = limit / this (the count's relative
+/// spread is then about 1/√256 ≈ 6% at the limit).
+pub(super) const SAMPLED_LIMIT: u32 = 256;
+
+/// Largest stride of the sampled count.
+pub(super) const MAX_STRIDE: u32 = 8;
 
 /// The tiles whose texels rays evaluate instead of the sum.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -66,7 +78,8 @@ impl RayTiles {
 }
 
 /// Per tile of `bounds` (tile edge `tile`, `per_row` per row), whether more
-/// than `limit` occluders pass the culling rules for it.
+/// than `limit` occluders pass the culling rules for it (counted over every
+/// k-th occluder and scaled, k as the module says).
 pub(super) fn choose(
     bounds: &TileBounds,
     (tile, per_row): (u32, u32),
@@ -81,9 +94,16 @@ pub(super) fn choose(
         min: Vec3::NEG_INFINITY,
         max: Vec3::INFINITY,
     };
-    let volumes: Vec<Aabb> = occluders
+    let stride = (limit / SAMPLED_LIMIT).clamp(1, MAX_STRIDE);
+    // Each sampled occluder's culling data once, not once per tile.
+    let reach: Vec<Reach> = occluders
         .par_iter()
-        .map(|t| volume_bounds(t, params, delta).unwrap_or(unbounded))
+        .step_by(stride as usize)
+        .map(|t| Reach::new(t, params, delta))
+        .collect();
+    let volumes: Vec<Aabb> = reach
+        .iter()
+        .map(|r| r.volume.unwrap_or(unbounded))
         .collect();
     let index = TileIndex::new(&volumes);
     let traced = bounds
@@ -100,10 +120,8 @@ pub(super) fn choose(
                 stack,
                 |k| {
                     let k = k as usize;
-                    if overlaps(&volumes[k], b)
-                        && Reach::new(&occluders[k], params, delta).may_reach(b, parts)
-                    {
-                        count += 1;
+                    if overlaps(&volumes[k], b) && reach[k].may_reach(b, parts) {
+                        count += stride;
                     }
                     count <= limit
                 },
@@ -204,5 +222,47 @@ mod tests {
             100,
         );
         assert!(inf.count() >= rays.count());
+    }
+
+    /// A large limit counts every k-th occluder: tiles the plan gives twice
+    /// the limit are traced, those it gives half of it are not.
+    #[test]
+    fn a_sampled_count_keeps_the_clear_cases() {
+        let (receivers, occluders) = scene(12_000);
+        let size = MapSize::new(64).unwrap();
+        let params = AoParams::for_scene(1.0, Some(0.2));
+        let delta = Delta::world(0.2).unwrap();
+        let full = plan(
+            size,
+            &receivers,
+            &occluders,
+            &params,
+            delta,
+            CullMode::Tiles,
+        );
+        let tile = super::super::tile_size(64);
+        let tb = tile_bounds(64, tile, &receivers);
+        let limit = 2048;
+        assert_eq!(limit / SAMPLED_LIMIT, MAX_STRIDE, "the count is sampled");
+        let rays = choose(
+            &tb,
+            (tile, 64u32.div_ceil(tile)),
+            &occluders,
+            &params,
+            delta,
+            limit,
+        );
+        let (mut over, mut under) = (0, 0);
+        for (k, v) in full.per_tile().iter().enumerate() {
+            let count: u32 = v.iter().map(|(_, m)| m.count_ones()).sum();
+            if count > 2 * limit {
+                assert!(rays.traced[k], "tile {k}: {count} occluders");
+                over += 1;
+            } else if count < limit / 2 {
+                assert!(!rays.traced[k], "tile {k}: {count} occluders");
+                under += 1;
+            }
+        }
+        assert!(over > 0 && under > 0, "{over} over, {under} under");
     }
 }

@@ -156,7 +156,60 @@ pub fn plan_for(
     delta: Delta,
     options: PlanOptions,
 ) -> CullPlan {
-    plan_every(size, receivers, occluders, params, delta, options, 1)
+    let rays = choose_rays(size, receivers, occluders, params, delta, options);
+    plan_chosen(
+        size,
+        receivers,
+        occluders,
+        params,
+        delta,
+        options.cull,
+        rays,
+    )
+}
+
+/// [`plan_for`] with the method choice already made (by [`choose_rays`] for
+/// the same inputs): the bake makes it once for the estimate and the plan.
+pub fn plan_chosen(
+    size: MapSize,
+    receivers: Receivers<'_>,
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    cull: CullMode,
+    ray_tiles: RayTiles,
+) -> CullPlan {
+    let sampled = plan_every(
+        size, receivers, occluders, params, delta, cull, &ray_tiles, 1,
+    );
+    CullPlan {
+        ray_tiles,
+        ..sampled
+    }
+}
+
+/// The tiles rays evaluate instead of the sum ([`choice`]; none without
+/// [`PlanOptions::rays_above`]), on the grid of [`tile_size`] whatever the
+/// cull mode, so that `--cull none` chooses the same tiles.
+pub fn choose_rays(
+    size: MapSize,
+    receivers: Receivers<'_>,
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    options: PlanOptions,
+) -> RayTiles {
+    let Some(limit) = options.rays_above else {
+        return RayTiles::default();
+    };
+    let size = size.get();
+    let tile = tile_size(size);
+    let bounds = match receivers {
+        Receivers::Triangles(t) => tile_bounds(size, tile, t),
+        Receivers::Texels(t) => texel_bounds(size, tile, t),
+    };
+    let grid = (tile, size.div_ceil(tile));
+    choice::choose(&bounds, grid, occluders, params, delta, limit)
 }
 
 /// Groups the plan-size estimate plans, at most (sampled evenly along the
@@ -165,35 +218,41 @@ const SAMPLED_GROUPS: usize = 4096;
 
 /// The number of (group, tile, mask) triples [`plan`] would make, estimated
 /// from every k-th disjoint group (k chosen so that about
-/// [`SAMPLED_GROUPS`] are planned): the memory estimate asks this before the
-/// plan allocates. Exact when there are no more groups than that.
+/// [`SAMPLED_GROUPS`] are planned), with the method choice `ray_tiles`
+/// already made: the memory estimate asks this before the plan allocates.
+/// Exact when there are no more groups than that.
 pub fn estimate_triples(
     size: MapSize,
     receivers: Receivers<'_>,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    options: PlanOptions,
+    cull: CullMode,
+    ray_tiles: &RayTiles,
 ) -> u64 {
     let groups = occluders.len().div_ceil(32).max(1);
     let every = groups.div_ceil(SAMPLED_GROUPS).max(1);
-    let sample = plan_every(size, receivers, occluders, params, delta, options, every);
+    let sample = plan_every(
+        size, receivers, occluders, params, delta, cull, ray_tiles, every,
+    );
     let all = sample.groups.len().saturating_sub(1);
     let planned = all.div_ceil(every).max(1);
     (sample.pairs.len() as f64 * all as f64 / planned as f64).round() as u64
 }
 
-/// [`plan`] of every `every`-th disjoint group only (1: all of them).
+/// [`plan`] of every `every`-th disjoint group only (1: all of them), the
+/// tiles of `ray_tiles` left out (its `ray_tiles` field is left empty).
+#[allow(clippy::too_many_arguments)]
 fn plan_every(
     size: MapSize,
     receivers: Receivers<'_>,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    options: PlanOptions,
+    mode: CullMode,
+    ray_tiles: &RayTiles,
     every: usize,
 ) -> CullPlan {
-    let mode = options.cull;
     let size = size.get();
     let tile = match mode {
         CullMode::Tiles => tile_size(size),
@@ -205,19 +264,6 @@ fn plan_every(
     };
     let tb = bounds(tile);
     let per_row = size.div_ceil(tile);
-    // The method choice, on the culling grid whatever the mode.
-    let ray_tiles = match options.rays_above {
-        None => RayTiles::default(),
-        Some(limit) => {
-            let choice_tile = tile_size(size);
-            let grid = (choice_tile, size.div_ceil(choice_tile));
-            let chosen = |b: &TileBounds| choice::choose(b, grid, occluders, params, delta, limit);
-            match mode {
-                CullMode::Tiles => chosen(&tb),
-                CullMode::None => chosen(&bounds(choice_tile)),
-            }
-        }
-    };
     let summed =
         |k: usize| mode == CullMode::None || !ray_tiles.traced.get(k).copied().unwrap_or(false);
     let live: Vec<(u32, Aabb, &[(Aabb, NormalCone)])> = tb
@@ -279,7 +325,7 @@ fn plan_every(
         groups,
         covered_per_tile: tb.covered,
         exhaustive: mode == CullMode::None,
-        ray_tiles,
+        ray_tiles: RayTiles::default(),
     }
 }
 
