@@ -53,7 +53,8 @@ pub struct ObjectReport {
     pub instance: InstanceRef,
     /// Valid triangles of the object.
     pub triangles: usize,
-    /// Occluder triangles evaluated per texel.
+    /// Occluder triangles evaluated per texel (with the flipped copies of
+    /// open parts where back faces count, `stages::evaluate::sides`).
     pub occluders: usize,
     /// Texels covered by the object's UVs.
     pub texels_covered: usize,

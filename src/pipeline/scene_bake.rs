@@ -19,6 +19,7 @@ use crate::map::AoMap;
 use crate::memory::{self, Budget, Bytes};
 use crate::progress::Stage;
 use crate::scene::{Aabb, Object, Scene};
+use crate::stages::evaluate::sides::Parts;
 use crate::stages::evaluate::{
     EvalError, EvalInputs, Evaluated, Evaluator, PairCounts, TexelGBuffer,
 };
@@ -145,9 +146,9 @@ pub struct SceneBake<'a> {
     pub delta: Delta,
     /// Every triangle of every instance (only for [`OccluderScope::Scene`]),
     scene_occluders: Vec<[Vec3; 3]>,
-    /// Which of them lie in open parts, where the method copies back faces
-    /// ([`crate::stages::evaluate::sides`]; empty otherwise).
-    scene_open: Vec<bool>,
+    /// Their connected parts, where the method copies back faces
+    /// ([`crate::stages::evaluate::sides`]).
+    scene_parts: Option<Parts>,
     /// The memory the bake may use (None: no check).
     pub budget: Option<Budget>,
     /// The high-poly model of a high-to-low bake.
@@ -190,17 +191,17 @@ impl<'a> SceneBake<'a> {
                 .collect(),
             OccluderScope::SelfOnly => Vec::new(),
         };
-        let scene_open = match config.occlusion.copies_back_faces() {
-            true => crate::stages::evaluate::sides::open_triangles(&scene_occluders),
-            false => Vec::new(),
-        };
+        let scene_parts = config
+            .occlusion
+            .copies_back_faces()
+            .then(|| Parts::of(&scene_occluders));
         Ok(SceneBake {
             scene,
             config,
             evaluator,
             delta,
             scene_occluders,
-            scene_open,
+            scene_parts,
             budget: config.memory.budget(),
             high,
         })
@@ -210,8 +211,7 @@ impl<'a> SceneBake<'a> {
     /// when not yet known).
     pub fn counts(&self, object: &Object, triples: u64) -> ObjectCounts {
         let triangles = object.triangle_count() as u64;
-        // Flipped copies of open parts at most double an object's own (the
-        // scene's open parts are known).
+        // Flipped copies of back faces at most double the occluders.
         let sides = 1 + self.config.occlusion.copies_back_faces() as u64;
         ObjectCounts {
             triangles,
@@ -220,10 +220,7 @@ impl<'a> SceneBake<'a> {
                 _ if self.high.is_some() => {
                     self.high.as_ref().map_or(0, |h| h.triangles.len()) as u64 * sides
                 }
-                OccluderScope::Scene => {
-                    let copies = self.scene_open.iter().filter(|&&o| o).count();
-                    (self.scene_occluders.len() + copies) as u64
-                }
+                OccluderScope::Scene => self.scene_occluders.len() as u64 * sides,
                 OccluderScope::SelfOnly => triangles * sides,
             },
             texels: self.config.size.texels() as u64,
@@ -286,16 +283,20 @@ impl<'a> SceneBake<'a> {
         let extent = bounds.diagonal().max(0.05 * far).max(f32::MIN_POSITIVE);
         let params = AoParams::for_scene(extent, self.delta.finite());
         // Back faces' copies sit behind their originals by this receiver's offset.
-        let sided = |t, open| config.occlusion.sided_occluders(t, open, params.offset);
-        let (occluders, copies_from) = match config.occluders {
-            _ if self.high.is_some() => sided(
-                self.high
-                    .as_ref()
-                    .map_or(Vec::new(), |h| h.triangles.clone()),
-                None,
+        let sided = |t, parts, receivers: &[[Vec3; 3]]| {
+            config
+                .occlusion
+                .sided_occluders(t, parts, receivers, params.offset)
+        };
+        let (occluders, copies_from) = match (config.occluders, &self.high) {
+            // A high-to-low bake's texels lie on the high surface.
+            (_, Some(h)) => sided(h.triangles.clone(), None, &h.triangles),
+            (OccluderScope::SelfOnly, None) => sided(own.clone(), None, &own),
+            (OccluderScope::Scene, None) => sided(
+                self.scene_occluders.clone(),
+                self.scene_parts.as_ref(),
+                &own,
             ),
-            OccluderScope::SelfOnly => sided(own, None),
-            OccluderScope::Scene => sided(self.scene_occluders.clone(), Some(&self.scene_open)),
         };
         ObjectInputs {
             uvs,

@@ -206,29 +206,40 @@ impl Occlusion {
         }
     }
 
-    /// Whether the occluders need flipped copies of their open parts
-    /// ([`sides::with_back_faces`]): AOV, which sees front faces only, with
+    /// Whether the occluders need flipped copies of the back faces that can
+    /// be seen ([`sides`]): AOV, which sees front faces only, with
     /// back faces counted. The ray tracer tests both sides itself.
     pub fn copies_back_faces(&self) -> bool {
         matches!(self, Occlusion::Analytic(a) if a.backfaces == raytrace::Backfaces::Count)
     }
 
-    /// `occluders` as this method evaluates them for a receiver of AOV
-    /// offset `offset` (world units): with the flipped copies of
-    /// [`Occlusion::copies_back_faces`] after them, else as given; and where
-    /// the copies start (the given length). `open`: which occluders
-    /// [`sides::open_triangles`] found open, where already known.
+    /// `occluders` as this method evaluates them for the receiver triangles
+    /// `receivers` of AOV offset `offset` (world units): with the
+    /// flipped copies of [`Occlusion::copies_back_faces`] after them
+    /// ([`sides::Parts::needs_copy`]), else as given; and where the copies
+    /// start (the given length). `parts`: those of `occluders`, where
+    /// already known.
     pub fn sided_occluders(
         &self,
         occluders: Vec<[Vec3; 3]>,
-        open: Option<&[bool]>,
+        parts: Option<&sides::Parts>,
+        receivers: &[[Vec3; 3]],
         offset: f32,
     ) -> (Vec<[Vec3; 3]>, usize) {
         let n = occluders.len();
-        match self.copies_back_faces() {
-            true => (sides::with_back_faces(occluders, open, offset), n),
-            false => (occluders, n),
+        if !self.copies_back_faces() {
+            return (occluders, n);
         }
+        let found;
+        let parts = match parts {
+            Some(p) => p,
+            None => {
+                found = sides::Parts::of(&occluders);
+                &found
+            }
+        };
+        let copy = parts.needs_copy(&sides::Parts::of(receivers));
+        (sides::with_back_faces(occluders, &copy, offset), n)
     }
 
     /// The method and its backend, for summaries and reports.
