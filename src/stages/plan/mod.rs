@@ -130,6 +130,16 @@ pub enum Receivers<'a> {
     Texels(&'a TexelBuffer),
 }
 
+impl Receivers<'_> {
+    /// The bounds of every `tile × tile` tile of a `size × size` map.
+    fn tile_bounds(&self, size: u32, tile: u32) -> TileBounds {
+        match self {
+            Receivers::Triangles(t) => tile_bounds(size, tile, t),
+            Receivers::Texels(t) => texel_bounds(size, tile, t),
+        }
+    }
+}
+
 /// Plans which occluders each tile evaluates.
 pub fn plan(
     size: MapSize,
@@ -204,10 +214,7 @@ pub fn choose_rays(
     };
     let size = size.get();
     let tile = tile_size(size);
-    let bounds = match receivers {
-        Receivers::Triangles(t) => tile_bounds(size, tile, t),
-        Receivers::Texels(t) => texel_bounds(size, tile, t),
-    };
+    let bounds = receivers.tile_bounds(size, tile);
     let grid = (tile, size.div_ceil(tile));
     choice::choose(&bounds, grid, occluders, params, delta, limit)
 }
@@ -258,11 +265,7 @@ fn plan_every(
         CullMode::Tiles => tile_size(size),
         CullMode::None => size,
     };
-    let bounds = |tile: u32| match receivers {
-        Receivers::Triangles(t) => tile_bounds(size, tile, t),
-        Receivers::Texels(t) => texel_bounds(size, tile, t),
-    };
-    let tb = bounds(tile);
+    let tb = receivers.tile_bounds(size, tile);
     let per_row = size.div_ceil(tile);
     let summed =
         |k: usize| mode == CullMode::None || !ray_tiles.traced.get(k).copied().unwrap_or(false);
