@@ -175,32 +175,45 @@ mod tests {
         (floor.to_vec(), occ)
     }
 
+    fn params() -> AoParams {
+        AoParams::for_scene(1.0, Some(0.2))
+    }
+
+    fn delta() -> Delta {
+        Delta::world(0.2).unwrap()
+    }
+
+    /// The plan's occluder count per tile of [`scene`]`(n)` on a 64² map (no
+    /// choice), its tile bounds and (tile, tiles per row).
+    fn planned(n: usize) -> (Vec<u32>, TileBounds, (u32, u32)) {
+        let (receivers, occluders) = scene(n);
+        let size = MapSize::new(64).unwrap();
+        let full = plan(
+            size,
+            &receivers,
+            &occluders,
+            &params(),
+            delta(),
+            CullMode::Tiles,
+        );
+        let per_tile = full
+            .per_tile()
+            .iter()
+            .map(|v| v.iter().map(|(_, m)| m.count_ones()).sum())
+            .collect();
+        let tile = super::super::tile_size(64);
+        let tb = tile_bounds(64, tile, &receivers);
+        (per_tile, tb, (tile, 64u32.div_ceil(tile)))
+    }
+
     /// The count is the plan's own: a tile is traced exactly when the plan
     /// gives it more occluders than the limit (the plan of the same tiles with
     /// no choice), and tiles in front of the triangles are traced while those
     /// far from them are not.
     #[test]
     fn traced_tiles_are_those_the_plan_gives_more_than_the_limit() {
-        let (receivers, occluders) = scene(600);
-        let size = MapSize::new(64).unwrap();
-        let params = AoParams::for_scene(1.0, Some(0.2));
-        let delta = Delta::world(0.2).unwrap();
-        let full = plan(
-            size,
-            &receivers,
-            &occluders,
-            &params,
-            delta,
-            CullMode::Tiles,
-        );
-        let per_tile: Vec<u32> = full
-            .per_tile()
-            .iter()
-            .map(|v| v.iter().map(|(_, m)| m.count_ones()).sum())
-            .collect();
-        let tile = super::super::tile_size(64);
-        let per_row = 64u32.div_ceil(tile);
-        let tb = tile_bounds(64, tile, &receivers);
+        let (occluders, params, delta) = (scene(600).1, params(), delta());
+        let (per_tile, tb, (tile, per_row)) = planned(600);
         for limit in [0, 10, 100, 300, 10_000] {
             let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, limit);
             let want: Vec<bool> = per_tile.iter().map(|&c| c > limit).collect();
@@ -228,33 +241,13 @@ mod tests {
     /// the limit are traced, those it gives half of it are not.
     #[test]
     fn a_sampled_count_keeps_the_clear_cases() {
-        let (receivers, occluders) = scene(12_000);
-        let size = MapSize::new(64).unwrap();
-        let params = AoParams::for_scene(1.0, Some(0.2));
-        let delta = Delta::world(0.2).unwrap();
-        let full = plan(
-            size,
-            &receivers,
-            &occluders,
-            &params,
-            delta,
-            CullMode::Tiles,
-        );
-        let tile = super::super::tile_size(64);
-        let tb = tile_bounds(64, tile, &receivers);
+        let (occluders, params, delta) = (scene(12_000).1, params(), delta());
+        let (per_tile, tb, grid) = planned(12_000);
         let limit = 2048;
         assert_eq!(limit / SAMPLED_LIMIT, MAX_STRIDE, "the count is sampled");
-        let rays = choose(
-            &tb,
-            (tile, 64u32.div_ceil(tile)),
-            &occluders,
-            &params,
-            delta,
-            limit,
-        );
+        let rays = choose(&tb, grid, &occluders, &params, delta, limit);
         let (mut over, mut under) = (0, 0);
-        for (k, v) in full.per_tile().iter().enumerate() {
-            let count: u32 = v.iter().map(|(_, m)| m.count_ones()).sum();
+        for (k, &count) in per_tile.iter().enumerate() {
             if count > 2 * limit {
                 assert!(rays.traced[k], "tile {k}: {count} occluders");
                 over += 1;
