@@ -25,8 +25,10 @@ pub struct UnwrapOptions {
     pub fast_packing: bool,
     /// Lower the padding (halving it, down to 1 texel) while the charts cover
     /// less than [`UnwrapOptions::TARGET_COVERAGE`] of the map, by repacking
-    /// the same charts (no new unwrap). Default true; an explicit `--padding`
-    /// turns it off.
+    /// the same charts (no new unwrap). The padding is chosen on row layouts
+    /// (uvunwrap's fast packer), and the charts are then shape-packed once
+    /// at that padding (up to [`UnwrapOptions::SHAPE_MAX_CHARTS`] charts).
+    /// Default true; an explicit `--padding` turns it off.
     pub adaptive_padding: bool,
 }
 
@@ -38,6 +40,12 @@ impl UnwrapOptions {
     /// parts (merged Sponza: 12,100 charts) spends almost the whole map on
     /// padding rings at 4 texels (0.6% covered at 1024²; 66.6% at 1).
     pub const TARGET_COVERAGE: f64 = 0.5;
+    /// The most charts adaptive padding shape-packs; above this it keeps the
+    /// row layout it chose the padding on. The shape packer's time grows
+    /// faster than the chart count (merged Sponza, 12,100 charts at 1024²:
+    /// 17 s for 66.9% coverage, where the rows take 2.2 s for 59.0%), and a
+    /// map of that many charts is past the target already.
+    pub const SHAPE_MAX_CHARTS: u32 = 4096;
 }
 
 impl Default for UnwrapOptions {
@@ -172,6 +180,16 @@ fn repack(
         })
         .collect();
     uvunwrap::generate(&meshes, options)
+}
+
+/// Per output mesh of `next` (a repack of a layout whose vertices copy
+/// `prev`'s compact vertices), the compact vertex each of its vertices copies.
+fn chain(next: &uvunwrap::Atlas, prev: &[Vec<u32>]) -> Vec<Vec<u32>> {
+    next.meshes
+        .iter()
+        .zip(prev)
+        .map(|(m, prev)| m.vertices.iter().map(|v| prev[v.xref as usize]).collect())
+        .collect()
 }
 
 /// The bake UV layout of one object.
@@ -322,7 +340,12 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             page_size: Some(size),
         },
     };
-    if opts.fast_packing {
+    // Adaptive padding chooses its padding on row layouts, which cost a
+    // fraction of a shape pack (merged Sponza at 1024²: 2.2 s against 17 s),
+    // and shape-packs the charts once, at the padding it chose.
+    let adaptive = opts.adaptive_padding && opts.texels_per_unit.is_none();
+    let shape_last = adaptive && !opts.fast_packing;
+    if opts.fast_packing || adaptive {
         options.packing = uvunwrap::Packing::Fast;
     }
     let fail = |reason: String| UvError::Unwrap {
@@ -351,7 +374,7 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         .iter()
         .map(|m| m.vertices.iter().map(|v| v.xref).collect())
         .collect();
-    if opts.adaptive_padding && opts.texels_per_unit.is_none() {
+    if adaptive {
         while atlas.page_count == 1
             && coverage(&atlas) < UnwrapOptions::TARGET_COVERAGE
             && options.padding > 1
@@ -378,13 +401,21 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             if next.page_count > 1 || coverage(&next) <= before {
                 break;
             }
-            to_compact = next
-                .meshes
-                .iter()
-                .zip(&to_compact)
-                .map(|(m, prev)| m.vertices.iter().map(|v| prev[v.xref as usize]).collect())
-                .collect();
+            to_compact = chain(&next, &to_compact);
             options = tighter;
+            atlas = next;
+        }
+    }
+    if shape_last && atlas.page_count == 1 && atlas.chart_count <= UnwrapOptions::SHAPE_MAX_CHARTS {
+        let shape = uvunwrap::Options {
+            packing: uvunwrap::Packing::Shape,
+            ..options
+        };
+        let next = repack(&atlas, &to_compact, &inputs, &shape).map_err(|e| fail(e.to_string()))?;
+        // Kept only when it is at least as dense and on one page (it starts
+        // its density search from a row layout's, so it nearly always is).
+        if next.page_count == 1 && coverage(&next) >= coverage(&atlas) {
+            to_compact = chain(&next, &to_compact);
             atlas = next;
         }
     }
@@ -514,5 +545,25 @@ mod tests {
         let (big_adaptive, _) = coverage(&scattered_quads(3), UnwrapOptions::default(), 256);
         assert!(big_fixed >= UnwrapOptions::TARGET_COVERAGE, "{big_fixed}");
         assert_eq!(big_fixed, big_adaptive);
+    }
+
+    /// Adaptive padding picks its padding on row layouts, then shape-packs
+    /// the charts once at that padding: never sparser than the rows alone;
+    /// above SHAPE_MAX_CHARTS charts the row layout itself is kept.
+    #[test]
+    fn adaptive_padding_shape_packs_once_up_to_its_chart_limit() {
+        let rows = UnwrapOptions {
+            fast_packing: true,
+            ..Default::default()
+        };
+        let object = scattered_quads(16);
+        let (rows_cov, _) = coverage(&object, rows.clone(), 256);
+        let (shape_cov, _) = coverage(&object, UnwrapOptions::default(), 256);
+        assert!(shape_cov >= rows_cov, "rows {rows_cov:.3}, shape {shape_cov:.3}");
+        let many = scattered_quads(65);
+        let (_, rows_uvs) = coverage(&many, rows, 512);
+        let (_, default_uvs) = coverage(&many, UnwrapOptions::default(), 512);
+        assert!(default_uvs.charts > UnwrapOptions::SHAPE_MAX_CHARTS);
+        assert_eq!(rows_uvs, default_uvs);
     }
 }
