@@ -559,7 +559,10 @@ mod tests {
         let object = scattered_quads(16);
         let (rows_cov, _) = coverage(&object, rows.clone(), 256);
         let (shape_cov, _) = coverage(&object, UnwrapOptions::default(), 256);
-        assert!(shape_cov >= rows_cov, "rows {rows_cov:.3}, shape {shape_cov:.3}");
+        assert!(
+            shape_cov >= rows_cov,
+            "rows {rows_cov:.3}, shape {shape_cov:.3}"
+        );
         let many = scattered_quads(65);
         let (_, rows_uvs) = coverage(&many, rows, 512);
         let (_, default_uvs) = coverage(&many, UnwrapOptions::default(), 512);

@@ -22,9 +22,12 @@
 //! (the faces of a room seen from inside); if each lies behind the other's
 //! plane, where the segment from x to b ∈ B crosses A's plane it is still
 //! strictly in front of B's plane, where A has no points (the front faces of a
-//! convex solid). Coplanar triangles are both. What is left, one in front of
-//! the other's plane and the other behind or straddling, can overlap: the
-//! stacked squares of T14.
+//! convex solid). Coplanar triangles are both, and cannot hide one another
+//! unless they overlap within their plane: a face modelled twice (the Cornell
+//! box's boxes each have one) is seen through the same directions twice, so
+//! such a pair starts a new group. What is left, one in front of the other's
+//! plane and the other behind or straddling, can overlap: the stacked
+//! squares of T14.
 //!
 //! Inside the bracket the rest of the sum, U − L, is what the largest group
 //! leaves unexplained. The compensated occlusion assumes that rest falls on
@@ -141,7 +144,39 @@ fn disjoint(pa: &Plane, a: &[Vec3; 3], pb: &Plane, b: &[Vec3; 3]) -> bool {
     let tol = pa.tol.max(pb.tol);
     let (b_front, b_behind) = pa.sides(b, tol);
     let (a_front, a_behind) = pb.sides(a, tol);
+    if b_front && b_behind && a_front && a_behind {
+        // Coplanar. Facing opposite ways, no point is in front of both.
+        return pa.n.dot(pb.n) < 0.0 || !overlap_in_plane(pa.n, a, b, tol);
+    }
     (b_front && a_front) || (b_behind && a_behind)
+}
+
+/// Whether coplanar triangles a and b (plane normal `n`) share interior
+/// points: no edge direction of either separates their projections by more
+/// than −`tol` (separating axes), so triangles that only touch along an edge
+/// or at a vertex, as neighbours in a mesh do, are apart.
+fn overlap_in_plane(n: Vec3, a: &[Vec3; 3], b: &[Vec3; 3], tol: f32) -> bool {
+    let (u, v) = n.any_orthonormal_pair();
+    let flat = |t: &[Vec3; 3]| t.map(|p| glam::Vec2::new(p.dot(u), p.dot(v)));
+    let (a2, b2) = (flat(a), flat(b));
+    let span = |t: &[glam::Vec2; 3], axis: glam::Vec2| {
+        let d = t.map(|p| p.dot(axis));
+        (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]))
+    };
+    for t in [&a2, &b2] {
+        for i in 0..3 {
+            let e = t[(i + 1) % 3] - t[i];
+            let axis = glam::Vec2::new(-e.y, e.x).normalize_or_zero();
+            if axis == glam::Vec2::ZERO {
+                continue;
+            }
+            let ((a0, a1), (b0, b1)) = (span(&a2, axis), span(&b2, axis));
+            if a1 <= b0 + tol || b1 <= a0 + tol {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// Start index of every disjoint group of `occluders`, ascending, plus
@@ -203,6 +238,25 @@ mod tests {
         tris.truncate(2);
         tris.push([Vec3::new(0.0, 0.0, 0.5), Vec3::X, Vec3::new(0.0, 1.0, 1.5)]);
         assert_eq!(disjoint_groups(&tris, 0.0), vec![0, 2, 3]);
+    }
+
+    /// A face modelled twice hides itself; coplanar neighbours (a quad's two
+    /// triangles, triangles touching at a vertex) and a partly overlapping
+    /// coplanar triangle are told apart.
+    #[test]
+    fn coplanar_duplicates_split_and_neighbours_join() {
+        let q = quad(1.0, 1.0);
+        assert_eq!(disjoint_groups(&q, 0.0), vec![0, 2]);
+        let twice: Vec<[Vec3; 3]> = q.iter().chain(&q).copied().collect();
+        assert_eq!(disjoint_groups(&twice, 0.0), vec![0, 2, 4]);
+        // Shifted by half a side within the plane: overlaps the first.
+        let shifted = q[0].map(|p| p + Vec3::new(0.5, 0.0, 0.0));
+        assert_eq!(disjoint_groups(&[q[0], shifted], 0.0), vec![0, 1, 2]);
+        // Shifted past it: apart; and the same triangle facing the other way.
+        let apart = q[0].map(|p| p + Vec3::new(2.0, 0.0, 0.0));
+        assert_eq!(disjoint_groups(&[q[0], apart], 0.0), vec![0, 2]);
+        let flipped = [q[0][0], q[0][2], q[0][1]];
+        assert_eq!(disjoint_groups(&[q[0], flipped], 0.0), vec![0, 2]);
     }
 
     #[test]
