@@ -49,6 +49,9 @@
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal) and use its contact probe: a texel touching a
 //! triangle that faces it is fully occluded, as in `--method raytrace`.
+//! The probe (one short ray) runs on every covered texel, those the bracket
+//! solved too: near-contact texels can have a closed bracket (DamagedHelmet
+//! had two at 0.55 occlusion that the reference calls touching).
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -140,7 +143,10 @@ pub fn resolve(
         .iter()
         .map(|&s| if s < 0.0 { -1.0 } else { s.min(1.0) })
         .collect();
-    if w == 0 || !(0..w * h).any(open) {
+    // Texels whose bracket closed take no rays, but the contact probe (one
+    // short ray) still applies to every covered texel: the quantity is the
+    // ray tracer's, for which a texel touching a facing triangle is occluded.
+    if w == 0 || occluders.is_empty() {
         return Resolved {
             occlusion,
             traced: 0,
@@ -162,11 +168,17 @@ pub fn resolve(
             let (mut row_traced, mut row_dense) = (0, 0);
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
-                if !open(k) {
+                if sum[k] < 0.0 {
                     continue;
                 }
                 let (x, nrm) = (gbuffer.position[k], gbuffer.normal[k].normalize_or_zero());
                 if !x.is_finite() || nrm == glam::Vec3::ZERO || scene.is_empty() {
+                    continue;
+                }
+                if !open(k) {
+                    if scene.contact(x + offset * nrm, nrm, offset) {
+                        *o = 1.0;
+                    }
                     continue;
                 }
                 let in_dense = dense(k);

@@ -1,6 +1,6 @@
 //! Tests of [`super::resolve`]: the stacked squares of spec T14, a partial
-//! overlap against many rays, a lone occluder solved with no ray, and two
-//! runs that agree bit for bit.
+//! overlap against many rays, a lone occluder solved with no ray, the contact
+//! probe where the bracket closed, and two runs that agree bit for bit.
 
 use super::*;
 use crate::stages::evaluate::raytrace::{occlusion_fraction, Backfaces, RayOptions};
@@ -179,6 +179,40 @@ fn lone_occluder_takes_no_ray() {
     );
     assert_eq!(r.traced, 0);
     assert_eq!(r.occlusion, sum);
+}
+
+/// A texel touching a triangle that faces it is occluded, as in the ray
+/// tracer, even where the bracket closed and no other ray is cast.
+#[test]
+fn contact_applies_where_the_bracket_closed() {
+    let g = floor_row(8, 0.5);
+    let resting = square(1.0, 0.0, 0.0); // on the floor, facing it
+    let closed = vec![0.3; 8];
+    let r = resolve(
+        &g,
+        (&resting, usize::MAX),
+        (&closed, &closed),
+        UnionRays::default(),
+        &RayTiles::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    assert_eq!(r.traced, 0);
+    assert_eq!(r.occlusion, vec![1.0; 8]);
+    // Lifted off the floor by more than the probe's reach: the sums stand.
+    let lifted = square(1.0, 0.0, 0.01);
+    let r = resolve(
+        &g,
+        (&lifted, usize::MAX),
+        (&closed, &closed),
+        UnionRays::default(),
+        &RayTiles::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    assert_eq!(r.occlusion, closed);
 }
 
 /// The same inputs give the same map bit for bit; another seed another one;
