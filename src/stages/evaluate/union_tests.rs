@@ -186,33 +186,23 @@ fn lone_occluder_takes_no_ray() {
 #[test]
 fn contact_applies_where_the_bracket_closed() {
     let g = floor_row(8, 0.5);
-    let resting = square(1.0, 0.0, 0.0); // on the floor, facing it
     let closed = vec![0.3; 8];
-    let r = resolve(
-        &g,
-        (&resting, usize::MAX),
-        (&closed, &closed),
-        UnionRays::default(),
-        &RayTiles::default(),
-        Delta::INFINITE,
-        3.0,
-        &no_progress,
-    );
-    assert_eq!(r.traced, 0);
-    assert_eq!(r.occlusion, vec![1.0; 8]);
-    // Lifted off the floor by more than the probe's reach: the sums stand.
-    let lifted = square(1.0, 0.0, 0.01);
-    let r = resolve(
-        &g,
-        (&lifted, usize::MAX),
-        (&closed, &closed),
-        UnionRays::default(),
-        &RayTiles::default(),
-        Delta::INFINITE,
-        3.0,
-        &no_progress,
-    );
-    assert_eq!(r.occlusion, closed);
+    // On the floor, facing it: occluded. Lifted off it by more than the
+    // probe's reach: the sums stand.
+    for (height, expected) in [(0.0, vec![1.0; 8]), (0.01, closed.clone())] {
+        let r = resolve(
+            &g,
+            (&square(1.0, 0.0, height), usize::MAX),
+            (&closed, &closed),
+            UnionRays::default(),
+            &RayTiles::default(),
+            Delta::INFINITE,
+            3.0,
+            &no_progress,
+        );
+        assert_eq!(r.traced, 0);
+        assert_eq!(r.occlusion, expected, "square at {height}");
+    }
 }
 
 /// The same inputs give the same map bit for bit; another seed another one;
