@@ -50,8 +50,8 @@
 //! size along the normal) and use its contact probe: a texel touching a
 //! triangle that faces it is fully occluded, as in `--method raytrace`.
 //! The probe (one short ray) runs on every covered texel, those the bracket
-//! solved too: near-contact texels can have a closed bracket (DamagedHelmet
-//! had two at 0.55 occlusion that the reference calls touching).
+//! solved too, so that a texel touching a facing triangle is occluded
+//! whether or not its bracket closed.
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
