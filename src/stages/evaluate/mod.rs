@@ -302,6 +302,7 @@ impl Occlusion {
                     (inputs.occluders, inputs.copies_from),
                     (&sums.sum, &sums.max),
                     rays,
+                    a.backfaces,
                     &inputs.plan.ray_tiles,
                     inputs.delta,
                     inputs.object_size,

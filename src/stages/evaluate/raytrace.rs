@@ -344,22 +344,45 @@ impl Scene {
     }
 
     /// The number of front sides (det > 0) the ray o + t·d (d unit) meets for
-    /// 0 < t <= t_max, every one, not only the first.
-    pub(super) fn front_hits(&self, o: Vec3, d: Vec3, t_max: f32) -> u32 {
+    /// 0 < t <= t_max, every one, not only the first, and whether the ray is blocked as the ray
+    /// tracer sees it: by any original triangle (not a flipped copy) on
+    /// either side when `two_sided` (`--backfaces count`), else by any front
+    /// side met. One traversal for both.
+    pub(super) fn front_hits_blocked(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        t_max: f32,
+        two_sided: bool,
+    ) -> (u32, bool) {
         let Some(bvh) = &self.bvh else {
-            return 0;
+            return (0, false);
         };
         let d = d + Vec3::ZERO; // as in any_hit
         let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
         let tris = &self.tris;
-        let mut hits = 0;
+        let (mut hits, mut blocked) = (0, false);
         bvh.ray_traverse_miss(ray, |_, slot| {
-            if tris[slot].hit(o, d, t_max, Sides::Front) {
+            let t = &tris[slot];
+            if t.hit(o, d, t_max, Sides::Front) {
                 hits += 1;
+                blocked |= t.probed || !two_sided;
+            } else if two_sided && !blocked && t.probed && t.hit(o, d, t_max, Sides::Back) {
+                blocked = true;
             }
             f32::INFINITY // never stop: count them all
         });
-        hits
+        (hits, blocked)
+    }
+
+    /// Whether the ray o + t·d (d unit) is blocked within t_max as the ray
+    /// tracer sees it: by an original triangle (not a flipped copy) on either
+    /// side when `two_sided`, else by any front side.
+    pub(super) fn blocks(&self, o: Vec3, d: Vec3, t_max: f32, two_sided: bool) -> bool {
+        match two_sided {
+            true => self.any_hit_where(o, d, t_max, Sides::Both, |t| t.probed),
+            false => self.any_hit(o, d, t_max, Sides::Front),
+        }
     }
 
     /// Whether the ray o + t·d (d unit) hits any occluder for 0 < t <= t_max

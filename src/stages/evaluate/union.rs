@@ -25,16 +25,24 @@
 //! cast: those texels are solved analytically. Elsewhere each texel traces
 //! [`UnionRays::rays`] cosine-weighted rays from the ray tracer's shifted
 //! Hammersley set (deterministic per texel, so two runs agree bit for bit)
-//! and counts every front face k each meets within δ. If none meets two, D
-//! is taken as 0 and the texel keeps S. Otherwise a new set [`REFINE`] times
-//! larger measures the union with S as a control variate: mean([k ≥ 1]) +
-//! c·(S − mean(k)), c = Cov/Var from the same rays. With c = 1 that is S less
-//! the mean double count, exact where nothing overlaps; where layers cover
-//! the same directions again and again c falls toward 0, plain ray tracing,
-//! whose indicator hardly varies there. The rays see front faces only: AOV's
-//! one-sided rule, so the sum and the count describe the same occluders
-//! (with `--backfaces count` the occluders hold flipped copies of their open
-//! parts, [`super::sides`], so both see either side of those).
+//! and counts every front face k each meets within δ, and whether it is
+//! blocked (v). If none meets two and each is blocked exactly when it meets
+//! one, D is taken as 0 and the texel keeps S. Otherwise a new set
+//! [`REFINE`] times larger measures the union with S as a control variate:
+//! mean(v) + c·(S − mean(k)), c = Cov/Var from the same rays. With c = 1
+//! that is S less the mean double count, exact where nothing overlaps; where
+//! layers cover the same directions again and again c falls toward 0, plain
+//! ray tracing, whose indicator hardly varies there.
+//!
+//! The count k sees front faces only, AOV's one-sided rule, so that it
+//! describes the sum's occluders (with `--backfaces count` those hold
+//! flipped copies of the open parts, [`super::sides`]), and E[k] = S. The
+//! indicator v is the ray tracer's own: with `--backfaces count` any
+//! original triangle blocks, front or back, copies aside. The two differ
+//! where a texel sees a back face that has no copy, inside a closed part
+//! that another passes through (Suzanne's eyes in its head, parts of
+//! DamagedHelmet: 10 and 117 texels that carried most of their error). The
+//! estimate stays unbiased for any v, since E[k] = S; dense tiles block as v.
 //!
 //! The first look can miss a small overlap (a region of measure 0.03 escapes
 //! 64 stratified rays now and then); such a texel keeps S, too dark by that
@@ -56,7 +64,7 @@
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::raytrace::{directions, ray_offset, Scene, Sides};
+use super::raytrace::{directions, ray_offset, Backfaces, Scene};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
@@ -125,6 +133,7 @@ pub fn resolve(
     (occluders, copies_from): (&[[glam::Vec3; 3]], usize),
     (sum, largest): (&[f32], &[f32]),
     options: UnionRays,
+    backfaces: Backfaces,
     ray_tiles: &RayTiles,
     delta: Delta,
     object_size: f32,
@@ -157,6 +166,7 @@ pub fn resolve(
     let rays = options.rays.max(1);
     let t_max = delta.finite().unwrap_or(f32::INFINITY);
     let offset = ray_offset(object_size);
+    let two_sided = backfaces == Backfaces::Count;
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     occlusion
         .par_chunks_mut(w)
@@ -194,7 +204,7 @@ pub fn resolve(
                 if in_dense {
                     let n = options.dense.max(1);
                     let blocked = directions(nrm, options.seed, k as u64, n)
-                        .filter(|&dir| scene.any_hit(origin, dir, t_max, Sides::Front))
+                        .filter(|&dir| scene.blocks(origin, dir, t_max, two_sided))
                         .count();
                     *o = blocked as f32 / n as f32;
                     continue;
@@ -202,17 +212,18 @@ pub fn resolve(
                 let scene = &scene;
                 let hits = |n: u32| {
                     directions(nrm, options.seed, k as u64, n)
-                        .map(move |dir| scene.front_hits(origin, dir, t_max))
+                        .map(move |dir| scene.front_hits_blocked(origin, dir, t_max, two_sided))
                 };
-                // A first look: where no ray meets two occluders the texel
-                // keeps its sum. Elsewhere a set REFINE times larger (the
-                // first is not reused: one stratified set keeps its strata)
-                // measures the union with the sum as control variate.
-                if hits(rays).all(|h| h <= 1) {
+                // A first look: where no ray meets two occluders, and every
+                // ray is blocked exactly when it meets one, the texel keeps
+                // its sum. Elsewhere a set REFINE times larger (the first is
+                // not reused: one stratified set keeps its strata) measures
+                // the union with the sum as control variate.
+                if hits(rays).all(|(k, v)| k <= 1 && v == (k == 1)) {
                     continue;
                 }
                 let mut m = Moments::default();
-                hits(rays.saturating_mul(REFINE)).for_each(|h| m.add(h));
+                hits(rays.saturating_mul(REFINE)).for_each(|(k, v)| m.add(k, v));
                 *o = m.union(sum[k]).clamp(largest[k].clamp(0.0, 1.0), 1.0);
             }
             traced.fetch_add(row_traced, Ordering::Relaxed);
@@ -227,23 +238,26 @@ pub fn resolve(
     }
 }
 
-/// Sums over one texel's rays of v = [k ≥ 1] (the ray is blocked) and of k
-/// (the front faces it meets within δ), for the control-variate estimate.
+/// Sums over one texel's rays of v (the ray is blocked, as the ray tracer
+/// sees it) and of k (the front faces, copies included, it meets within δ:
+/// the occluders of the sum), for the control-variate estimate.
 #[derive(Default)]
 struct Moments {
     n: f64,
     v: f64,
     k: f64,
     kk: f64,
+    vk: f64,
 }
 
 impl Moments {
-    fn add(&mut self, k: u32) {
-        let (v, k) = ((k >= 1) as u32 as f64, k as f64);
+    fn add(&mut self, k: u32, v: bool) {
+        let (v, k) = (v as u32 as f64, k as f64);
         self.n += 1.0;
         self.v += v;
         self.k += k;
         self.kk += k * k;
+        self.vk += v * k;
     }
 
     /// The union from these rays and the exact sum `s`, whose ray estimate
@@ -257,8 +271,7 @@ impl Moments {
         let n = self.n.max(1.0);
         let (mv, mk) = (self.v / n, self.k / n);
         let var_k = self.kk / n - mk * mk;
-        // v·k = k on every ray (v = 1 wherever k ≥ 1), so Σ v·k = Σ k.
-        let cov = self.k / n - mv * mk;
+        let cov = self.vk / n - mv * mk;
         let c = if var_k > 1e-12 {
             (cov / var_k).clamp(0.0, 1.0)
         } else {

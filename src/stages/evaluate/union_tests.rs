@@ -68,6 +68,7 @@ fn stacked_squares_t14() {
                 seed: 7,
                 dense: 0,
             },
+            Backfaces::Ignore,
             &RayTiles::default(),
             Delta::INFINITE,
             3.0,
@@ -96,6 +97,7 @@ fn stacked_squares_t14() {
             seed: 1,
             dense: 0,
         },
+        Backfaces::Ignore,
         &RayTiles::default(),
         Delta::INFINITE,
         3.0,
@@ -137,6 +139,7 @@ fn partial_overlap_matches_rays() {
             seed: 3,
             dense: 0,
         },
+        Backfaces::Ignore,
         &RayTiles::default(),
         Delta::INFINITE,
         3.0,
@@ -172,6 +175,7 @@ fn lone_occluder_takes_no_ray() {
         (&tris, usize::MAX),
         (&sum, &sum),
         UnionRays::default(),
+        Backfaces::Ignore,
         &RayTiles::default(),
         Delta::INFINITE,
         3.0,
@@ -195,6 +199,7 @@ fn contact_applies_where_the_bracket_closed() {
             (&square(1.0, 0.0, height), usize::MAX),
             (&closed, &closed),
             UnionRays::default(),
+            Backfaces::Ignore,
             &RayTiles::default(),
             Delta::INFINITE,
             3.0,
@@ -227,6 +232,7 @@ fn deterministic() {
                 seed,
                 dense: 0,
             },
+            Backfaces::Ignore,
             &RayTiles::default(),
             Delta::INFINITE,
             3.0,
@@ -243,11 +249,24 @@ fn deterministic() {
     assert_eq!(a.traced, 31);
 }
 
+/// The square of [`square`] flipped: facing up, away from the floor, so the
+/// floor sees its back.
+fn square_up(a: f32, cx: f32, h: f32) -> [[Vec3; 3]; 2] {
+    square(a, cx, h).map(|[p0, p1, p2]| [p0, p2, p1])
+}
+
 /// A texel of a dense tile is traced, not summed: exactly the ray tracer's
-/// front-face estimate with [`UnionRays::dense`] rays and the same seed,
+/// estimate with [`UnionRays::dense`] rays, the same seed and the same
+/// sides (a square seen from behind blocks with `--backfaces count` only),
 /// whatever its sum says, while a texel outside the tile keeps its exact sum.
 #[test]
 fn dense_tiles_take_plain_rays() {
+    for backfaces in [Backfaces::Ignore, Backfaces::Count] {
+        dense_tiles_take_plain_rays_with(backfaces);
+    }
+}
+
+fn dense_tiles_take_plain_rays_with(backfaces: Backfaces) {
     let g = {
         let mut g = floor_row(16, 1.5);
         g.width = 8;
@@ -257,6 +276,7 @@ fn dense_tiles_take_plain_rays() {
     let tris: Vec<[Vec3; 3]> = square(1.0, 0.0, 1.0)
         .into_iter()
         .chain(square(0.5, 0.8, 0.5))
+        .chain(square_up(1.0, -1.2, 0.3))
         .collect();
     let sum = vec![0.25f32; 16];
     let largest = sum.clone();
@@ -276,6 +296,7 @@ fn dense_tiles_take_plain_rays() {
         (&tris, usize::MAX),
         (&sum, &largest),
         options,
+        backfaces,
         &ray_tiles,
         Delta::INFINITE,
         3.0,
@@ -284,9 +305,20 @@ fn dense_tiles_take_plain_rays() {
     let rays = RayOptions {
         rays: 256,
         seed: 5,
-        backfaces: Backfaces::Ignore,
+        backfaces,
     };
     let want = occlusion_fraction(&g, &tris, &rays, Delta::INFINITE, 3.0, &no_progress);
+    let front = RayOptions {
+        backfaces: Backfaces::Ignore,
+        ..rays
+    };
+    let front = occlusion_fraction(&g, &tris, &front, Delta::INFINITE, 3.0, &no_progress);
+    if backfaces == Backfaces::Count {
+        assert!(
+            (0..4).any(|k| want[k] > front[k] + 0.05),
+            "the flipped square blocks the tile from behind"
+        );
+    }
     assert_eq!(r.dense, 8, "the tile holds both rows' first four texels");
     assert_eq!(r.traced, 0, "the other texels' brackets are closed");
     for k in 0..16 {
@@ -300,4 +332,54 @@ fn dense_tiles_take_plain_rays() {
         want[..4].iter().any(|&o| o > 0.3),
         "the squares occlude the tile"
     );
+}
+
+/// With `--backfaces count` a square seen from behind blocks the union's
+/// rays as it blocks the ray tracer's, even where no flipped copy of it is
+/// in the sum (a closed part's faces, seen from inside another): under the
+/// T14 squares a larger square seen from behind hides them both, and the
+/// union is that square's occlusion, not the squares' 0.5546.
+#[test]
+fn back_faces_block_the_union_rays() {
+    let g = floor_row(8, 0.3);
+    let (lower, upper) = (square(1.0, 0.0, 1.0), square(1.0, 0.0, 2.0));
+    let front: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
+    let all: Vec<[Vec3; 3]> = front
+        .iter()
+        .copied()
+        .chain(square_up(2.0, 0.0, 0.5))
+        .collect();
+    let params = AoParams::for_scene(3.0, None);
+    // The sum and the largest group of the one-sided occluders, as the
+    // analytic pass gives them when the flipped square has no copy.
+    let (sum, largest) = (sums(&g, &front, params), sums(&g, &lower, params));
+    let r = resolve(
+        &g,
+        (&all, all.len()),
+        (&sum, &largest),
+        UnionRays {
+            rays: 256,
+            seed: 11,
+            dense: 0,
+        },
+        Backfaces::Count,
+        &RayTiles::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    );
+    let rays = RayOptions {
+        rays: 4096,
+        seed: 3,
+        backfaces: Backfaces::Count,
+    };
+    let want = occlusion_fraction(&g, &all, &rays, Delta::INFINITE, 3.0, &no_progress);
+    for k in 0..8 {
+        assert!(
+            want[k] > largest[k] + 0.1,
+            "the flipped square hides more at {k}"
+        );
+        let err = (r.occlusion[k] - want[k]).abs();
+        assert!(err < 0.01, "texel {k}: {} vs {}", r.occlusion[k], want[k]);
+    }
 }
