@@ -19,7 +19,9 @@
 //! module's top level (it must match the GPU) and the f64 version in [`f64`]
 //! (for the quadrature and closed-form tests); the code reads like the
 //! shader on purpose. With delta = infinity the result is bit for bit
-//! `aov_occlusion`'s.
+//! `aov_occlusion`'s, except where x lies more than a quarter offset behind
+//! P's own plane (then 0: the ray tracer's contact rule, see
+//! [`aov_hardcut_occlusion`]).
 
 #![allow(
     clippy::needless_range_loop,
@@ -229,9 +231,14 @@ macro_rules! aov_hardcut {
         ///
         /// Conventions as `aov_occlusion`: offset along `-n_P`, degenerate
         /// triangle gives 0, front test `h > eps_front`, `eps_clip` rejection
-        /// and tangent-plane clip, NaN-safe. `inv_max_distance == 0`
-        /// (delta = infinity) returns exactly `aov_occlusion`'s value; a
-        /// negative or NaN `inv_max_distance`, or `h >= delta`, gives 0.
+        /// and tangent-plane clip, NaN-safe. A receiver more than
+        /// `offset / 4` behind P's own plane gets 0: the offset would bring P
+        /// in front of it, while the ray tracer finds a touching face only
+        /// within that reach (on dragon-vcg-23k one texel on the back of a
+        /// face 0.7e-4 of the object's size away read 0.92 against the
+        /// reference's 0). Otherwise `inv_max_distance == 0` (delta =
+        /// infinity) returns exactly `aov_occlusion`'s value; a negative or
+        /// NaN `inv_max_distance`, or `h >= delta`, gives 0.
         pub fn aov_hardcut_occlusion(x: $V, n: $V, p0: $V, p1: $V, p2: $V, params: AoParams) -> $f {
             let e = cross(p1 - p0, p2 - p0);
             // 2 A_P; zero or NaN area means n_P is undefined (spec 2.4).
@@ -247,6 +254,14 @@ macro_rules! aov_hardcut {
             // One-sided occluder (spec 2.1).
             let h = dot(x - q0, n_p);
             if !(h > params.eps_front) {
+                return 0.0;
+            }
+            // Contact as the ray tracer sees it: the offset brings P in front of a
+            // receiver that lies up to `offset` behind P's own plane (a face resting
+            // on it, or sunk into it), but rays find a face that touches a texel only
+            // within a quarter offset behind it (their contact probe). Farther
+            // behind, x is on P's back side: P does not occlude it.
+            if !(dot(x - p0, n_p) > -0.25 * params.offset) {
                 return 0.0;
             }
             if params.inv_max_distance == 0.0 {

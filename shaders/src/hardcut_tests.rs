@@ -511,6 +511,12 @@ fn infinite_delta_is_aov_occlusion_bit_for_bit() {
             eps_clip: 1e-4,
             offset: [0.0, 5e-4][k % 2],
         };
+        // Farther than offset/4 behind P's plane the hard cut is 0 (the
+        // contact rule, tested apart): not the same function there.
+        let e = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+        if (x - t[0]).dot(e) <= -0.25 * p64.offset {
+            continue;
+        }
         let want = r::aov_occlusion(x, n, t[0], t[1], t[2], p64);
         let got = hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p64);
         assert_eq!(got.to_bits(), want.to_bits(), "f64 case {k}");
@@ -668,4 +674,53 @@ fn closest_distance(x: DVec3, t: [DVec3; 3]) -> f64 {
             (x - (a + s * d)).length()
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The contact rule: a large face below the receiver's tangent plane,
+/// facing away from it, is lifted in front of it by the offset. Within a
+/// quarter offset (a face the receiver rests on, or barely behind) it
+/// covers the hemisphere, as the ray tracer's contact probe says; farther
+/// behind, the receiver is on its back side and it occludes nothing, where
+/// `aov_occlusion` (the seed's rule) still counts it.
+#[test]
+fn faces_behind_the_receiver_touch_it_within_a_quarter_offset() {
+    let offset = 1e-3;
+    let p = r::AoParams {
+        inv_max_distance: 0.5,
+        eps_front: 1e-6,
+        eps_clip: 1e-5,
+        offset,
+    };
+    let (x, n) = (DVec3::ZERO, DVec3::Z);
+    // A square of half-side 10 in the plane z = -depth, facing -z.
+    let face = |depth: f64| {
+        let c = [(-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)]
+            .map(|(a, b)| DVec3::new(a, b, -depth));
+        [[c[0], c[2], c[1]], [c[0], c[3], c[2]]]
+    };
+    let occlusion =
+        |depth: f64, f: &dyn Fn(&[DVec3; 3]) -> f64| -> f64 { face(depth).iter().map(f).sum() };
+    let hard = |t: &[DVec3; 3]| hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p);
+    let seed = |t: &[DVec3; 3]| {
+        r::aov_occlusion(
+            x,
+            n,
+            t[0],
+            t[1],
+            t[2],
+            r::AoParams {
+                inv_max_distance: 0.0,
+                ..p
+            },
+        )
+    };
+    for depth in [0.0, 0.1 * offset, 0.2 * offset] {
+        let got = occlusion(depth, &hard);
+        assert!(got > 0.99, "depth {depth}: {got}");
+    }
+    for depth in [0.3 * offset, 0.5 * offset, 0.9 * offset] {
+        assert_eq!(occlusion(depth, &hard), 0.0, "depth {depth}");
+        let lifted = occlusion(depth, &seed);
+        assert!(lifted > 0.99, "the seed's rule lifts it: {lifted}");
+    }
 }

@@ -10,7 +10,10 @@
 // aov_occlusion (occlusion.wgsl) instead weights the whole clipped form factor
 // with McGuire's linear falloff g_P; this function sits BESIDE it and changes
 // nothing there. With delta = infinity (inv_max_distance == 0) the two agree
-// bit for bit: both return clamp(aov_form_factor(..), 0, 1).
+// bit for bit, both returning clamp(aov_form_factor(..), 0, 1), except where
+// x lies more than offset/4 behind P's own plane: the offset brings P in
+// front of x, and aov_occlusion counts it, but the hard cut follows the ray
+// tracer's contact rule and does not (see aov_hardcut_occlusion).
 //
 // Sources: docs/aov-spec.md sections 2.1-2.4 (front test, clip, Lambert sum,
 // degenerate cases) and 6.5 (offset); the arc term below is derived here.
@@ -229,6 +232,14 @@ fn aov_hardcut_occlusion(x: vec3<f32>, n: vec3<f32>, p0: vec3<f32>, p1: vec3<f32
     // One-sided occluder (spec 2.1).
     let h = dot(x - q0, n_p);
     if !(h > params.eps_front) {
+        return 0.0;
+    }
+    // Contact as the ray tracer sees it: the offset brings P in front of a
+    // receiver that lies up to `offset` behind P's own plane (a face resting
+    // on it, or sunk into it), but rays find a face that touches a texel only
+    // within a quarter offset behind it (their contact probe). Farther
+    // behind, x is on P's back side: P does not occlude it.
+    if !(dot(x - p0, n_p) > -0.25 * params.offset) {
         return 0.0;
     }
     if params.inv_max_distance == 0.0 {
