@@ -20,8 +20,8 @@
 //! (for the quadrature and closed-form tests); the code reads like the
 //! shader on purpose. With delta = infinity the result is bit for bit
 //! `aov_occlusion`'s, except where x lies more than a quarter offset behind
-//! P's own plane (then 0: the ray tracer's contact rule, see
-//! [`aov_hardcut_occlusion`]).
+//! P's own plane (then P's back side counts where P stands: the ray
+//! tracer's contact rule, see [`aov_hardcut_occlusion`]).
 
 #![allow(
     clippy::needless_range_loop,
@@ -232,11 +232,12 @@ macro_rules! aov_hardcut {
         /// Conventions as `aov_occlusion`: offset along `-n_P`, degenerate
         /// triangle gives 0, front test `h > eps_front`, `eps_clip` rejection
         /// and tangent-plane clip, NaN-safe. A receiver more than
-        /// `offset / 4` behind P's own plane gets 0: the offset would bring P
-        /// in front of it, while the ray tracer finds a touching face only
-        /// within that reach (on dragon-vcg-23k one texel on the back of a
-        /// face 0.7e-4 of the object's size away read 0.92 against the
-        /// reference's 0). Otherwise `inv_max_distance == 0` (delta =
+        /// `offset / 4` behind P's own plane (the ray tracer's contact reach)
+        /// gets the term of P flipped and not moved, its back side where it
+        /// stands: the offset would bring P in front of it (on
+        /// dragon-vcg-23k one texel 0.7e-4 of the object's size behind a
+        /// face under its tangent plane read 0.92 against the reference's
+        /// 0). Otherwise `inv_max_distance == 0` (delta =
         /// infinity) returns exactly `aov_occlusion`'s value; a negative or
         /// NaN `inv_max_distance`, or `h >= delta`, gives 0.
         pub fn aov_hardcut_occlusion(x: $V, n: $V, p0: $V, p1: $V, p2: $V, params: AoParams) -> $f {
@@ -246,23 +247,31 @@ macro_rules! aov_hardcut {
             if !(area2 > 0.0) {
                 return 0.0;
             }
-            let n_p = e / area2;
+            let mut n_p = e / area2;
             // Offset along m_3 = -n_P (spec 6.5), as aov_occlusion.
-            let q0 = p0 - params.offset * n_p;
-            let q1 = p1 - params.offset * n_p;
-            let q2 = p2 - params.offset * n_p;
+            let mut q0 = p0 - params.offset * n_p;
+            let mut q1 = p1 - params.offset * n_p;
+            let mut q2 = p2 - params.offset * n_p;
             // One-sided occluder (spec 2.1).
-            let h = dot(x - q0, n_p);
+            let mut h = dot(x - q0, n_p);
             if !(h > params.eps_front) {
                 return 0.0;
             }
             // Contact as the ray tracer sees it: the offset brings P in front of a
-            // receiver that lies up to `offset` behind P's own plane (a face resting
-            // on it, or sunk into it), but rays find a face that touches a texel only
-            // within a quarter offset behind it (their contact probe). Farther
-            // behind, x is on P's back side: P does not occlude it.
-            if !(dot(x - p0, n_p) > -0.25 * params.offset) {
-                return 0.0;
+            // receiver up to `offset` behind P's own plane, but rays find a face
+            // touching a texel only within a quarter offset behind it (their contact
+            // probe). Within that reach P stays lifted (a face resting on x covers
+            // it); farther behind, x sees P's back side where P stands, so the term
+            // is that of P flipped, not moved: a wall x stands just behind still
+            // covers its side of the hemisphere, a face under x's tangent plane
+            // nothing.
+            let h0 = dot(x - p0, n_p);
+            if !(h0 > -0.25 * params.offset) {
+                q0 = p0;
+                q1 = p2;
+                q2 = p1;
+                n_p = -n_p;
+                h = -h0;
             }
             if params.inv_max_distance == 0.0 {
                 // delta = infinity: aov_occlusion's clamp(g * ff) with g = 1.

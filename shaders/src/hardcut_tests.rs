@@ -676,12 +676,14 @@ fn closest_distance(x: DVec3, t: [DVec3; 3]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The contact rule: a large face below the receiver's tangent plane,
-/// facing away from it, is lifted in front of it by the offset. Within a
-/// quarter offset (a face the receiver rests on, or barely behind) it
-/// covers the hemisphere, as the ray tracer's contact probe says; farther
-/// behind, the receiver is on its back side and it occludes nothing, where
-/// `aov_occlusion` (the seed's rule) still counts it.
+/// The contact rule: a face behind the receiver's point is lifted in front
+/// of it by the offset. Within a quarter offset (a face the receiver rests
+/// on, or barely behind) it stays lifted, as the ray tracer's contact probe
+/// says; farther behind, its back side counts where it stands. A large face
+/// under the receiver's tangent plane, facing away, then occludes nothing
+/// (the seed's `aov_occlusion` still counts it lifted: 1), and a wall the
+/// receiver stands just behind covers its side of the hemisphere (0.5, as
+/// when lifted), so the map does not jump across the band.
 #[test]
 fn faces_behind_the_receiver_touch_it_within_a_quarter_offset() {
     let offset = 1e-3;
@@ -692,35 +694,37 @@ fn faces_behind_the_receiver_touch_it_within_a_quarter_offset() {
         offset,
     };
     let (x, n) = (DVec3::ZERO, DVec3::Z);
-    // A square of half-side 10 in the plane z = -depth, facing -z.
-    let face = |depth: f64| {
-        let c = [(-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)]
-            .map(|(a, b)| DVec3::new(a, b, -depth));
-        [[c[0], c[2], c[1]], [c[0], c[3], c[2]]]
+    // Two triangles of the rectangle with corners c(s, t), front side
+    // (c10 - c00) x (c01 - c00).
+    let quad = |c: &dyn Fn(f64, f64) -> DVec3| {
+        let [a, b, cc, d] = [c(0.0, 0.0), c(1.0, 0.0), c(1.0, 1.0), c(0.0, 1.0)];
+        [[a, b, cc], [a, cc, d]]
     };
-    let occlusion =
-        |depth: f64, f: &dyn Fn(&[DVec3; 3]) -> f64| -> f64 { face(depth).iter().map(f).sum() };
+    // Half-side 10 in the plane z = -depth, facing -z.
+    let floor = |depth: f64| quad(&|s, t| DVec3::new(20.0 * t - 10.0, 20.0 * s - 10.0, -depth));
+    // A wall in the plane y = -depth, facing -y (x behind it), from z = -1 to 2.
+    let wall = |depth: f64| quad(&|s, t| DVec3::new(20.0 * s - 10.0, -depth, 3.0 * t - 1.0));
     let hard = |t: &[DVec3; 3]| hc::aov_hardcut_occlusion(x, n, t[0], t[1], t[2], p);
     let seed = |t: &[DVec3; 3]| {
-        r::aov_occlusion(
-            x,
-            n,
-            t[0],
-            t[1],
-            t[2],
-            r::AoParams {
-                inv_max_distance: 0.0,
-                ..p
-            },
-        )
+        let inf = r::AoParams {
+            inv_max_distance: 0.0,
+            ..p
+        };
+        r::aov_occlusion(x, n, t[0], t[1], t[2], inf)
     };
+    let sum = |q: [[DVec3; 3]; 2], f: &dyn Fn(&[DVec3; 3]) -> f64| -> f64 { q.iter().map(f).sum() };
     for depth in [0.0, 0.1 * offset, 0.2 * offset] {
-        let got = occlusion(depth, &hard);
-        assert!(got > 0.99, "depth {depth}: {got}");
+        let got = sum(floor(depth), &hard);
+        assert!(got > 0.99, "floor at depth {depth}: {got}");
     }
     for depth in [0.3 * offset, 0.5 * offset, 0.9 * offset] {
-        assert_eq!(occlusion(depth, &hard), 0.0, "depth {depth}");
-        let lifted = occlusion(depth, &seed);
+        assert_eq!(sum(floor(depth), &hard), 0.0, "floor at depth {depth}");
+        let lifted = sum(floor(depth), &seed);
         assert!(lifted > 0.99, "the seed's rule lifts it: {lifted}");
+    }
+    // The wall: within 0.5 ± 0.01 at every depth of the band and either side.
+    for depth in [0.1, 0.2, 0.3, 0.5, 0.9].map(|d| d * offset) {
+        let got = sum(wall(depth), &hard);
+        assert!((got - 0.5).abs() < 0.01, "wall at depth {depth}: {got}");
     }
 }

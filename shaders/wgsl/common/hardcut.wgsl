@@ -12,8 +12,9 @@
 // nothing there. With delta = infinity (inv_max_distance == 0) the two agree
 // bit for bit, both returning clamp(aov_form_factor(..), 0, 1), except where
 // x lies more than offset/4 behind P's own plane: the offset brings P in
-// front of x, and aov_occlusion counts it, but the hard cut follows the ray
-// tracer's contact rule and does not (see aov_hardcut_occlusion).
+// front of x, and aov_occlusion counts P moved, but the hard cut follows the
+// ray tracer's contact rule and counts P's back side where P stands (see
+// aov_hardcut_occlusion).
 //
 // Sources: docs/aov-spec.md sections 2.1-2.4 (front test, clip, Lambert sum,
 // degenerate cases) and 6.5 (offset); the arc term below is derived here.
@@ -224,23 +225,31 @@ fn aov_hardcut_occlusion(x: vec3<f32>, n: vec3<f32>, p0: vec3<f32>, p1: vec3<f32
     if !(area2 > 0.0) {
         return 0.0;
     }
-    let n_p = e / area2;
+    var n_p = e / area2;
     // Offset along m_3 = -n_P (spec 6.5), as aov_occlusion.
-    let q0 = p0 - params.offset * n_p;
-    let q1 = p1 - params.offset * n_p;
-    let q2 = p2 - params.offset * n_p;
+    var q0 = p0 - params.offset * n_p;
+    var q1 = p1 - params.offset * n_p;
+    var q2 = p2 - params.offset * n_p;
     // One-sided occluder (spec 2.1).
-    let h = dot(x - q0, n_p);
+    var h = dot(x - q0, n_p);
     if !(h > params.eps_front) {
         return 0.0;
     }
     // Contact as the ray tracer sees it: the offset brings P in front of a
-    // receiver that lies up to `offset` behind P's own plane (a face resting
-    // on it, or sunk into it), but rays find a face that touches a texel only
-    // within a quarter offset behind it (their contact probe). Farther
-    // behind, x is on P's back side: P does not occlude it.
-    if !(dot(x - p0, n_p) > -0.25 * params.offset) {
-        return 0.0;
+    // receiver up to `offset` behind P's own plane, but rays find a face
+    // touching a texel only within a quarter offset behind it (their contact
+    // probe). Within that reach P stays lifted (a face resting on x covers
+    // it); farther behind, x sees P's back side where P stands, so the term
+    // is that of P flipped, not moved: a wall x stands just behind still
+    // covers its side of the hemisphere, a face under x's tangent plane
+    // nothing.
+    let h0 = dot(x - p0, n_p);
+    if !(h0 > -0.25 * params.offset) {
+        q0 = p0;
+        q1 = p2;
+        q2 = p1;
+        n_p = -n_p;
+        h = -h0;
     }
     if params.inv_max_distance == 0.0 {
         // delta = infinity: aov_occlusion's clamp(g * ff) with g = 1.
