@@ -344,10 +344,10 @@ impl Scene {
     }
 
     /// The number of front sides (det > 0) the ray o + t·d (d unit) meets for
-    /// 0 < t <= t_max, every one, not only the first, and whether the ray is blocked as the ray
-    /// tracer sees it: by any original triangle (not a flipped copy) on
-    /// either side when `two_sided` (`--backfaces count`), else by any front
-    /// side met. One traversal for both.
+    /// 0 < t <= t_max, every one, not only the first, and whether the ray is
+    /// blocked as the ray tracer sees it: by any original triangle (not a
+    /// flipped copy) on either side when `two_sided` (`--backfaces count`),
+    /// else by any front side met. One traversal for both.
     pub(super) fn front_hits_blocked(
         &self,
         o: Vec3,
