@@ -47,6 +47,26 @@ fn sums(g: &TexelBuffer, tris: &[[Vec3; 3]], params: AoParams) -> Vec<f32> {
 
 fn no_progress(_: u64, _: u64) {}
 
+/// [`resolve`] with the default rays, one-sided, no dense tile, δ = ∞ and
+/// an object size of 3.
+fn resolve_default(
+    g: &TexelBuffer,
+    occluders: (&[[Vec3; 3]], usize),
+    sums: (&[f32], &[f32]),
+) -> Resolved {
+    resolve(
+        g,
+        occluders,
+        sums,
+        UnionRays::default(),
+        Backfaces::Ignore,
+        &RayTiles::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    )
+}
+
 /// T14: the lower square hides the upper one from every texel under it, so
 /// the union is the lower square's term (0.5546 at the centre), not the sum
 /// (0.7936).
@@ -170,17 +190,7 @@ fn lone_occluder_takes_no_ray() {
     let g = floor_row(8, 0.5);
     let tris = square(1.0, 0.0, 1.0);
     let sum = sums(&g, &tris, AoParams::for_scene(3.0, None));
-    let r = resolve(
-        &g,
-        (&tris, usize::MAX),
-        (&sum, &sum),
-        UnionRays::default(),
-        Backfaces::Ignore,
-        &RayTiles::default(),
-        Delta::INFINITE,
-        3.0,
-        &no_progress,
-    );
+    let r = resolve_default(&g, (&tris, usize::MAX), (&sum, &sum));
     assert_eq!(r.traced, 0);
     assert_eq!(r.occlusion, sum);
 }
@@ -194,16 +204,10 @@ fn contact_applies_where_the_bracket_closed() {
     // On the floor, facing it: occluded. Lifted off it by more than the
     // probe's reach: the sums stand.
     for (height, expected) in [(0.0, vec![1.0; 8]), (0.01, closed.clone())] {
-        let r = resolve(
+        let r = resolve_default(
             &g,
             (&square(1.0, 0.0, height), usize::MAX),
             (&closed, &closed),
-            UnionRays::default(),
-            Backfaces::Ignore,
-            &RayTiles::default(),
-            Delta::INFINITE,
-            3.0,
-            &no_progress,
         );
         assert_eq!(r.traced, 0);
         assert_eq!(r.occlusion, expected, "square at {height}");
