@@ -11,6 +11,7 @@
 
 pub mod analytic;
 mod backend;
+pub mod exact;
 pub mod overlap;
 pub mod raytrace;
 pub mod sides;

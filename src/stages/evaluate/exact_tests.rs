@@ -1,0 +1,209 @@
+//! Tests of the exact union: one region gives the hard-cut term, a split
+//! quad gives the sum of its halves (shared edges cancel, a shared δ-circle
+//! counts once), duplicates count once, T14 gives the lower square, and
+//! random overlapping triangles match a dense direction count of the same
+//! caps.
+
+use super::*;
+use aobake_shaders::hardcut::aov_hardcut_occlusion;
+use glam::{vec3, Vec3};
+
+fn params(delta: Option<f32>) -> AoParams {
+    AoParams::for_scene(1.0, delta)
+}
+
+/// The union of `tris` seen from `x` (normal `n`): the regions of those
+/// whose hard-cut term is positive.
+fn union_of(x: Vec3, n: Vec3, tris: &[[Vec3; 3]], p: &AoParams) -> f64 {
+    let regions: Vec<Region> = tris
+        .iter()
+        .filter(|t| aov_hardcut_occlusion(x, n, t[0], t[1], t[2], *p) > 0.0)
+        .filter_map(|t| Region::new(x, n, *t, p))
+        .collect();
+    union_form_factor(n, &regions)
+}
+
+fn hardcut(x: Vec3, n: Vec3, t: &[Vec3; 3], p: &AoParams) -> f64 {
+    aov_hardcut_occlusion(x, n, t[0], t[1], t[2], *p) as f64
+}
+
+/// A small deterministic generator (xorshift), uniform in [lo, hi).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self, lo: f32, hi: f32) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+    }
+    fn point(&mut self, lo: f32, hi: f32) -> Vec3 {
+        vec3(self.next(lo, hi), self.next(lo, hi), self.next(lo, hi))
+    }
+}
+
+/// A triangle facing the receiver at the origin (normal +z) from above.
+fn facing(mut t: [Vec3; 3]) -> [Vec3; 3] {
+    let e = (t[1] - t[0]).cross(t[2] - t[0]);
+    if e.dot(-t[0]) < 0.0 {
+        t.swap(1, 2);
+    }
+    t
+}
+
+#[test]
+fn one_region_is_the_hard_cut_term() {
+    let mut rng = Rng(0x9e3779b97f4a7c15);
+    let (x, n) = (Vec3::ZERO, Vec3::Z);
+    let mut checked = 0;
+    for k in 0..400 {
+        let delta = [Some(0.6), Some(1.5), None][k % 3];
+        let p = params(delta);
+        let t = facing([
+            rng.point(-1.0, 1.0),
+            rng.point(-1.0, 1.0),
+            rng.point(-1.0, 1.0),
+        ]);
+        let f = hardcut(x, n, &t, &p);
+        if !(f > 1e-4 && f < 0.999) {
+            continue;
+        }
+        checked += 1;
+        let u = union_of(x, n, &[t], &p);
+        assert!((u - f).abs() < 2e-5, "case {k}: union {u}, hard cut {f}");
+    }
+    assert!(checked > 100, "only {checked} cases contributed");
+}
+
+/// A unit square at height 0.5 above the receiver, split on its diagonal,
+/// at δ = ∞ and at δ cutting through it: the union is the sum of its halves.
+#[test]
+fn a_split_quad_is_the_sum_of_its_halves() {
+    let c = [
+        vec3(-0.7, -0.4, 0.5),
+        vec3(0.3, -0.4, 0.5),
+        vec3(0.3, 0.6, 0.5),
+        vec3(-0.7, 0.6, 0.5),
+    ];
+    let halves = [facing([c[0], c[1], c[2]]), facing([c[0], c[2], c[3]])];
+    for delta in [None, Some(0.8), Some(0.55)] {
+        let p = params(delta);
+        for x in [Vec3::ZERO, vec3(0.4, 0.2, 0.0), vec3(-0.3, 0.1, 0.2)] {
+            let sum: f64 = halves.iter().map(|t| hardcut(x, Vec3::Z, t, &p)).sum();
+            let u = union_of(x, Vec3::Z, &halves, &p);
+            assert!(sum > 0.02, "{sum}");
+            assert!(
+                (u - sum).abs() < 2e-5,
+                "δ {delta:?}, x {x}: union {u}, sum {sum}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_duplicate_counts_once() {
+    let t = facing([
+        vec3(-1.0, -1.0, 0.6),
+        vec3(1.0, -0.5, 0.4),
+        vec3(0.0, 1.0, 0.8),
+    ]);
+    for delta in [None, Some(0.9)] {
+        let p = params(delta);
+        let one = hardcut(Vec3::ZERO, Vec3::Z, &t, &p);
+        let u = union_of(Vec3::ZERO, Vec3::Z, &[t, t, t], &p);
+        assert!((u - one).abs() < 2e-5, "δ {delta:?}: {u} vs {one}");
+    }
+}
+
+/// T14: a square of half-side 1 at height 1 hides the one at height 2
+/// (spec: 0.555 with the bake's offset, 0.794 summed).
+#[test]
+fn stacked_squares_give_the_lower_one() {
+    let square = |h: f32| {
+        let c = [
+            vec3(-1.0, -1.0, h),
+            vec3(1.0, -1.0, h),
+            vec3(1.0, 1.0, h),
+            vec3(-1.0, 1.0, h),
+        ];
+        [facing([c[0], c[1], c[2]]), facing([c[0], c[2], c[3]])]
+    };
+    let p = AoParams::exact();
+    let (lower, upper) = (square(1.0), square(2.0));
+    let all = [lower[0], lower[1], upper[0], upper[1]];
+    let u = union_of(Vec3::ZERO, Vec3::Z, &all, &p);
+    // The square's form factor from its axis, (4/π)(1/√2)atan(1/√2) = 0.55409.
+    let alone = (4.0 / std::f64::consts::PI) * 0.5f64.sqrt() * 0.5f64.sqrt().atan();
+    assert!(
+        (u - alone).abs() < 1e-5,
+        "T14 union {u}, lower square {alone}"
+    );
+    let sum: f64 = all
+        .iter()
+        .map(|t| hardcut(Vec3::ZERO, Vec3::Z, t, &p))
+        .sum();
+    assert!((sum - 0.7936).abs() < 1e-3, "T14 sum {sum}");
+}
+
+/// Whether direction `d` lies in region `r` (every cap holds).
+fn inside(r: &Region, d: DVec3) -> bool {
+    r.caps().iter().all(|c| c.a.dot(d) >= c.b)
+}
+
+/// Random overlapping triangles, some crossing the horizon, some cut by δ:
+/// the union's form factor against a count over 160,000 stratified
+/// cosine-weighted directions of the same caps.
+#[test]
+fn random_overlaps_match_a_dense_count() {
+    let mut rng = Rng(0x2545f4914f6cdd1d);
+    let (x, n) = (Vec3::ZERO, Vec3::Z);
+    for case in 0..12 {
+        let p = params([Some(0.7), None][case % 2]);
+        let tris: Vec<[Vec3; 3]> = (0..2 + case % 6)
+            .map(|_| {
+                let c = rng.point(-0.6, 0.6) + vec3(0.0, 0.0, 0.3);
+                facing([
+                    c + rng.point(-0.5, 0.5),
+                    c + rng.point(-0.5, 0.5),
+                    c + rng.point(-0.5, 0.5),
+                ])
+            })
+            .collect();
+        let regions: Vec<Region> = tris
+            .iter()
+            .filter(|t| hardcut(x, n, t, &p) > 0.0)
+            .filter_map(|t| Region::new(x, n, *t, &p))
+            .collect();
+        let u = union_form_factor(n, &regions);
+        let side = 400;
+        let mut hit = 0u32;
+        for i in 0..side {
+            for j in 0..side {
+                // Malley: a uniform point of the disk lifted to the hemisphere.
+                let (a, b) = (
+                    (i as f64 + 0.5) / side as f64,
+                    (j as f64 + 0.5) / side as f64,
+                );
+                let (r, phi) = (a.sqrt(), TAU * b);
+                let d = DVec3::new(r * phi.cos(), r * phi.sin(), (1.0 - a).sqrt());
+                hit += regions.iter().any(|g| inside(g, d)) as u32;
+            }
+        }
+        let count = hit as f64 / (side * side) as f64;
+        assert!(
+            (u - count).abs() < 2e-3,
+            "case {case}: exact {u}, count {count}"
+        );
+    }
+}
+
+#[test]
+fn arcs_intersect_and_subtract() {
+    let mut a = Arcs(vec![(0.0, 1.0), (2.0, 4.0)]);
+    a.intersect(&Arcs(vec![(0.5, 3.0)]));
+    assert_eq!(a, Arcs(vec![(0.5, 1.0), (2.0, 3.0)]));
+    a.subtract(&Arcs(vec![(0.7, 0.8), (2.5, 5.0)]));
+    assert_eq!(a, Arcs(vec![(0.5, 0.7), (0.8, 1.0), (2.0, 2.5)]));
+    let w = Arcs::wrapped(-0.5, 1.0);
+    assert_eq!(w.0.len(), 2);
+    assert!((w.0[0].1 - 0.5).abs() < 1e-12 && (w.0[1].0 - (TAU - 0.5)).abs() < 1e-12);
+}
