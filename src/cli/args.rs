@@ -291,6 +291,9 @@ pub(crate) struct BakeArgs {
     /// AOV: how occluders that hide one another combine. union (default): the union of their projections, exact wherever no two can overlap as seen from the texel, elsewhere the sum less what --overlap-rays rays find it counts twice; none: the seed's sum, which counts hidden occluders again; compensate: between the exact occlusion of the largest group of triangles that cannot hide each other and that sum (docs/accuracy.md). The seed's method is --falloff linear --overlap none.
     #[arg(long, value_enum, default_value_t = OverlapArg::Union)]
     pub(crate) overlap: OverlapArg,
+    /// AOV with --overlap union: where a texel's first rays find occluders overlapping, the most triangles whose union it computes exactly (in closed form, no ray, no noise); a texel that sees more takes 8 × --overlap-rays rays; 0: rays only [range: 0..=4096].
+    #[arg(long, default_value_t = UnionRays::default().exact, value_parser = clap::value_parser!(u32).range(0..=4096))]
+    pub(crate) exact_regions: u32,
     /// AOV with --overlap union: rays per texel where occluders may overlap, to measure what the sum counts twice (texels where none can overlap take none) [range: 1..=65536].
     #[arg(long, default_value_t = UnionRays::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) overlap_rays: u32,

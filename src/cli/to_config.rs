@@ -41,6 +41,7 @@ impl BakeArgs {
                     OverlapArg::Compensate => OverlapMode::compensate(),
                     OverlapArg::None => OverlapMode::None,
                     OverlapArg::Union => OverlapMode::Union(UnionRays {
+                        exact: self.exact_regions,
                         rays: self.overlap_rays,
                         seed: self.seed,
                         dense: self.dense_rays,

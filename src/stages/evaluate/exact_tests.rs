@@ -6,19 +6,23 @@
 
 use super::*;
 use aobake_shaders::hardcut::aov_hardcut_occlusion;
+use aobake_shaders::AoParams;
 use glam::{vec3, Vec3};
 
+/// The hard cut's parameters with no offset (the regions' unmoved
+/// triangles) at δ (`None`: ∞).
 fn params(delta: Option<f32>) -> AoParams {
-    AoParams::for_scene(1.0, delta)
+    AoParams {
+        inv_max_distance: delta.map_or(0.0, |d| 1.0 / d),
+        ..AoParams::exact()
+    }
 }
 
-/// The union of `tris` seen from `x` (normal `n`): the regions of those
-/// whose hard-cut term is positive.
+/// The union of `tris` seen from `x` (normal `n`).
 fn union_of(x: Vec3, n: Vec3, tris: &[[Vec3; 3]], p: &AoParams) -> f64 {
     let regions: Vec<Region> = tris
         .iter()
-        .filter(|t| aov_hardcut_occlusion(x, n, t[0], t[1], t[2], *p) > 0.0)
-        .filter_map(|t| Region::new(x, n, *t, p))
+        .filter_map(|t| Region::new(x, n, *t, p.inv_max_distance, false))
         .collect();
     union_form_factor(n, &regions)
 }
@@ -64,7 +68,13 @@ fn one_region_is_the_hard_cut_term() {
             rng.point(-1.0, 1.0),
         ]);
         let f = hardcut(x, n, &t, &p);
-        if !(f > 1e-4 && f < 0.999) {
+        if f == 0.0 {
+            // Empty, or no more than rounding where the early outs pass.
+            let u = union_of(x, n, &[t], &p);
+            assert!(u.abs() < 1e-6, "case {k}: union {u} where the term is 0");
+            continue;
+        }
+        if f > 0.999 {
             continue;
         }
         checked += 1;
@@ -170,8 +180,7 @@ fn random_overlaps_match_a_dense_count() {
             .collect();
         let regions: Vec<Region> = tris
             .iter()
-            .filter(|t| hardcut(x, n, t, &p) > 0.0)
-            .filter_map(|t| Region::new(x, n, *t, &p))
+            .filter_map(|t| Region::new(x, n, *t, p.inv_max_distance, false))
             .collect();
         let u = union_form_factor(n, &regions);
         let side = 400;
@@ -198,12 +207,106 @@ fn random_overlaps_match_a_dense_count() {
 
 #[test]
 fn arcs_intersect_and_subtract() {
+    let mut spare = Arcs::default();
     let mut a = Arcs(vec![(0.0, 1.0), (2.0, 4.0)]);
-    a.intersect(&Arcs(vec![(0.5, 3.0)]));
+    a.intersect(Span::Arc { lo: 0.5, hi: 3.0 }, &mut spare);
     assert_eq!(a, Arcs(vec![(0.5, 1.0), (2.0, 3.0)]));
-    a.subtract(&Arcs(vec![(0.7, 0.8), (2.5, 5.0)]));
+    a.subtract(&Arcs(vec![(0.7, 0.8), (2.5, 5.0)]), &mut spare);
     assert_eq!(a, Arcs(vec![(0.5, 0.7), (0.8, 1.0), (2.0, 2.5)]));
-    let w = Arcs::wrapped(-0.5, 1.0);
-    assert_eq!(w.0.len(), 2);
-    assert!((w.0[0].1 - 0.5).abs() < 1e-12 && (w.0[1].0 - (TAU - 0.5)).abs() < 1e-12);
+    // An arc across 0: [3.5, 4] and [0, 0.5].
+    let mut w = Arcs::default();
+    w.set_full();
+    w.intersect(Span::Arc { lo: 3.5, hi: 0.5 }, &mut spare);
+    assert_eq!(w, Arcs(vec![(0.0, 0.5), (3.5, 4.0)]));
+    w.intersect(Span::Empty, &mut spare);
+    assert!(w.is_empty());
+}
+
+/// The pseudo-angle is monotone in the angle and [`angle_of`] inverts it.
+#[test]
+fn pseudo_angles_invert() {
+    let mut last = -1.0;
+    for k in 0..4000 {
+        let t = TAU * k as f64 / 4000.0;
+        let p = pseudo_angle(3.0 * t.cos(), 3.0 * t.sin());
+        assert!(p > last && (0.0..4.0).contains(&p), "{t}: {p}");
+        last = p;
+        let (t2, c, s) = angle_of(p);
+        assert!(
+            (t2 - t).abs() < 1e-12 && (c - t.cos()).abs() < 1e-12 && (s - t.sin()).abs() < 1e-12,
+            "{t}: {t2}"
+        );
+    }
+}
+
+/// A wavy grid patch of `k`×`k` quads (shared corners, so shared edges)
+/// about `centre`, spanned by `u`, `v`.
+fn patch(centre: Vec3, u: Vec3, v: Vec3, k: usize, rng: &mut Rng) -> Vec<[Vec3; 3]> {
+    let w = u.cross(v).normalize();
+    let heights: Vec<f32> = (0..(k + 1) * (k + 1))
+        .map(|_| rng.next(-0.05, 0.05))
+        .collect();
+    let at = |i: usize, j: usize| {
+        let (a, b) = (i as f32 / k as f32 - 0.5, j as f32 / k as f32 - 0.5);
+        centre + a * u + b * v + heights[i * (k + 1) + j] * w
+    };
+    let mut tris = vec![];
+    for i in 0..k {
+        for j in 0..k {
+            let (p, q, r, s) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            tris.push([p, q, r]);
+            tris.push([p, r, s]);
+        }
+    }
+    tris
+}
+
+/// Mesh patches (shared edges and corners, some seen from behind, some
+/// crossing the horizon or cut by δ) over a receiver on a patch of its own:
+/// the union against a dense count of the same regions.
+#[test]
+fn mesh_patches_match_a_dense_count() {
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    for case in 0..10 {
+        let p = params([Some(0.6), None][case % 2]);
+        let mut tris = patch(Vec3::ZERO, Vec3::X, Vec3::Y, 4, &mut rng);
+        for _ in 0..2 + case % 3 {
+            let c = rng.point(-0.4, 0.4) + vec3(0.0, 0.0, 0.35);
+            let (u, v) = (rng.point(-0.8, 0.8), rng.point(-0.8, 0.8));
+            tris.extend(patch(c, u, v, 3, &mut rng));
+        }
+        // The receiver: the centre of a triangle of its own patch.
+        let x = (tris[9][0] + tris[9][1] + tris[9][2]) / 3.0;
+        let n = (tris[9][1] - tris[9][0])
+            .cross(tris[9][2] - tris[9][0])
+            .normalize();
+        let regions: Vec<Region> = tris
+            .iter()
+            .filter_map(|&t| Region::new(x + 1e-4 * n, n, t, p.inv_max_distance, true))
+            .collect();
+        let u = union_form_factor(n, &regions);
+        let (t, b) = basis(n.as_dvec3());
+        let side = 500;
+        let mut hit = 0u32;
+        for i in 0..side {
+            for j in 0..side {
+                let (a, bb) = (
+                    (i as f64 + 0.5) / side as f64,
+                    (j as f64 + 0.5) / side as f64,
+                );
+                let (r, phi) = (a.sqrt(), TAU * bb);
+                let d = (r * phi.cos()) * t + (r * phi.sin()) * b + (1.0 - a).sqrt() * n.as_dvec3();
+                hit += regions.iter().any(|g| inside(g, d)) as u32;
+            }
+        }
+        let count = hit as f64 / (side * side) as f64;
+        eprintln!(
+            "case {case}: {} regions, exact {u:.5}, count {count:.5}",
+            regions.len()
+        );
+        assert!(
+            (u - count).abs() < 2e-3,
+            "case {case}: exact {u}, count {count}"
+        );
+    }
 }

@@ -133,6 +133,9 @@ pub struct PairCounts {
     /// what the sum counts twice ([`OverlapMode::Union`]; the rest were
     /// solved analytically).
     pub traced_texels: Option<u64>,
+    /// Covered texels whose occluders may overlap, solved by the exact
+    /// union of their regions ([`exact`]) with no ray.
+    pub exact_texels: Option<u64>,
     /// Covered texels of tiles whose occluders were too many for the sum,
     /// traced with rays instead ([`crate::stages::plan::RayTiles`]).
     pub dense_texels: Option<u64>,
@@ -316,6 +319,7 @@ impl Occlusion {
                     .collect();
                 let mut evaluated = Evaluated::from_sums(texels, &sums, gbuffer.size());
                 evaluated.counts.traced_texels = Some(resolved.traced);
+                evaluated.counts.exact_texels = Some(resolved.exact);
                 evaluated.counts.dense_texels = Some(resolved.dense);
                 Ok(evaluated)
             }
@@ -405,6 +409,7 @@ impl Evaluated {
                 useful: sums.useful_pairs,
                 evaluated: sums.evaluated_pairs,
                 traced_texels: None,
+                exact_texels: None,
                 dense_texels: None,
             },
         }

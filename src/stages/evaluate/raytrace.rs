@@ -210,6 +210,8 @@ struct Tri {
     e2: Vec3,
     /// Whether the contact probe sees it (not a flipped copy).
     probed: bool,
+    /// Its index in the occluders the scene was built from.
+    source: u32,
 }
 
 impl Tri {
@@ -294,6 +296,7 @@ impl Scene {
                 e1: p1 - p0,
                 e2: p2 - p0,
                 probed: k < copies_from,
+                source: k as u32,
             })
             .filter(|t| !t.degenerate())
             .collect();
@@ -421,6 +424,46 @@ impl Scene {
 }
 
 impl Scene {
+    /// Appends to `out` the index (into the occluders given to
+    /// [`Scene::with_copies`]) of every original triangle, flipped copies
+    /// aside, whose bounding box meets the box [`lo`, `hi`], in BVH order.
+    /// Stops and returns false once `out` would hold more than `limit`.
+    pub(super) fn originals_in_box(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        limit: usize,
+        out: &mut Vec<u32>,
+    ) -> bool {
+        use glam_obvhs::UVec2; // named by obvhs::traverse!
+        let Some(bvh) = &self.bvh else {
+            return true;
+        };
+        let aabb = obvhs::aabb::Aabb::new(lo.to_array().into(), hi.to_array().into());
+        let mut state = bvh.new_traversal(glam_obvhs::Vec3A::ONE);
+        let mut node;
+        let mut within = true;
+        'walk: {
+            obvhs::traverse!(
+                bvh,
+                node,
+                state,
+                node.intersect_aabb(&aabb, state.oct_inv4),
+                {
+                    let t = &self.tris[state.primitive_id as usize];
+                    if t.probed {
+                        if out.len() == limit {
+                            within = false;
+                            break 'walk;
+                        }
+                        out.push(t.source);
+                    }
+                }
+            );
+        }
+        within
+    }
+
     /// The nearest hit of the ray o + t·d (d unit) on either side for
     /// 0 < t <= t_max: its distance and the unit geometric normal
     /// ((p1-p0)×(p2-p0)) of the triangle hit.

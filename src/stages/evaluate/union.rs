@@ -27,7 +27,11 @@
 //! Hammersley set (deterministic per texel, so two runs agree bit for bit)
 //! and counts every front face k each meets within δ, and whether it is
 //! blocked (v). If none meets two and each is blocked exactly when it meets
-//! one, D is taken as 0 and the texel keeps S. Otherwise a new set
+//! one, D is taken as 0 and the texel keeps S. Otherwise, where at most
+//! [`UnionRays::exact`] triangles have a region (directions whose ray meets
+//! them within δ) the union of those regions is computed in closed form
+//! ([`super::exact`]), with no ray and no noise: the expectation of the rays
+//! themselves. Where the texel sees more, a new set
 //! [`REFINE`] times larger measures the union with S as a control variate:
 //! mean(v) + c·(S − mean(k)), c = Cov/Var from the same rays. With c = 1
 //! that is S less the mean double count, exact where nothing overlaps; where
@@ -64,6 +68,9 @@
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use glam::Vec3;
+
+use super::exact::{union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{directions, ray_offset, Backfaces, Scene};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
@@ -77,10 +84,18 @@ pub const EXACT_GAP: f32 = 1e-4;
 /// have found occluders that overlap.
 pub const REFINE: u32 = 8;
 
-/// Rays of the overlap correction and of dense tiles. Default: 64 rays,
-/// 512 in dense tiles, seed 0.
+/// How the union is resolved where occluders may overlap (a first look by
+/// rays, then the exact union where a texel sees few triangles, else more
+/// rays), and the rays of dense tiles. Default: 64 rays, the exact union up
+/// to [`MAX_REGIONS`] regions, 512 rays in dense tiles, seed 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UnionRays {
+    /// Most regions (triangles a ray of the texel can meet within δ) that
+    /// the exact union of a texel whose first look found an overlap joins
+    /// ([`super::exact`]); a texel that sees more takes the refined rays.
+    /// 0: rays only. Default [`MAX_REGIONS`] (48): on suzanne, Duck and the
+    /// lantern at 256² larger limits cost more than the rays they save.
+    pub exact: u32,
     /// Cosine-weighted rays per texel whose bracket is open, a first look
     /// (≥ 1; 0 is treated as 1). Where one of them meets two occluders, the
     /// texel traces a new set of [`REFINE`] × `rays` rays, whose estimate of
@@ -99,6 +114,7 @@ pub struct UnionRays {
 impl Default for UnionRays {
     fn default() -> Self {
         UnionRays {
+            exact: MAX_REGIONS as u32,
             rays: 64,
             seed: 0,
             dense: 512,
@@ -112,7 +128,11 @@ impl Default for UnionRays {
 pub struct Resolved {
     /// Occlusion per texel, the union of the occluders' projections.
     pub occlusion: Vec<f32>,
-    /// Covered texels whose bracket was open, so rays measured the double count.
+    /// Covered texels whose bracket was open and whose union the exact
+    /// union solved ([`super::exact`]).
+    pub exact: u64,
+    /// Covered texels whose bracket was open and that saw too many
+    /// occluders for the exact union, so rays measured the double count.
     pub traced: u64,
     /// Covered texels of dense tiles, traced instead of summed.
     pub dense: u64,
@@ -158,6 +178,7 @@ pub fn resolve(
     if w == 0 || occluders.is_empty() {
         return Resolved {
             occlusion,
+            exact: 0,
             traced: 0,
             dense: 0,
         };
@@ -168,6 +189,13 @@ pub fn resolve(
     let offset = ray_offset(object_size);
     let two_sided = backfaces == Backfaces::Count;
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+    let exact_texels = AtomicU64::new(0);
+    let occluder_set = Occluders {
+        scene: &scene,
+        occluders,
+        t_max,
+        two_sided,
+    };
     occlusion
         .par_chunks_mut(w)
         .enumerate()
@@ -175,7 +203,8 @@ pub fn resolve(
             if crate::cancel::requested() {
                 return;
             }
-            let (mut row_traced, mut row_dense) = (0, 0);
+            let (mut row_traced, mut row_dense, mut row_exact) = (0, 0, 0);
+            let mut scratch = Scratch::default();
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
                 if sum[k] < 0.0 {
@@ -192,16 +221,17 @@ pub fn resolve(
                     continue;
                 }
                 let in_dense = dense(k);
-                match in_dense {
-                    true => row_dense += 1,
-                    false => row_traced += 1,
-                }
                 let origin = x + offset * nrm;
                 if scene.contact(origin, nrm, offset) {
+                    match in_dense {
+                        true => row_dense += 1,
+                        false => row_traced += 1,
+                    }
                     *o = 1.0;
                     continue;
                 }
                 if in_dense {
+                    row_dense += 1;
                     let n = options.dense.max(1);
                     let blocked = directions(nrm, options.seed, k as u64, n)
                         .filter(|&dir| scene.blocks(origin, dir, t_max, two_sided))
@@ -216,25 +246,95 @@ pub fn resolve(
                 };
                 // A first look: where no ray meets two occluders, and every
                 // ray is blocked exactly when it meets one, the texel keeps
-                // its sum. Elsewhere a set REFINE times larger (the first is
-                // not reused: one stratified set keeps its strata) measures
-                // the union with the sum as control variate.
+                // its sum.
                 if hits(rays).all(|(k, v)| k <= 1 && v == (k == 1)) {
+                    row_traced += 1;
                     continue;
                 }
+                // They overlap: their exact union, where the texel sees few.
+                let limit = options.exact as usize;
+                if limit > 0 && occluder_set.gather(origin, nrm, limit, &mut scratch) {
+                    row_exact += 1;
+                    let u = union_form_factor(nrm, &scratch.regions) as f32;
+                    *o = u.clamp(largest[k].clamp(0.0, 1.0), 1.0);
+                    continue;
+                }
+                // Else a set REFINE times larger (the first is not reused:
+                // one stratified set keeps its strata) measures the union
+                // with the sum as control variate.
+                row_traced += 1;
                 let mut m = Moments::default();
                 hits(rays.saturating_mul(REFINE)).for_each(|(k, v)| m.add(k, v));
                 *o = m.union(sum[k]).clamp(largest[k].clamp(0.0, 1.0), 1.0);
             }
             traced.fetch_add(row_traced, Ordering::Relaxed);
+            exact_texels.fetch_add(row_exact, Ordering::Relaxed);
             dense_texels.fetch_add(row_dense, Ordering::Relaxed);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(d, h as u64);
         });
     Resolved {
         occlusion,
+        exact: exact_texels.into_inner(),
         traced: traced.into_inner(),
         dense: dense_texels.into_inner(),
+    }
+}
+
+/// Most triangles near a texel (their boxes meeting the box about the
+/// δ-ball) that the exact union looks at before leaving the texel to rays.
+const MAX_CANDIDATES: usize = 384;
+
+/// What the exact union reads: the scene's BVH, its triangles, δ (world
+/// units, infinite for δ = ∞) and which sides block.
+struct Occluders<'a> {
+    scene: &'a Scene,
+    occluders: &'a [[Vec3; 3]],
+    t_max: f32,
+    two_sided: bool,
+}
+
+/// One worker's buffers for [`Occluders::exact_union`].
+#[derive(Default)]
+struct Scratch {
+    candidates: Vec<u32>,
+    regions: Vec<Region>,
+}
+
+impl Occluders<'_> {
+    /// Gathers into `scratch.regions` the regions seen from the ray origin
+    /// `x` (unit normal `n`) of the original triangles near it, as the
+    /// union's rays see them (flipped copies are the sum's device and add
+    /// nothing): false where more than [`MAX_CANDIDATES`] triangles lie near
+    /// or more than `limit` contribute.
+    fn gather(&self, x: Vec3, n: Vec3, limit: usize, scratch: &mut Scratch) -> bool {
+        let Scratch {
+            candidates,
+            regions,
+        } = scratch;
+        candidates.clear();
+        regions.clear();
+        let reach = Vec3::splat(self.t_max);
+        if !self
+            .scene
+            .originals_in_box(x - reach, x + reach, MAX_CANDIDATES, candidates)
+        {
+            return false;
+        }
+        let inv_delta = match self.t_max.is_finite() {
+            true => 1.0 / self.t_max,
+            false => 0.0,
+        };
+        for &c in candidates.iter() {
+            let t = self.occluders[c as usize];
+            if let Some(region) = Region::new(x, n, t, inv_delta, self.two_sided) {
+                if regions.len() == limit {
+                    return false;
+                }
+                regions.push(region);
+            }
+        }
+        true
     }
 }
 

@@ -3,6 +3,7 @@
 //! probe where the bracket closed, and two runs that agree bit for bit.
 
 use super::*;
+use crate::stages::evaluate::exact::MAX_REGIONS;
 use crate::stages::evaluate::raytrace::{occlusion_fraction, Backfaces, RayOptions};
 use aobake_shaders::{reference::aov_occlusion, AoParams};
 use glam::{vec3, Vec3};
@@ -84,6 +85,7 @@ fn stacked_squares_t14() {
             (&all, usize::MAX),
             (&sum, &truth),
             UnionRays {
+                exact: 0,
                 rays,
                 seed: 7,
                 dense: 0,
@@ -113,6 +115,7 @@ fn stacked_squares_t14() {
         (&all, usize::MAX),
         (&s, &l),
         UnionRays {
+            exact: 0,
             rays: 512,
             seed: 1,
             dense: 0,
@@ -140,6 +143,13 @@ fn stacked_squares_t14() {
 /// union against 16384 rays of the ray tracer on the same texels.
 #[test]
 fn partial_overlap_matches_rays() {
+    partial_overlap_matches_rays_with(0);
+    partial_overlap_matches_rays_with(MAX_REGIONS as u32);
+}
+
+/// [`partial_overlap_matches_rays`] with the union's rays (`exact` 0) or
+/// the exact union.
+fn partial_overlap_matches_rays_with(exact: u32) {
     let g = floor_row(12, 1.0);
     let (lower, upper) = (square(0.6, -0.3, 0.8), square(0.7, 0.6, 1.4));
     let all: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
@@ -155,6 +165,7 @@ fn partial_overlap_matches_rays() {
         (&all, usize::MAX),
         (&sum, &largest),
         UnionRays {
+            exact,
             rays: 256,
             seed: 3,
             dense: 0,
@@ -178,8 +189,13 @@ fn partial_overlap_matches_rays() {
     let gap = (0..g.width)
         .map(|k| sum[k] - reference[k])
         .fold(0.0, f32::max);
-    eprintln!("partial overlap: worst {worst:.4}, the sum's worst excess {gap:.4}");
+    eprintln!("partial overlap (exact {exact}): worst {worst:.4}, the sum's worst excess {gap:.4}");
     assert!(gap > 0.05, "the scene must overlap: {gap}");
+    match exact {
+        0 => assert_eq!((r.exact, r.traced), (0, 12)),
+        // One texel's first look sees no overlap: it keeps its sum.
+        _ => assert_eq!((r.exact, r.traced), (11, 1)),
+    }
     assert!(worst < 0.01, "union vs rays: {worst}");
 }
 
@@ -232,6 +248,7 @@ fn deterministic() {
             (&all, usize::MAX),
             (&sum, &largest),
             UnionRays {
+                exact: 0,
                 rays: 64,
                 seed,
                 dense: 0,
@@ -291,6 +308,7 @@ fn dense_tiles_take_plain_rays_with(backfaces: Backfaces) {
         traced: vec![true, false, false, false],
     };
     let options = UnionRays {
+        exact: 0,
         rays: 64,
         seed: 5,
         dense: 256,
@@ -345,6 +363,13 @@ fn dense_tiles_take_plain_rays_with(backfaces: Backfaces) {
 /// union is that square's occlusion, not the squares' 0.5546.
 #[test]
 fn back_faces_block_the_union_rays() {
+    back_faces_block_the_union_with(0);
+    back_faces_block_the_union_with(MAX_REGIONS as u32);
+}
+
+/// [`back_faces_block_the_union_rays`] with the union's rays (`exact` 0) or
+/// the exact union, which takes each original from the side facing the texel.
+fn back_faces_block_the_union_with(exact: u32) {
     let g = floor_row(8, 0.3);
     let (lower, upper) = (square(1.0, 0.0, 1.0), square(1.0, 0.0, 2.0));
     let front: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
@@ -362,6 +387,7 @@ fn back_faces_block_the_union_rays() {
         (&all, all.len()),
         (&sum, &largest),
         UnionRays {
+            exact,
             rays: 256,
             seed: 11,
             dense: 0,
