@@ -294,10 +294,15 @@ impl Occlusion {
             Occlusion::Analytic(a) => {
                 let sums =
                     analytic_sums(evaluator, gbuffer, inputs, a.falloff, on_start, progress)?;
-                let OverlapMode::Union(rays) = a.overlap else {
+                let OverlapMode::Union(mut rays) = a.overlap else {
                     let texels = overlap::accessibility(a.overlap, &sums.sum, &sums.max);
                     return Ok(Evaluated::from_sums(texels, &sums, gbuffer.size()));
                 };
+                // The exact union joins hard-cut regions: with g_P's falloff
+                // the sum is another quantity, and only the rays correct it.
+                if a.falloff != Falloff::HardCut {
+                    rays.exact = 0;
+                }
                 let texels = gbuffer.cpu_texels()?;
                 // The rays' rows are a second long part.
                 on_start(texels.height as u64);
