@@ -225,6 +225,7 @@ fn report_json(outcomes: &[FileOutcome], ev: &Evaluator, args: &BakeArgs, wall: 
                                 "useful_pairs": ob.counts.useful,
                                 "evaluated_pairs": ob.counts.evaluated,
                                 "texels_traced": ob.counts.traced_texels,
+                                "texels_exact": ob.counts.exact_texels,
                                 "texels_dense": ob.counts.dense_texels,
                                 "analytic_share": ob.counts.traced_texels.map(|t| {
                                     let dense = ob.counts.dense_texels.unwrap_or(0);
