@@ -159,6 +159,27 @@ fn inside(r: &Region, d: DVec3) -> bool {
     r.caps().iter().all(|c| c.a.dot(d) >= c.b)
 }
 
+/// The share of `side`² stratified cosine-weighted directions about `n`
+/// (Malley: a uniform point of the disk lifted to the hemisphere) that lie
+/// in some region: a dense count of the union's form factor.
+fn dense_count(regions: &[Region], n: Vec3, side: usize) -> f64 {
+    let n = n.as_dvec3().normalize();
+    let (t, b) = basis(n);
+    let mut hit = 0u32;
+    for i in 0..side {
+        for j in 0..side {
+            let (a, c) = (
+                (i as f64 + 0.5) / side as f64,
+                (j as f64 + 0.5) / side as f64,
+            );
+            let (r, phi) = (a.sqrt(), TAU * c);
+            let d = (r * phi.cos()) * t + (r * phi.sin()) * b + (1.0 - a).sqrt() * n;
+            hit += regions.iter().any(|g| inside(g, d)) as u32;
+        }
+    }
+    hit as f64 / (side * side) as f64
+}
+
 /// Random overlapping triangles, some crossing the horizon, some cut by δ:
 /// the union's form factor against a count over 160,000 stratified
 /// cosine-weighted directions of the same caps.
@@ -183,21 +204,7 @@ fn random_overlaps_match_a_dense_count() {
             .filter_map(|t| Region::new(x, n, *t, p.inv_max_distance, false))
             .collect();
         let u = union_form_factor(n, &regions);
-        let side = 400;
-        let mut hit = 0u32;
-        for i in 0..side {
-            for j in 0..side {
-                // Malley: a uniform point of the disk lifted to the hemisphere.
-                let (a, b) = (
-                    (i as f64 + 0.5) / side as f64,
-                    (j as f64 + 0.5) / side as f64,
-                );
-                let (r, phi) = (a.sqrt(), TAU * b);
-                let d = DVec3::new(r * phi.cos(), r * phi.sin(), (1.0 - a).sqrt());
-                hit += regions.iter().any(|g| inside(g, d)) as u32;
-            }
-        }
-        let count = hit as f64 / (side * side) as f64;
+        let count = dense_count(&regions, n, 400);
         assert!(
             (u - count).abs() < 2e-3,
             "case {case}: exact {u}, count {count}"
@@ -285,21 +292,7 @@ fn mesh_patches_match_a_dense_count() {
             .filter_map(|&t| Region::new(x + 1e-4 * n, n, t, p.inv_max_distance, true))
             .collect();
         let u = union_form_factor(n, &regions);
-        let (t, b) = basis(n.as_dvec3());
-        let side = 500;
-        let mut hit = 0u32;
-        for i in 0..side {
-            for j in 0..side {
-                let (a, bb) = (
-                    (i as f64 + 0.5) / side as f64,
-                    (j as f64 + 0.5) / side as f64,
-                );
-                let (r, phi) = (a.sqrt(), TAU * bb);
-                let d = (r * phi.cos()) * t + (r * phi.sin()) * b + (1.0 - a).sqrt() * n.as_dvec3();
-                hit += regions.iter().any(|g| inside(g, d)) as u32;
-            }
-        }
-        let count = hit as f64 / (side * side) as f64;
+        let count = dense_count(&regions, n, 500);
         eprintln!(
             "case {case}: {} regions, exact {u:.5}, count {count:.5}",
             regions.len()
