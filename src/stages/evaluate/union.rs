@@ -93,8 +93,8 @@ pub struct UnionRays {
     /// Most regions (triangles a ray of the texel can meet within δ) that
     /// the exact union of a texel whose first look found an overlap joins
     /// ([`super::exact`]); a texel that sees more takes the refined rays.
-    /// 0: rays only. Default [`MAX_REGIONS`] (48): on suzanne, Duck and the
-    /// lantern at 256² larger limits cost more than the rays they save.
+    /// 0: rays only. Default [`MAX_REGIONS`] (48): on suzanne at 256², 96
+    /// took 14% longer for an RMSE 1e-5 lower.
     pub exact: u32,
     /// Cosine-weighted rays per texel whose bracket is open, a first look
     /// (≥ 1; 0 is treated as 1). Where one of them meets two occluders, the
