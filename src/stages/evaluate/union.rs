@@ -131,8 +131,9 @@ pub struct Resolved {
     /// Covered texels whose bracket was open and whose union the exact
     /// union solved ([`super::exact`]).
     pub exact: u64,
-    /// Covered texels whose bracket was open and that saw too many
-    /// occluders for the exact union, so rays measured the double count.
+    /// Covered texels whose bracket was open that took rays: the first
+    /// look (the texel kept its sum where it found no overlap) and, where
+    /// the exact union did not apply, the refined set.
     pub traced: u64,
     /// Covered texels of dense tiles, traced instead of summed.
     pub dense: u64,
@@ -294,7 +295,7 @@ struct Occluders<'a> {
     two_sided: bool,
 }
 
-/// One worker's buffers for [`Occluders::exact_union`].
+/// One worker's buffers for [`Occluders::gather`].
 #[derive(Default)]
 struct Scratch {
     candidates: Vec<u32>,
