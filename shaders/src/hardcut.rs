@@ -137,6 +137,9 @@ macro_rules! aov_hardcut {
             if all_in {
                 return aov_lambert(poly, n);
             }
+            if aov_hardcut_misses(poly, n_p, h, delta2) {
+                return 0.0;
+            }
             let rho = sqrt(rho2);
             let inv_d2 = 1.0 / delta2;
             let mut sum: $f = 0.0;
@@ -208,6 +211,35 @@ macro_rules! aov_hardcut {
                 return 0.0;
             }
             sum * AOV_INV_TWO_PI
+        }
+
+        /// Whether the ball misses the polygon `poly` (in P's plane,
+        /// relative to x, wound about `n_p`): no edge meets it (the main
+        /// loop's test) and the disk's centre c = -h n_p lies on the outer
+        /// side of some edge. Then the term is 0, found with no arc: most
+        /// pairs a tile's culling keeps are such (the triangle lies farther
+        /// than delta), and their arcs and winding cost most of the sum.
+        fn aov_hardcut_misses(poly: AovPolygon, n_p: $V, h: $f, delta2: $f) -> bool {
+            let v = poly.v;
+            let c = -h * n_p;
+            let mut outside = false;
+            for j in 0..poly.count {
+                let a = v[j];
+                let b = v[select(j + 1, 0, j + 1 == poly.count)];
+                let d = b - a;
+                let qa = dot(d, d);
+                let mut tc: $f = 0.0;
+                if qa > 0.0 {
+                    tc = -dot(a, d) / qa;
+                }
+                let m = a + tc * d;
+                let crosses = qa > 0.0 && delta2 - dot(m, m) > 0.0 && tc > 0.0 && tc < 1.0;
+                if dot(a, a) < delta2 || dot(b, b) < delta2 || crosses {
+                    return false;
+                }
+                outside = outside || dot(n_p, cross(d, c - a)) < 0.0;
+            }
+            outside
         }
 
         /// Whether the polygon `poly` (in P's plane) winds about its point

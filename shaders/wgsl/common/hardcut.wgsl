@@ -123,6 +123,9 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
     if all_in {
         return aov_lambert(poly, n);
     }
+    if aov_hardcut_misses(poly, n_p, h, delta2) {
+        return 0.0;
+    }
     let rho = sqrt(rho2);
     let inv_d2 = 1.0 / delta2;
     var sum = 0.0;
@@ -194,6 +197,35 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
         return 0.0;
     }
     return sum * AOV_INV_TWO_PI;
+}
+
+// Whether the ball misses the polygon `poly` (in P's plane, relative to x,
+// wound about n_p): no edge meets it (the main loop's test) and the disk's
+// centre c = -h n_p lies outside, on the outer side of some edge. Then the
+// term is 0, found with no arc: most pairs a tile's culling keeps are such
+// (the triangle lies farther than delta), and their arcs and winding cost
+// most of the sum.
+fn aov_hardcut_misses(poly: AovPolygon, n_p: vec3<f32>, h: f32, delta2: f32) -> bool {
+    var v = poly.v;
+    let c = -h * n_p;
+    var outside = false;
+    for (var j = 0u; j < poly.count; j++) {
+        let a = v[j];
+        let b = v[select(j + 1u, 0u, j + 1u == poly.count)];
+        let d = b - a;
+        let qa = dot(d, d);
+        var tc = 0.0;
+        if qa > 0.0 {
+            tc = -dot(a, d) / qa;
+        }
+        let m = a + tc * d;
+        let crosses = qa > 0.0 && delta2 - dot(m, m) > 0.0 && tc > 0.0 && tc < 1.0;
+        if dot(a, a) < delta2 || dot(b, b) < delta2 || crosses {
+            return false;
+        }
+        outside = outside || dot(n_p, cross(d, c - a)) < 0.0;
+    }
+    return outside;
 }
 
 // Whether the polygon `poly` (in P's plane) winds about its point `c`: the

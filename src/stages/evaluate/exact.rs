@@ -48,13 +48,21 @@
 //! its boundary piece's cone. A cone about a spherical triangle's corners
 //! holds the triangle only while its radius is at most π/2; beyond that
 //! (a triangle over the texel, its corners near the horizon) the bound is
-//! the whole sphere, or such a triangle's cover would be missed.
+//! the whole sphere, or such a triangle's cover would be missed. Pairs
+//! whose cones meet are then tested on their footprints
+//! ([`super::footprint`]: each triangle clipped by the tangent plane and by
+//! an octagon about its δ-disk), and a pair an edge of one separates is
+//! never compared: a mesh's neighbours, and a fold behind the near side
+//! that lies beyond δ. On Suzanne at 256² the union's cost per texel fell
+//! from about 250 µs to about 130 µs (docs/accuracy.md).
 //!
 //! Cost: about every pair of nearby regions, so the union's default
 //! ([`super::union::UnionRays::exact`], [`MAX_REGIONS`]) bounds it, and
 //! texels that see more take rays.
 
 use glam::{DVec3, Vec3};
+
+use super::footprint::Footprint;
 use std::f64::consts::TAU;
 
 /// Most regions a texel solves exactly by default
@@ -80,6 +88,9 @@ pub struct Region {
     /// Per cap, a cone about the region's boundary on it: an edge's own
     /// cone for the edge caps, else the region's.
     edges: [Cone; 3],
+    /// A convex polygon that holds the region, for proofs that two do not
+    /// overlap.
+    footprint: Footprint,
 }
 
 /// The directions within an angle of `axis` (cosine `cos`, sine `sin`).
@@ -183,6 +194,10 @@ impl Region {
             caps[4] = Cap { a: -n_p, b };
             len = 5;
         }
+        // Its part within δ above the tangent plane can be empty while
+        // a corner lies above it and a point within δ (or too thin to
+        // clip: a sliver of no measure).
+        let footprint = Footprint::new(a, n, n_p, h, 1.0 / (inv_delta * inv_delta))?;
         // Cones about the corners' directions and each edge's; all
         // directions where they have no mean (seen edge-on through x).
         let dirs = a.map(|c| c.normalize());
@@ -192,6 +207,7 @@ impl Region {
             len,
             cone: Cone::about(&dirs, n),
             edges,
+            footprint,
         })
     }
 
@@ -207,9 +223,16 @@ impl Region {
         &self.caps[..self.len]
     }
 
-    /// Whether the bounding cones of `self` and `other` can meet.
+    /// Whether `self` and `other` can overlap: their bounding cones meet
+    /// and no edge of either footprint separates them ([`Footprint`]: the
+    /// part of a triangle within δ above the tangent plane, so that a
+    /// mesh's neighbours and a fold behind the near side beyond δ are
+    /// apart). Pairs that are apart are never compared.
     fn near(&self, other: &Region) -> bool {
-        self.cone.meets(&other.cone)
+        if !self.cone.meets(&other.cone) {
+            return false;
+        }
+        !self.footprint.separates(&other.footprint) && !other.footprint.separates(&self.footprint)
     }
 }
 

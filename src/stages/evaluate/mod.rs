@@ -12,6 +12,7 @@
 pub mod analytic;
 mod backend;
 pub mod exact;
+mod footprint;
 pub mod overlap;
 pub mod raytrace;
 pub mod sides;

@@ -426,13 +426,15 @@ impl Scene {
 impl Scene {
     /// Appends to `out` the index (into the occluders given to
     /// [`Scene::with_copies`]) of every original triangle, flipped copies
-    /// aside, whose bounding box meets the box [`lo`, `hi`], in BVH order.
-    /// Stops and returns false once `out` would hold more than `limit`.
+    /// aside, whose bounding box meets the box [`lo`, `hi`] and that `keep`
+    /// accepts (given its corner p0 and edges p1 − p0, p2 − p0), in BVH
+    /// order. Stops and returns false once `out` would hold more than `limit`.
     pub(super) fn originals_in_box(
         &self,
         lo: Vec3,
         hi: Vec3,
         limit: usize,
+        keep: impl Fn([Vec3; 3]) -> bool,
         out: &mut Vec<u32>,
     ) -> bool {
         use glam_obvhs::UVec2; // named by obvhs::traverse!
@@ -451,7 +453,7 @@ impl Scene {
                 node.intersect_aabb(&aabb, state.oct_inv4),
                 {
                     let t = &self.tris[state.primitive_id as usize];
-                    if t.probed {
+                    if t.probed && keep([t.p0, t.e1, t.e2]) {
                         if out.len() == limit {
                             within = false;
                             break 'walk;

@@ -316,9 +316,24 @@ impl Occluders<'_> {
         candidates.clear();
         regions.clear();
         let reach = Vec3::splat(self.t_max);
+        let (t_max, two_sided) = (self.t_max, self.two_sided);
+        // A cheap, conservative first cut of what `Region::new` rejects: a
+        // triangle wholly below the tangent plane, facing away, or whose
+        // plane lies farther than δ (margins of 1e-4 of the distances).
+        let delta = t_max.is_finite().then_some(t_max);
+        let slack = 1e-4 * (x.abs().max_element() + delta.unwrap_or(0.0));
+        let keep = |[p0, e1, e2]: [Vec3; 3]| {
+            let r = p0 - x;
+            let above = n.dot(r).max(n.dot(r + e1)).max(n.dot(r + e2));
+            let e = e1.cross(e2);
+            // |e| times x's height over the plane (front side positive).
+            let h = -e.dot(r);
+            let within = |d: f32| h * h <= (1.0001 * d * d + slack * slack) * e.length_squared();
+            above > -slack && (two_sided || h > -slack * e.length()) && delta.is_none_or(within)
+        };
         if !self
             .scene
-            .originals_in_box(x - reach, x + reach, MAX_CANDIDATES, candidates)
+            .originals_in_box(x - reach, x + reach, MAX_CANDIDATES, keep, candidates)
         {
             return false;
         }
