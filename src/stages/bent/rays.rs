@@ -101,11 +101,11 @@ pub fn world_bent_normals(
             if !x.is_finite() || nrm == Vec3::ZERO {
                 continue;
             }
-            let origin = x + offset * nrm;
-            if !scene.is_empty() && scene.contact(origin, nrm, offset) {
+            if !scene.is_empty() && scene.contact(x + offset * nrm, nrm, offset) {
                 *o = Bent::Closed(nrm);
                 continue;
             }
+            let origin = scene.ray_origin(x, nrm, offset, sides == Sides::Both);
             // The hemisphere's own moment is known: the mean of cosine-weighted
             // directions is (2/3)·n. Subtracting the blocked ones from it (a
             // control variate) leaves only the blocked part's sampling noise.

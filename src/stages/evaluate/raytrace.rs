@@ -153,11 +153,11 @@ pub fn occlusion_fraction(
                 *o = 0.0;
                 continue;
             }
-            let origin = x + offset * nrm;
-            if scene.contact(origin, nrm, offset) {
+            if scene.contact(x + offset * nrm, nrm, offset) {
                 *o = 1.0;
                 continue;
             }
+            let origin = scene.ray_origin(x, nrm, offset, sides == Sides::Both);
             let hits = directions(nrm, options.seed, k as u64, rays)
                 .filter(|&dir| scene.any_hit(origin, dir, t_max, sides))
                 .count();
@@ -470,6 +470,20 @@ impl Scene {
     /// 0 < t <= t_max: its distance and the unit geometric normal
     /// ((p1-p0)×(p2-p0)) of the triangle hit.
     pub fn closest_hit(&self, o: Vec3, d: Vec3, t_max: f32) -> Option<(f32, Vec3)> {
+        let (t, tri) = self.nearest_where(o, d, t_max, Sides::Both, |_| true)?;
+        Some((t, tri.e1.cross(tri.e2).normalize_or_zero()))
+    }
+
+    /// The nearest hit, for 0 < t <= t_max, of the ray o + t·d (d unit) on
+    /// the triangles `keep` accepts, on a side `sides` accepts.
+    fn nearest_where(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        t_max: f32,
+        sides: Sides,
+        keep: impl Fn(&Tri) -> bool,
+    ) -> Option<(f32, &Tri)> {
         let bvh = self.bvh.as_ref()?;
         let d = d + Vec3::ZERO; // as in any_hit
         let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
@@ -477,15 +491,37 @@ impl Scene {
         let mut hit = obvhs::ray::RayHit::none();
         // ray_traverse shrinks the ray to each nearer hit, so the returned t
         // is the nearest; the exact test is ours.
-        let found = bvh.ray_traverse(ray, &mut hit, |r, slot| {
-            tris[slot]
-                .hit_t(o, d, r.tmax, Sides::Both)
-                .unwrap_or(f32::INFINITY)
+        let found = bvh.ray_traverse(ray, &mut hit, |r, slot| match keep(&tris[slot]) {
+            true => tris[slot]
+                .hit_t(o, d, r.tmax, sides)
+                .unwrap_or(f32::INFINITY),
+            false => f32::INFINITY,
         });
         let best = found.then(|| (hit.t, hit.primitive_id as usize));
         let (t, slot) = best?;
-        let tri = &tris[slot];
-        Some((t, tri.e1.cross(tri.e2).normalize_or_zero()))
+        Some((t, &tris[slot]))
+    }
+
+    /// Where the rays of a texel at `x` (unit normal `nrm`) start: `offset`
+    /// along the normal, but never past a surface those rays would meet
+    /// there (an original triangle, either side when `two_sided`, else its
+    /// front). Why: a face nearer than the offset in front of the texel
+    /// (a lantern's wall 0.002 above a texel, the offset 0.003) was passed
+    /// by every ray, and the texel read open under a face that covers it.
+    /// The origin is then half-way to that face. The probe starts 1/64 of
+    /// the offset off the surface, so that it never meets the texel's own
+    /// triangle.
+    pub(crate) fn ray_origin(&self, x: Vec3, nrm: Vec3, offset: f32, two_sided: bool) -> Vec3 {
+        let start = offset / 64.0;
+        let probe = x + start * nrm;
+        let sides = match two_sided {
+            true => Sides::Both,
+            false => Sides::Front,
+        };
+        match self.nearest_where(probe, nrm, offset - start, sides, |t| t.probed) {
+            Some((t, _)) => probe + 0.5 * t * nrm,
+            None => x + offset * nrm,
+        }
     }
 }
 

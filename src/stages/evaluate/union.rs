@@ -222,8 +222,7 @@ pub fn resolve(
                     continue;
                 }
                 let in_dense = dense(k);
-                let origin = x + offset * nrm;
-                if scene.contact(origin, nrm, offset) {
+                if scene.contact(x + offset * nrm, nrm, offset) {
                     match in_dense {
                         true => row_dense += 1,
                         false => row_traced += 1,
@@ -231,6 +230,7 @@ pub fn resolve(
                     *o = 1.0;
                     continue;
                 }
+                let origin = scene.ray_origin(x, nrm, offset, two_sided);
                 if in_dense {
                     row_dense += 1;
                     let n = options.dense.max(1);
