@@ -294,6 +294,9 @@ pub(crate) struct BakeArgs {
     /// AOV with --overlap union: where a texel's first rays find occluders overlapping, the most triangles whose union it computes exactly (in closed form, no ray, no noise); a texel that sees more takes 8 × --overlap-rays rays; 0: rays only [range: 0..=4096].
     #[arg(long, default_value_t = UnionRays::default().exact, value_parser = clap::value_parser!(u32).range(0..=4096))]
     pub(crate) exact_regions: u32,
+    /// AOV with --overlap union: exact (default): a texel that sees at most --exact-regions triangles takes their exact union before any ray; rays: a first look of --overlap-rays rays decides and the exact union runs only where it finds an overlap (faster; misses overlaps of small measure, which keep the sum).
+    #[arg(long, value_enum, default_value_t = FirstLookArg::Exact)]
+    pub(crate) first_look: FirstLookArg,
     /// AOV with --overlap union: rays per texel where occluders may overlap, to measure what the sum counts twice (texels where none can overlap take none) [range: 1..=65536].
     #[arg(long, default_value_t = UnionRays::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) overlap_rays: u32,
@@ -421,6 +424,15 @@ pub(crate) enum OverlapArg {
     Compensate,
     /// The union: exact where no two occluders can overlap, rays for the double count elsewhere.
     Union,
+}
+
+/// How the union decides where occluders overlap, on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FirstLookArg {
+    /// The exact union first where a texel sees few triangles.
+    Exact,
+    /// A first look by rays; the exact union only where they find an overlap.
+    Rays,
 }
 
 /// Culling on the command line.

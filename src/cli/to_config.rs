@@ -42,6 +42,7 @@ impl BakeArgs {
                     OverlapArg::None => OverlapMode::None,
                     OverlapArg::Union => OverlapMode::Union(UnionRays {
                         exact: self.exact_regions,
+                        exact_first: self.first_look == FirstLookArg::Exact,
                         rays: self.overlap_rays,
                         seed: self.seed,
                         dense: self.dense_rays,

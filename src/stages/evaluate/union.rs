@@ -102,6 +102,14 @@ pub struct UnionRays {
     /// the double count D has a standard error of at most sqrt(D/(8·rays))
     /// for D ≤ 1 (stratification keeps it near a quarter of that).
     pub rays: u32,
+    /// Whether a texel whose bracket is open and that sees at most `exact`
+    /// triangles takes their exact union directly, with no first look.
+    /// Default true. False: the first look's `rays` decide, and the exact
+    /// union runs only where they find an overlap (faster, but 64 rays miss
+    /// overlaps of small measure, the two faces of a silhouette edge, and
+    /// such a texel keeps the sum: on the lantern at 256² RMSE 0.0040
+    /// against 0.0038, docs/accuracy.md).
+    pub exact_first: bool,
     /// Seed of the per-texel ray sets.
     pub seed: u64,
     /// Rays per texel of a tile traced instead of summed, and the cost that
@@ -115,6 +123,7 @@ impl Default for UnionRays {
     fn default() -> Self {
         UnionRays {
             exact: MAX_REGIONS as u32,
+            exact_first: true,
             rays: 64,
             seed: 0,
             dense: 512,
@@ -240,6 +249,20 @@ pub fn resolve(
                     *o = blocked as f32 / n as f32;
                     continue;
                 }
+                // The exact union first, where the texel sees few triangles.
+                let limit = options.exact as usize;
+                let solve = |scratch: &Scratch| {
+                    let u = union_form_factor(nrm, &scratch.regions) as f32;
+                    u.clamp(largest[k].clamp(0.0, 1.0), 1.0)
+                };
+                let gathered = limit > 0
+                    && options.exact_first
+                    && occluder_set.gather(origin, nrm, limit, &mut scratch);
+                if gathered {
+                    row_exact += 1;
+                    *o = solve(&scratch);
+                    continue;
+                }
                 let scene = &scene;
                 let hits = |n: u32| {
                     directions(nrm, options.seed, k as u64, n)
@@ -252,12 +275,14 @@ pub fn resolve(
                     row_traced += 1;
                     continue;
                 }
-                // They overlap: their exact union, where the texel sees few.
-                let limit = options.exact as usize;
-                if limit > 0 && occluder_set.gather(origin, nrm, limit, &mut scratch) {
+                // They overlap: their exact union, where the texel sees few
+                // (and the gather was not already tried).
+                if limit > 0
+                    && !options.exact_first
+                    && occluder_set.gather(origin, nrm, limit, &mut scratch)
+                {
                     row_exact += 1;
-                    let u = union_form_factor(nrm, &scratch.regions) as f32;
-                    *o = u.clamp(largest[k].clamp(0.0, 1.0), 1.0);
+                    *o = solve(&scratch);
                     continue;
                 }
                 // Else a set REFINE times larger (the first is not reused:
