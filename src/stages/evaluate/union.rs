@@ -22,15 +22,19 @@
 //! [`super::overlap`]). L is exact for its group, so L ≤ O ≤ min(1, S). Where
 //! S − L ≤ [`EXACT_GAP`] (a lone occluder, a room seen from inside, a convex
 //! solid of one group, or L ≥ 1) the bracket already pins O, and no ray is
-//! cast: those texels are solved analytically. Elsewhere each texel traces
+//! cast: those texels are solved analytically. Elsewhere, where at most
+//! [`UnionRays::exact`] triangles have a region (directions whose ray meets
+//! them within δ), the union of those regions is computed in closed form
+//! ([`super::exact`]) before any ray (with [`UnionRays::exact_first`], the
+//! default). Elsewhere each texel traces
 //! [`UnionRays::rays`] cosine-weighted rays from the ray tracer's shifted
 //! Hammersley set (deterministic per texel, so two runs agree bit for bit)
 //! and counts every front face k each meets within δ, and whether it is
 //! blocked (v). If none meets two and each is blocked exactly when it meets
-//! one, D is taken as 0 and the texel keeps S. Otherwise, where at most
-//! [`UnionRays::exact`] triangles have a region (directions whose ray meets
-//! them within δ) the union of those regions is computed in closed form
-//! ([`super::exact`]), with no ray and no noise: the expectation of the rays
+//! one, D is taken as 0 and the texel keeps S (64 rays miss overlaps of
+//! small measure, a silhouette fold; the exact union first does not).
+//! Otherwise, without `exact_first`, the exact union where the texel sees
+//! few triangles, with no ray and no noise: the expectation of the rays
 //! themselves. Where the texel sees more, a new set
 //! [`REFINE`] times larger measures the union with S as a control variate:
 //! mean(v) + c·(S − mean(k)), c = Cov/Var from the same rays. With c = 1
@@ -59,7 +63,8 @@
 //! plain ray tracing of the same quantity, stratified, with no control variate.
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
-//! size along the normal) and use its contact probe: a texel touching a
+//! size along the normal, or half-way to a face nearer than that:
+//! [`Scene::ray_origin`]) and use its contact probe: a texel touching a
 //! triangle that faces it is fully occluded, as in `--method raytrace`.
 //! The probe (one short ray) runs on every covered texel, those the bracket
 //! solved too, so that a texel touching a facing triangle is occluded
