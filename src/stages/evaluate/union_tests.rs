@@ -145,13 +145,14 @@ fn stacked_squares_t14() {
 /// union against 16384 rays of the ray tracer on the same texels.
 #[test]
 fn partial_overlap_matches_rays() {
-    partial_overlap_matches_rays_with(0);
-    partial_overlap_matches_rays_with(MAX_REGIONS as u32);
+    partial_overlap_matches_rays_with(0, false);
+    partial_overlap_matches_rays_with(MAX_REGIONS as u32, false);
+    partial_overlap_matches_rays_with(MAX_REGIONS as u32, true);
 }
 
 /// [`partial_overlap_matches_rays`] with the union's rays (`exact` 0) or
-/// the exact union.
-fn partial_overlap_matches_rays_with(exact: u32) {
+/// the exact union, after the first look or before it (`exact_first`).
+fn partial_overlap_matches_rays_with(exact: u32, exact_first: bool) {
     let g = floor_row(12, 1.0);
     let (lower, upper) = (square(0.6, -0.3, 0.8), square(0.7, 0.6, 1.4));
     let all: Vec<[Vec3; 3]> = lower.iter().chain(&upper).copied().collect();
@@ -171,7 +172,7 @@ fn partial_overlap_matches_rays_with(exact: u32) {
             rays: 256,
             seed: 3,
             dense: 0,
-            exact_first: false,
+            exact_first,
         },
         Backfaces::Ignore,
         &RayTiles::default(),
@@ -192,12 +193,14 @@ fn partial_overlap_matches_rays_with(exact: u32) {
     let gap = (0..g.width)
         .map(|k| sum[k] - reference[k])
         .fold(0.0, f32::max);
-    eprintln!("partial overlap (exact {exact}): worst {worst:.4}, the sum's worst excess {gap:.4}");
+    eprintln!("partial overlap (exact {exact}, first {exact_first}): worst {worst:.4}, the sum's worst excess {gap:.4}");
     assert!(gap > 0.05, "the scene must overlap: {gap}");
-    match exact {
-        0 => assert_eq!((r.exact, r.traced), (0, 12)),
+    match (exact, exact_first) {
+        (0, _) => assert_eq!((r.exact, r.traced), (0, 12)),
+        // Every texel sees 4 triangles: no ray at all.
+        (_, true) => assert_eq!((r.exact, r.traced), (12, 0)),
         // One texel's first look sees no overlap: it keeps its sum.
-        _ => assert_eq!((r.exact, r.traced), (11, 1)),
+        (_, false) => assert_eq!((r.exact, r.traced), (11, 1)),
     }
     assert!(worst < 0.01, "union vs rays: {worst}");
 }
