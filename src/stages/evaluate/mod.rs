@@ -15,6 +15,7 @@ pub mod exact;
 mod footprint;
 pub mod overlap;
 pub mod raytrace;
+mod sampling;
 pub mod sides;
 pub mod union;
 

@@ -45,6 +45,9 @@
 //! squares, walls, creases and a sphere). Use the binomial value as a
 //! conservative bound.
 
+pub(crate) use super::sampling::directions;
+#[cfg(test)]
+use super::sampling::{concentric_disk, hammersley, orthonormal_basis};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use glam::Vec3;
@@ -179,20 +182,6 @@ pub(crate) fn ray_offset(object_size: f32) -> f32 {
     }
 }
 
-/// The `rays` cosine-weighted unit directions of texel `k` around unit
-/// `nrm`: the texel's shifted Hammersley set (module docs), from
-/// (`seed`, `k`) alone.
-pub(crate) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
-    let (tangent, bitangent) = orthonormal_basis(nrm);
-    let (sx, sy) = texel_shift(seed, k);
-    (0..rays).map(move |i| {
-        let (u, v) = hammersley(i, rays, sx, sy);
-        let (dx, dy) = concentric_disk(u, v);
-        let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
-        (dx * tangent + dy * bitangent + dz * nrm).normalize()
-    })
-}
-
 /// The standard error of one texel's estimate with `rays` independent rays at
 /// occlusion `p`: sqrt(p(1-p)/rays). `p` is clamped to [0,1]; 0 rays give
 /// infinity. The stratified rays of [`occlusion_fraction`] usually do better,
@@ -275,6 +264,30 @@ pub struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
     tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
+    /// The power of two the BVH's coordinates are the world's times
+    /// ([`bvh_scale`]); rays, distances and boxes cross into it exactly.
+    to_bvh: f32,
+}
+
+/// BVH coordinates per world unit for triangles `tris`: the power of two
+/// that brings their extent near 2^20. Why: obvhs' box test skips every box
+/// that ends within 1e-4 BVH units of a ray's origin (`EPSILON` in its
+/// `cwbvh/node.rs`), absolute, so in a scene of size 1 a face 1e-5 above a
+/// texel, under the ray offset, was missed or found by chance of the tree's
+/// shape. At 2^20 that is 1e-10 of the extent, under f32's resolution, and a
+/// power of two scales every coordinate and distance exactly.
+fn bvh_scale(tris: &[Tri]) -> f32 {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for t in tris {
+        for p in [t.p0, t.p0 + t.e1, t.p0 + t.e2] {
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+    }
+    let extent = (hi - lo).max_element();
+    if !(extent.is_finite() && extent > 0.0) {
+        return 1.0;
+    }
+    (2.0f32).powi(20 - extent.log2().ceil() as i32)
 }
 
 impl Scene {
@@ -304,15 +317,17 @@ impl Scene {
             return Self {
                 tris: kept,
                 bvh: None,
+                to_bvh: 1.0,
             };
         }
+        let to_bvh = bvh_scale(&kept);
         // obvhs uses its own glam version: go through arrays.
         let prims: Vec<obvhs::triangle::Triangle> = kept
             .iter()
             .map(|t| obvhs::triangle::Triangle {
-                v0: t.p0.to_array().into(),
-                v1: (t.p0 + t.e1).to_array().into(),
-                v2: (t.p0 + t.e2).to_array().into(),
+                v0: (to_bvh * t.p0).to_array().into(),
+                v1: (to_bvh * (t.p0 + t.e1)).to_array().into(),
+                v2: (to_bvh * (t.p0 + t.e2)).to_array().into(),
             })
             .collect();
         let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
@@ -328,7 +343,19 @@ impl Scene {
         Self {
             tris,
             bvh: Some(bvh),
+            to_bvh,
         }
+    }
+
+    /// The BVH's ray for the world ray o + t·d, 0 < t <= t_max.
+    fn bvh_ray(&self, o: Vec3, d: Vec3, t_max: f32) -> obvhs::ray::Ray {
+        let o = self.to_bvh * o;
+        obvhs::ray::Ray::new(
+            o.to_array().into(),
+            d.to_array().into(),
+            0.0,
+            self.to_bvh * t_max,
+        )
     }
 
     /// Whether no triangle can block.
@@ -362,7 +389,7 @@ impl Scene {
             return (0, false);
         };
         let d = d + Vec3::ZERO; // as in any_hit
-        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let ray = self.bvh_ray(o, d, t_max);
         let tris = &self.tris;
         let (mut hits, mut blocked) = (0, false);
         bvh.ray_traverse_miss(ray, |_, slot| {
@@ -411,7 +438,7 @@ impl Scene {
         // ray with a negative-zero component (−n of an axis-aligned normal).
         let d = d + Vec3::ZERO;
         // The BVH's own tmax prunes boxes; the exact test is ours.
-        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let ray = self.bvh_ray(o, d, t_max);
         let tris = &self.tris;
         !bvh.ray_traverse_miss(ray, |_, slot| {
             if keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides) {
@@ -441,6 +468,7 @@ impl Scene {
         let Some(bvh) = &self.bvh else {
             return true;
         };
+        let (lo, hi) = (self.to_bvh * lo, self.to_bvh * hi);
         let aabb = obvhs::aabb::Aabb::new(lo.to_array().into(), hi.to_array().into());
         let mut state = bvh.new_traversal(glam_obvhs::Vec3A::ONE);
         let mut node;
@@ -486,18 +514,19 @@ impl Scene {
     ) -> Option<(f32, &Tri)> {
         let bvh = self.bvh.as_ref()?;
         let d = d + Vec3::ZERO; // as in any_hit
-        let ray = obvhs::ray::Ray::new(o.to_array().into(), d.to_array().into(), 0.0, t_max);
+        let ray = self.bvh_ray(o, d, t_max);
         let tris = &self.tris;
         let mut hit = obvhs::ray::RayHit::none();
         // ray_traverse shrinks the ray to each nearer hit, so the returned t
-        // is the nearest; the exact test is ours.
+        // is the nearest; the exact test is ours, in world units.
+        let (to, from) = (self.to_bvh, 1.0 / self.to_bvh);
         let found = bvh.ray_traverse(ray, &mut hit, |r, slot| match keep(&tris[slot]) {
             true => tris[slot]
-                .hit_t(o, d, r.tmax, sides)
-                .unwrap_or(f32::INFINITY),
+                .hit_t(o, d, from * r.tmax, sides)
+                .map_or(f32::INFINITY, |t| to * t),
             false => f32::INFINITY,
         });
-        let best = found.then(|| (hit.t, hit.primitive_id as usize));
+        let best = found.then(|| (from * hit.t, hit.primitive_id as usize));
         let (t, slot) = best?;
         Some((t, &tris[slot]))
     }
@@ -512,6 +541,20 @@ impl Scene {
     /// the offset off the surface, so that it never meets the texel's own
     /// triangle.
     pub(crate) fn ray_origin(&self, x: Vec3, nrm: Vec3, offset: f32, two_sided: bool) -> Vec3 {
+        self.ray_origin_below(x, nrm, offset, two_sided).0
+    }
+
+    /// [`Scene::ray_origin`], and whether it lies below a face nearer than
+    /// the offset (a face the analytic terms may not see: a duplicate layer
+    /// of the texel's own surface a hair above it covers it for the rays,
+    /// while its offset puts it under the texel's tangent plane for AOV).
+    pub(crate) fn ray_origin_below(
+        &self,
+        x: Vec3,
+        nrm: Vec3,
+        offset: f32,
+        two_sided: bool,
+    ) -> (Vec3, bool) {
         let start = offset / 64.0;
         let probe = x + start * nrm;
         let sides = match two_sided {
@@ -519,74 +562,10 @@ impl Scene {
             false => Sides::Front,
         };
         match self.nearest_where(probe, nrm, offset - start, sides, |t| t.probed) {
-            Some((t, _)) => probe + 0.5 * t * nrm,
-            None => x + offset * nrm,
+            Some((t, _)) => (probe + 0.5 * t * nrm, true),
+            None => (x + offset * nrm, false),
         }
     }
-}
-
-/// splitmix64 (Steele et al. 2014): a fast, well-mixing 64-bit hash.
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The Cranley–Patterson shift of texel `k`: two 32-bit fixed-point fractions
-/// in [0,1), from (seed, k) alone.
-fn texel_shift(seed: u64, k: u64) -> (u32, u32) {
-    let h = splitmix64(splitmix64(seed) ^ k);
-    ((h >> 32) as u32, h as u32)
-}
-
-/// Point `i` of the `n`-point Hammersley set shifted modulo 1 by (sx, sy)
-/// (32-bit fixed point, so the wrap is exact), as floats in [0,1).
-#[inline]
-fn hammersley(i: u32, n: u32, sx: u32, sy: u32) -> (f32, f32) {
-    let x = (((i as u64) << 32) / n as u64) as u32;
-    let y = i.reverse_bits();
-    (to_unit(x.wrapping_add(sx)), to_unit(y.wrapping_add(sy)))
-}
-
-/// A 32-bit fixed-point fraction as a float in [0,1) (top 24 bits, exact).
-#[inline]
-fn to_unit(x: u32) -> f32 {
-    (x >> 8) as f32 * (1.0 / 16_777_216.0)
-}
-
-/// Shirley–Chiu concentric map of the unit square onto the unit disk: keeps
-/// the square's strata compact, so stratification survives the mapping.
-#[inline]
-fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
-    let a = 2.0 * u - 1.0;
-    let b = 2.0 * v - 1.0;
-    if a == 0.0 && b == 0.0 {
-        return (0.0, 0.0);
-    }
-    let (r, phi) = if a * a > b * b {
-        (a, std::f32::consts::FRAC_PI_4 * (b / a))
-    } else {
-        (
-            b,
-            std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b),
-        )
-    };
-    let (s, c) = phi.sin_cos();
-    (r * c, r * s)
-}
-
-/// Two unit vectors completing unit `n` to a right-handed orthonormal basis,
-/// without a singularity (Duff et al. 2017, "Building an Orthonormal Basis,
-/// Revisited", JCGT 6(1)).
-fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
-    let sign = 1.0f32.copysign(n.z);
-    let a = -1.0 / (sign + n.z);
-    let b = n.x * n.y * a;
-    (
-        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
-        Vec3::new(b, sign + n.y * n.y * a, -n.y),
-    )
 }
 
 #[cfg(test)]

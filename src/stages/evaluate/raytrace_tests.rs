@@ -612,30 +612,34 @@ fn negative_zero_directions_hit() {
 /// lantern had texels 0.002 under a face, with the offset at 0.003, that
 /// read open. Counted from its back with `--backfaces count`; from its
 /// front with either rule; not from its back with `--backfaces ignore`.
+/// At every scale: in a scene of size 1 or 0.01 the face lies within 1e-4
+/// of the ray's origin, where obvhs' box test skips boxes unless the BVH is
+/// scaled ([`super::bvh_scale`]; without it sizes 1 and 0.01 read 0).
 #[test]
 fn a_face_nearer_than_the_offset_covers_the_texel() {
     // Off the squares' shared diagonal, which a ray along the normal from
-    // the origin would meet exactly on an edge. Object size 100: the offset
-    // is 0.01 (obvhs' box test skips boxes that end within 1e-4 of a ray's
-    // origin, so a smaller scene would not show the face to any ray).
+    // the origin would meet exactly on an edge.
     let buf = uniform_buffer(8, 8, vec3(0.1, 0.3, 0.0), Vec3::Z);
-    let h = 0.005; // half the offset
-    let back = square(1.0, h, vec3(0.0, 0.0, 1.0));
-    let front = square(1.0, h, Vec3::ZERO);
-    let with = |backfaces| RayOptions {
-        rays: 64,
-        backfaces,
-        ..Default::default()
-    };
-    let count = with(Backfaces::Count);
-    let ignore = with(Backfaces::Ignore);
-    let run = |occ: &[[Vec3; 3]], opts: &RayOptions| {
-        occlusion_fraction(&buf, occ, opts, Delta::INFINITE, 100.0, &|_, _| {})
-    };
-    // a/h ≥ 200 from the new origin: the square's form factor is 1 to
-    // within 1e-4.
-    check("back, count", &run(&back, &count), 1.0, 64, 1e-4);
-    check("front, count", &run(&front, &count), 1.0, 64, 1e-4);
-    check("front, ignore", &run(&front, &ignore), 1.0, 64, 1e-4);
-    check("back, ignore", &run(&back, &ignore), 0.0, 64, 0.0);
+    for size in [100.0, 1.0, 0.01] {
+        let h = 0.5e-4 * size; // half the offset
+        let back = square(1.0, h, vec3(0.0, 0.0, 1.0));
+        let front = square(1.0, h, Vec3::ZERO);
+        let with = |backfaces| RayOptions {
+            rays: 64,
+            backfaces,
+            ..Default::default()
+        };
+        let count = with(Backfaces::Count);
+        let ignore = with(Backfaces::Ignore);
+        let run = |occ: &[[Vec3; 3]], opts: &RayOptions| {
+            occlusion_fraction(&buf, occ, opts, Delta::INFINITE, size, &|_, _| {})
+        };
+        // a/h ≥ 200 from the new origin: the square's form factor is 1 to
+        // within 1e-4.
+        let at = |what: &str| format!("{what}, size {size}");
+        check(&at("back, count"), &run(&back, &count), 1.0, 64, 1e-4);
+        check(&at("front, count"), &run(&front, &count), 1.0, 64, 1e-4);
+        check(&at("front, ignore"), &run(&front, &ignore), 1.0, 64, 1e-4);
+        check(&at("back, ignore"), &run(&back, &ignore), 0.0, 64, 0.0);
+    }
 }

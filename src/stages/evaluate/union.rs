@@ -229,14 +229,22 @@ pub fn resolve(
                 if !x.is_finite() || nrm == glam::Vec3::ZERO || scene.is_empty() {
                     continue;
                 }
+                let contact = scene.contact(x + offset * nrm, nrm, offset);
+                let (origin, below) = scene.ray_origin_below(x, nrm, offset, two_sided);
+                // Under a face nearer than the offset the rays see what the
+                // sum cannot (a duplicate layer of the surface a hair above
+                // it): its bracket says nothing, and only rays measure it.
                 if !open(k) {
-                    if scene.contact(x + offset * nrm, nrm, offset) {
+                    if contact {
                         *o = 1.0;
+                        continue;
                     }
-                    continue;
+                    if !below {
+                        continue;
+                    }
                 }
                 let in_dense = dense(k);
-                if scene.contact(x + offset * nrm, nrm, offset) {
+                if contact {
                     match in_dense {
                         true => row_dense += 1,
                         false => row_traced += 1,
@@ -244,9 +252,13 @@ pub fn resolve(
                     *o = 1.0;
                     continue;
                 }
-                let origin = scene.ray_origin(x, nrm, offset, two_sided);
-                if in_dense {
-                    row_dense += 1;
+                // Dense tiles, and closed-bracket texels under a face:
+                // plain stratified rays.
+                if in_dense || !open(k) {
+                    match in_dense {
+                        true => row_dense += 1,
+                        false => row_traced += 1,
+                    }
                     let n = options.dense.max(1);
                     let blocked = directions(nrm, options.seed, k as u64, n)
                         .filter(|&dir| scene.blocks(origin, dir, t_max, two_sided))

@@ -422,3 +422,46 @@ fn back_faces_block_the_union_with(exact: u32) {
         assert!(err < 0.01, "texel {k}: {} vs {}", r.occlusion[k], want[k]);
     }
 }
+
+/// [`resolve`] two-sided, with the default rays, δ = ∞ and an object size of
+/// 3 (ray offset 3e-4), of sums the analytic pass left at 0 with its bracket
+/// closed.
+fn resolve_closed_two_sided(g: &TexelBuffer, tris: &[[Vec3; 3]], backfaces: Backfaces) -> Resolved {
+    let zero = vec![0.0; g.width];
+    resolve(
+        g,
+        (tris, tris.len()),
+        (&zero, &zero),
+        UnionRays::default(),
+        backfaces,
+        &RayTiles::default(),
+        Delta::INFINITE,
+        3.0,
+        &no_progress,
+    )
+}
+
+/// A duplicate layer of the receiver's surface a hair above it (1e-5, under
+/// the ray offset 3e-4, facing the same way: a z-fighting copy of the
+/// surface, as on the lantern's chain): the rays start under it and every
+/// one meets its back, so the ray tracer reads the texel covered, while the
+/// analytic term, offset below the tangent plane, sees nothing and closes
+/// the bracket at 0. The texel takes rays and reads covered too; with
+/// `--backfaces ignore` the layer's back blocks nothing and the sum stands.
+#[test]
+fn a_layer_over_the_texel_within_the_offset_covers_it() {
+    let g = floor_row(8, 0.5);
+    let layer = square_up(1.0, 0.0, 1e-5);
+    let r = resolve_closed_two_sided(&g, &layer, Backfaces::Count);
+    let rays = RayOptions {
+        rays: 256,
+        seed: 0,
+        backfaces: Backfaces::Count,
+    };
+    let want = occlusion_fraction(&g, &layer, &rays, Delta::INFINITE, 3.0, &no_progress);
+    assert_eq!(want, vec![1.0; 8], "the ray tracer");
+    assert_eq!(r.occlusion, vec![1.0; 8]);
+    assert_eq!(r.traced, 8);
+    let r = resolve_closed_two_sided(&g, &layer, Backfaces::Ignore);
+    assert_eq!((r.occlusion, r.traced), (vec![0.0; 8], 0));
+}

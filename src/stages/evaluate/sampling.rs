@@ -1,0 +1,91 @@
+//! The ray sets of every ray the baker traces: per texel, a shifted
+//! Hammersley set mapped to cosine-weighted directions about the normal.
+//!
+//! Why a module of its own: the ray tracer, the union's rays, dense tiles and
+//! the bent normals all draw from this one set, so that their estimates of
+//! one texel are stratified the same way and reproducible from (seed, texel)
+//! alone, on any thread count. Hammersley points are stratified in both
+//! axes; the per-texel Cranley–Patterson shift decorrelates neighbouring
+//! texels; Shirley–Chiu's concentric map keeps the strata compact on the
+//! disk, and Malley's method lifts the disk to the cosine-weighted
+//! hemisphere.
+
+use glam::Vec3;
+
+/// The `rays` cosine-weighted unit directions of texel `k` around unit
+/// `nrm`: the texel's shifted Hammersley set (module docs), from
+/// (`seed`, `k`) alone.
+pub(crate) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
+    let (tangent, bitangent) = orthonormal_basis(nrm);
+    let (sx, sy) = texel_shift(seed, k);
+    (0..rays).map(move |i| {
+        let (u, v) = hammersley(i, rays, sx, sy);
+        let (dx, dy) = concentric_disk(u, v);
+        let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+        (dx * tangent + dy * bitangent + dz * nrm).normalize()
+    })
+}
+
+/// splitmix64 (Steele et al. 2014): a fast, well-mixing 64-bit hash.
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The Cranley–Patterson shift of texel `k`: two 32-bit fixed-point fractions
+/// in [0,1), from (seed, k) alone.
+fn texel_shift(seed: u64, k: u64) -> (u32, u32) {
+    let h = splitmix64(splitmix64(seed) ^ k);
+    ((h >> 32) as u32, h as u32)
+}
+
+/// Point `i` of the `n`-point Hammersley set shifted modulo 1 by (sx, sy)
+/// (32-bit fixed point, so the wrap is exact), as floats in [0,1).
+#[inline]
+pub(super) fn hammersley(i: u32, n: u32, sx: u32, sy: u32) -> (f32, f32) {
+    let x = (((i as u64) << 32) / n as u64) as u32;
+    let y = i.reverse_bits();
+    (to_unit(x.wrapping_add(sx)), to_unit(y.wrapping_add(sy)))
+}
+
+/// A 32-bit fixed-point fraction as a float in [0,1) (top 24 bits, exact).
+#[inline]
+fn to_unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Shirley–Chiu concentric map of the unit square onto the unit disk: keeps
+/// the square's strata compact, so stratification survives the mapping.
+#[inline]
+pub(super) fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
+    let a = 2.0 * u - 1.0;
+    let b = 2.0 * v - 1.0;
+    if a == 0.0 && b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if a * a > b * b {
+        (a, std::f32::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (
+            b,
+            std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b),
+        )
+    };
+    let (s, c) = phi.sin_cos();
+    (r * c, r * s)
+}
+
+/// Two unit vectors completing unit `n` to a right-handed orthonormal basis,
+/// without a singularity (Duff et al. 2017, "Building an Orthonormal Basis,
+/// Revisited", JCGT 6(1)).
+pub(super) fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
