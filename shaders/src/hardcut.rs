@@ -103,6 +103,34 @@ macro_rules! aov_hardcut {
             r / l
         }
 
+        /// The line through edge `(a, b)` against the sphere `|p| = delta`
+        /// (`delta2 = delta^2`): `qa = |b - a|^2`, `tc` the parameter of
+        /// the line's point m closest to x (0 for a point edge), `chord2 =
+        /// delta^2 - |m|^2`, so that the line meets the sphere at
+        /// `t = tc -+ sqrt(chord2 / qa)` where `chord2 > 0`. Not the
+        /// textbook discriminant `qb^2 - qa qc`: on long edges (a wall 4000
+        /// long, delta 1) it cancels to noise in f32.
+        struct AovChord {
+            qa: $f,
+            tc: $f,
+            chord2: $f,
+        }
+
+        fn aov_hardcut_chord(a: $V, b: $V, delta2: $f) -> AovChord {
+            let d = b - a;
+            let qa = dot(d, d);
+            let mut tc: $f = 0.0;
+            if qa > 0.0 {
+                tc = -dot(a, d) / qa;
+            }
+            let m = a + tc * d;
+            AovChord {
+                qa,
+                tc,
+                chord2: delta2 - dot(m, m),
+            }
+        }
+
         /// One arc term without the `1/2pi`: from the direction of `a0` to
         /// that of `a1` about `c = -h n_P`, signed angle in (-pi, pi):
         /// `-[h rho n.(n_P x (u0 - u1)) + rho^2 d (n.n_P)] / delta^2`.
@@ -150,18 +178,11 @@ macro_rules! aov_hardcut {
                 let b = v[select(j + 1, 0, j + 1 == poly.count)];
                 let a_in = dot(a, a) < delta2;
                 let b_in = dot(b, b) < delta2;
-                // |a + t (b - a)|^2 = delta^2, solved about the line's point
-                // m closest to x (t = tc): t = tc -+ sqrt((delta^2 - |m|^2) / |d|^2).
-                // Not the textbook discriminant qb^2 - qa qc: on long edges
-                // (a wall 4000 long, delta 1) it cancels to noise in f32.
-                let d = b - a;
-                let qa = dot(d, d);
-                let mut tc: $f = 0.0;
-                if qa > 0.0 {
-                    tc = -dot(a, d) / qa;
-                }
-                let m = a + tc * d;
-                let chord2 = delta2 - dot(m, m);
+                // |a + t (b - a)|^2 = delta^2: t = tc -+ sqrt(chord2 / qa).
+                let line = aov_hardcut_chord(a, b, delta2);
+                let qa = line.qa;
+                let tc = line.tc;
+                let chord2 = line.chord2;
                 let mut half: $f = 0.0;
                 if qa > 0.0 {
                     half = sqrt(chord2.max(0.0) / qa);
@@ -226,18 +247,13 @@ macro_rules! aov_hardcut {
             for j in 0..poly.count {
                 let a = v[j];
                 let b = v[select(j + 1, 0, j + 1 == poly.count)];
-                let d = b - a;
-                let qa = dot(d, d);
-                let mut tc: $f = 0.0;
-                if qa > 0.0 {
-                    tc = -dot(a, d) / qa;
-                }
-                let m = a + tc * d;
-                let crosses = qa > 0.0 && delta2 - dot(m, m) > 0.0 && tc > 0.0 && tc < 1.0;
+                let line = aov_hardcut_chord(a, b, delta2);
+                let crosses =
+                    line.qa > 0.0 && line.chord2 > 0.0 && line.tc > 0.0 && line.tc < 1.0;
                 if dot(a, a) < delta2 || dot(b, b) < delta2 || crosses {
                     return false;
                 }
-                outside = outside || dot(n_p, cross(d, c - a)) < 0.0;
+                outside = outside || dot(n_p, cross(b - a, c - a)) < 0.0;
             }
             outside
         }
@@ -317,6 +333,21 @@ macro_rules! aov_hardcut {
             // rho^2 = delta^2 - h^2, factored for accuracy when h ~ delta.
             let rho2 = (delta - h) * (delta + h);
             if !(rho2 > 0.0) {
+                return 0.0;
+            }
+            // The ball misses P's bounding sphere (centre c, radius r): every
+            // point of P lies farther than delta and the term is 0, found
+            // without the clip and the arcs (most pairs a tile's culling keeps
+            // are such). The margin of 1e-3 on the squared distances keeps it
+            // to pairs whose term is 0 whatever the rounding.
+            let c = (q0 + q1 + q2) * (1.0 / 3.0);
+            let r = sqrt(
+                dot(q0 - c, q0 - c)
+                    .max(dot(q1 - c, q1 - c))
+                    .max(dot(q2 - c, q2 - c)),
+            );
+            let xc = x - c;
+            if dot(xc, xc) > 1.001 * (delta + r) * (delta + r) {
                 return 0.0;
             }
             // aov_form_factor's rejection and clip, then the ball.

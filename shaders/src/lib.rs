@@ -13,6 +13,7 @@
 pub mod gpu;
 pub mod hardcut;
 pub mod prepared;
+pub mod prepared_hardcut;
 pub mod prism;
 pub mod reference;
 

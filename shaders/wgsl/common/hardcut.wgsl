@@ -93,6 +93,29 @@ fn aov_hardcut_dir(a: vec3<f32>, c: vec3<f32>) -> vec3<f32> {
     return r / l;
 }
 
+// The line through edge (a, b) against the sphere |p| = delta (delta2 =
+// delta^2): qa = |b - a|^2, tc the parameter of the line's point m closest to
+// x (0 for a point edge), chord2 = delta^2 - |m|^2, so that the line meets the
+// sphere at t = tc -+ sqrt(chord2 / qa) where chord2 > 0. Not the textbook
+// discriminant qb^2 - qa qc: on long edges (a wall 4000 long, delta 1) it
+// cancels to noise in f32.
+struct AovChord {
+    qa: f32,
+    tc: f32,
+    chord2: f32,
+}
+
+fn aov_hardcut_chord(a: vec3<f32>, b: vec3<f32>, delta2: f32) -> AovChord {
+    let d = b - a;
+    let qa = dot(d, d);
+    var tc = 0.0;
+    if qa > 0.0 {
+        tc = -dot(a, d) / qa;
+    }
+    let m = a + tc * d;
+    return AovChord(qa, tc, delta2 - dot(m, m));
+}
+
 // One arc term, unnormalised (times 2pi, like aov_hardcut_edge): the circle of
 // radius rho about c = -h n_P from the direction of a0 to that of a1 (the
 // signed angle d in (-pi, pi), counter-clockwise about n_P positive):
@@ -136,18 +159,11 @@ fn aov_hardcut_lambert(poly: AovPolygon, n: vec3<f32>, n_p: vec3<f32>, h: f32, d
         let b = v[select(j + 1u, 0u, j + 1u == poly.count)];
         let a_in = dot(a, a) < delta2;
         let b_in = dot(b, b) < delta2;
-        // |a + t (b - a)|^2 = delta^2, solved about the line's point
-        // m closest to x (t = tc): t = tc -+ sqrt((delta^2 - |m|^2) / |d|^2).
-        // Not the textbook discriminant qb^2 - qa qc: on long edges
-        // (a wall 4000 long, delta 1) it cancels to noise in f32.
-        let d = b - a;
-        let qa = dot(d, d);
-        var tc = 0.0;
-        if qa > 0.0 {
-            tc = -dot(a, d) / qa;
-        }
-        let m = a + tc * d;
-        let chord2 = delta2 - dot(m, m);
+        // |a + t (b - a)|^2 = delta^2: t = tc -+ sqrt(chord2 / qa).
+        let line = aov_hardcut_chord(a, b, delta2);
+        let qa = line.qa;
+        let tc = line.tc;
+        let chord2 = line.chord2;
         var half = 0.0;
         if qa > 0.0 {
             half = sqrt(max(chord2, 0.0) / qa);
@@ -212,18 +228,12 @@ fn aov_hardcut_misses(poly: AovPolygon, n_p: vec3<f32>, h: f32, delta2: f32) -> 
     for (var j = 0u; j < poly.count; j++) {
         let a = v[j];
         let b = v[select(j + 1u, 0u, j + 1u == poly.count)];
-        let d = b - a;
-        let qa = dot(d, d);
-        var tc = 0.0;
-        if qa > 0.0 {
-            tc = -dot(a, d) / qa;
-        }
-        let m = a + tc * d;
-        let crosses = qa > 0.0 && delta2 - dot(m, m) > 0.0 && tc > 0.0 && tc < 1.0;
+        let line = aov_hardcut_chord(a, b, delta2);
+        let crosses = line.qa > 0.0 && line.chord2 > 0.0 && line.tc > 0.0 && line.tc < 1.0;
         if dot(a, a) < delta2 || dot(b, b) < delta2 || crosses {
             return false;
         }
-        outside = outside || dot(n_p, cross(d, c - a)) < 0.0;
+        outside = outside || dot(n_p, cross(b - a, c - a)) < 0.0;
     }
     return outside;
 }
@@ -295,6 +305,17 @@ fn aov_hardcut_occlusion(x: vec3<f32>, n: vec3<f32>, p0: vec3<f32>, p1: vec3<f32
     // rho^2 = delta^2 - h^2, factored for accuracy when h ~ delta.
     let rho2 = (delta - h) * (delta + h);
     if !(rho2 > 0.0) {
+        return 0.0;
+    }
+    // The ball misses P's bounding sphere (centre c, radius r): every point
+    // of P lies farther than delta and the term is 0, found without the clip
+    // and the arcs (most pairs a tile's culling keeps are such). The margin
+    // of 1e-3 on the squared distances keeps it to pairs whose term is 0
+    // whatever the rounding.
+    let c = (q0 + q1 + q2) * (1.0 / 3.0);
+    let r = sqrt(max(max(dot(q0 - c, q0 - c), dot(q1 - c, q1 - c)), dot(q2 - c, q2 - c)));
+    let xc = x - c;
+    if dot(xc, xc) > 1.001 * (delta + r) * (delta + r) {
         return 0.0;
     }
     // aov_form_factor's rejection and clip, then the ball.

@@ -9,6 +9,7 @@
 
 use aobake_shaders::hardcut::aov_hardcut_occlusion;
 use aobake_shaders::prepared::PreparedOccluder;
+use aobake_shaders::prepared_hardcut::PreparedHardcut;
 use aobake_shaders::reference::aov_occlusion;
 use aobake_shaders::AoParams;
 use aobake_shaders::Falloff;
@@ -27,7 +28,8 @@ use crate::stages::gbuffer::TexelBuffer;
 /// The culled path evaluates each pair with [`PreparedOccluder`] (the
 /// reference with its per-occluder half hoisted, bit-identical); an exhaustive
 /// plan (`--cull none`, the seed's method) calls the reference itself for
-/// every pair.
+/// every pair. The hard cut always takes [`PreparedHardcut`] (bit-identical
+/// to its reference too).
 /// `progress(done_rows, total_rows)` is called as rows finish (from worker threads).
 pub fn occlusion_sum(
     gbuffer: &TexelBuffer,
@@ -39,7 +41,10 @@ pub fn occlusion_sum(
 ) -> TexelSums {
     let per_tile = plan.per_tile();
     let exhaustive = plan.exhaustive;
-    let prepared = prepare(occluders, &params);
+    let (prepared, prepared_hard) = match falloff {
+        Falloff::HardCut => (Vec::new(), prepare_hardcut(occluders, &params)),
+        Falloff::Linear => (prepare(occluders, &params), Vec::new()),
+    };
     let tile = plan.tile as usize;
     let per_row = plan.tiles_per_row as usize;
     let w = gbuffer.width;
@@ -74,8 +79,7 @@ pub fn occlusion_sum(
                         bits &= bits - 1;
                         let ao = if falloff == Falloff::HardCut {
                             row_evaluated += 1;
-                            let t = &occluders[ti];
-                            aov_hardcut_occlusion(x, n, t[0], t[1], t[2], params)
+                            prepared_hard[ti].occlusion(x, n, &params)
                         } else if exhaustive {
                             row_evaluated += 1;
                             let t = &occluders[ti];
@@ -112,6 +116,14 @@ fn prepare(occluders: &[[Vec3; 3]], params: &AoParams) -> Vec<PreparedOccluder> 
     occluders
         .par_iter()
         .map(|t| PreparedOccluder::new(t[0], t[1], t[2], params))
+        .collect()
+}
+
+/// One [`PreparedHardcut`] per occluder, in parallel.
+fn prepare_hardcut(occluders: &[[Vec3; 3]], params: &AoParams) -> Vec<PreparedHardcut> {
+    occluders
+        .par_iter()
+        .map(|t| PreparedHardcut::new(t[0], t[1], t[2], params))
         .collect()
 }
 
