@@ -224,6 +224,13 @@ impl Tri {
     /// [`Tri::hit`] with the distance t of the hit.
     #[inline(always)]
     fn hit_t(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> Option<f32> {
+        self.hit_t_side(o, d, t_max, sides).map(|(t, _)| t)
+    }
+
+    /// [`Tri::hit_t`] and whether the ray met the front side (one test
+    /// for either side, where [`Sides::Both`] is asked).
+    #[inline(always)]
+    fn hit_t_side(&self, o: Vec3, d: Vec3, t_max: f32, sides: Sides) -> Option<(f32, bool)> {
         let p = d.cross(self.e2);
         // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
         let det = self.e1.dot(p);
@@ -247,7 +254,7 @@ impl Tri {
             return None;
         }
         let t = self.e2.dot(q) * inv;
-        (t > 0.0 && t <= t_max).then_some(t)
+        (t > 0.0 && t <= t_max).then_some((t, det > 0.0))
     }
 }
 
@@ -394,11 +401,19 @@ impl Scene {
         let (mut hits, mut blocked) = (0, false);
         bvh.ray_traverse_miss(ray, |_, slot| {
             let t = &tris[slot];
-            if t.hit(o, d, t_max, Sides::Front) {
-                hits += 1;
-                blocked |= t.probed || !two_sided;
-            } else if two_sided && !blocked && t.probed && t.hit(o, d, t_max, Sides::Back) {
-                blocked = true;
+            // A back side counts only for an original, two-sided: one test
+            // for both sides there.
+            let sides = match two_sided && t.probed {
+                true => Sides::Both,
+                false => Sides::Front,
+            };
+            match t.hit_t_side(o, d, t_max, sides) {
+                Some((_, true)) => {
+                    hits += 1;
+                    blocked |= t.probed || !two_sided;
+                }
+                Some((_, false)) => blocked = true,
+                None => {}
             }
             f32::INFINITY // never stop: count them all
         });
