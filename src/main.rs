@@ -8,6 +8,15 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches};
 
 fn main() -> ExitCode {
+    // A closed stdout (`aobake compare a b | head -1`) ends the process
+    // quietly, as it does `cat` or `grep`, instead of a panic in `println!`:
+    // Rust's runtime ignores SIGPIPE, so every write would fail with EPIPE.
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal before any
+    // thread starts; no handler runs Rust code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` connects to a
     // display server to order devices and prints "XDG_RUNTIME_DIR is invalid" on
     // headless machines; adapters are chosen by `gpu::context` anyway. Set before

@@ -476,3 +476,41 @@ fn ctrl_c_stops_the_bake_and_leaves_nothing() {
         files_in(&dir)
     );
 }
+
+/// Output into a pipe its reader has closed (`aobake compare a b | head -1`)
+/// ends the process quietly, with no panic and no backtrace: it used to
+/// panic with "failed printing to stdout: Broken pipe".
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cornell-box/cornell-box.glb");
+    let out = dir.path().to_str().unwrap();
+    let o = aobake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out,
+        "--size",
+        "32",
+        "--method",
+        "raytrace",
+        "--rays",
+        "4",
+        "--no-glb",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_aobake"))
+        .args(["compare", out, out])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run aobake");
+    // Close the read end before the comparison prints its first line.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("Broken pipe"), "{err}");
+}
