@@ -68,7 +68,12 @@
 //! triangle that faces it is fully occluded, as in `--method raytrace`.
 //! The probe (one short ray) runs on every covered texel, those the bracket
 //! solved too, so that a texel touching a facing triangle is occluded
-//! whether or not its bracket closed.
+//! whether or not its bracket closed. So does the ray origin's (one more):
+//! a texel under a face nearer than the offset (a duplicate layer of its
+//! surface a hair above it, facing the same way) is covered for the rays
+//! while the analytic terms, whose offset moves that face under the
+//! tangent plane, see nothing; such a texel takes the dense tiles' plain
+//! rays whatever its bracket says.
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -230,18 +235,16 @@ pub fn resolve(
                     continue;
                 }
                 let contact = scene.contact(x + offset * nrm, nrm, offset);
-                let (origin, below) = scene.ray_origin_below(x, nrm, offset, two_sided);
+                if !open(k) && contact {
+                    *o = 1.0;
+                    continue;
+                }
                 // Under a face nearer than the offset the rays see what the
                 // sum cannot (a duplicate layer of the surface a hair above
                 // it): its bracket says nothing, and only rays measure it.
-                if !open(k) {
-                    if contact {
-                        *o = 1.0;
-                        continue;
-                    }
-                    if !below {
-                        continue;
-                    }
+                let (origin, below) = scene.ray_origin_below(x, nrm, offset, two_sided);
+                if !open(k) && !below {
+                    continue;
                 }
                 let in_dense = dense(k);
                 if contact {
