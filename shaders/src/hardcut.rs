@@ -350,14 +350,32 @@ macro_rules! aov_hardcut {
             if dot(xc, xc) > 1.001 * (delta + r) * (delta + r) {
                 return 0.0;
             }
-            // aov_form_factor's rejection and clip, then the ball.
+            aov_hardcut_clipped(x, n, q0, q1, q2, n_p, h, delta, rho2, params.eps_clip)
+        }
+
+        /// The term's last part, after its early outs: `aov_form_factor`'s
+        /// rejection and clip of the triangle `(q0, q1, q2)` (P lifted or flipped, unit
+        /// normal `n_p`, x at height `h` over it), then the ball, clamped to
+        /// [0, 1]. `rho2 = delta^2 - h^2 > 0`.
+        pub(crate) fn aov_hardcut_clipped(
+            x: $V,
+            n: $V,
+            q0: $V,
+            q1: $V,
+            q2: $V,
+            n_p: $V,
+            h: $f,
+            delta: $f,
+            rho2: $f,
+            eps_clip: $f,
+        ) -> $f {
             let a0 = q0 - x;
             let a1 = q1 - x;
             let a2 = q2 - x;
             let s0 = dot(a0, n);
             let s1 = dot(a1, n);
             let s2 = dot(a2, n);
-            if !(s0 >= params.eps_clip || s1 >= params.eps_clip || s2 >= params.eps_clip) {
+            if !(s0 >= eps_clip || s1 >= eps_clip || s2 >= eps_clip) {
                 return 0.0;
             }
             let poly = aov_clip_polygon(a0, a1, a2, s0, s1, s2);

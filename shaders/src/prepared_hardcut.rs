@@ -23,8 +23,8 @@
     reason = "as the reference: `!(a > b)` is NaN-aware on purpose, and `max(lo).min(hi)` is its clamp"
 )]
 
-use crate::hardcut::aov_hardcut_lambert;
-use crate::reference::{aov_clip_polygon, aov_form_factor, AoParams};
+use crate::hardcut::aov_hardcut_clipped;
+use crate::reference::{aov_form_factor, AoParams};
 use glam::Vec3;
 
 /// The receiver-independent half of `aov_hardcut_occlusion` for one
@@ -120,21 +120,7 @@ impl PreparedHardcut {
         if xc.dot(xc) > 1.001 * (delta + r) * (delta + r) {
             return 0.0;
         }
-        let a0 = q0 - x;
-        let a1 = q1 - x;
-        let a2 = q2 - x;
-        let s0 = a0.dot(n);
-        let s1 = a1.dot(n);
-        let s2 = a2.dot(n);
-        if !(s0 >= params.eps_clip || s1 >= params.eps_clip || s2 >= params.eps_clip) {
-            return 0.0;
-        }
-        let poly = aov_clip_polygon(a0, a1, a2, s0, s1, s2);
-        let ff = aov_hardcut_lambert(poly, n, n_p, h, delta * delta, rho2);
-        if !(ff > 0.0) {
-            return 0.0;
-        }
-        ff.min(1.0)
+        aov_hardcut_clipped(x, n, q0, q1, q2, n_p, h, delta, rho2, params.eps_clip)
     }
 }
 

@@ -318,14 +318,20 @@ fn aov_hardcut_occlusion(x: vec3<f32>, n: vec3<f32>, p0: vec3<f32>, p1: vec3<f32
     if dot(xc, xc) > 1.001 * (delta + r) * (delta + r) {
         return 0.0;
     }
-    // aov_form_factor's rejection and clip, then the ball.
+    return aov_hardcut_clipped(x, n, q0, q1, q2, n_p, h, delta, rho2, params.eps_clip);
+}
+
+// The term's last part, after its early outs: aov_form_factor's rejection and
+// clip of the triangle (q0, q1, q2) (P lifted or flipped, unit normal n_p, x at
+// height h over it), then the ball, clamped to [0, 1]. rho2 = delta^2 - h^2 > 0.
+fn aov_hardcut_clipped(x: vec3<f32>, n: vec3<f32>, q0: vec3<f32>, q1: vec3<f32>, q2: vec3<f32>, n_p: vec3<f32>, h: f32, delta: f32, rho2: f32, eps_clip: f32) -> f32 {
     let a0 = q0 - x;
     let a1 = q1 - x;
     let a2 = q2 - x;
     let s0 = dot(a0, n);
     let s1 = dot(a1, n);
     let s2 = dot(a2, n);
-    if !(s0 >= params.eps_clip || s1 >= params.eps_clip || s2 >= params.eps_clip) {
+    if !(s0 >= eps_clip || s1 >= eps_clip || s2 >= eps_clip) {
         return 0.0;
     }
     let poly = aov_clip_polygon(a0, a1, a2, s0, s1, s2);
