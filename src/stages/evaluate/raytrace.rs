@@ -282,7 +282,9 @@ pub struct Scene {
 /// `cwbvh/node.rs`), absolute, so in a scene of size 1 a face 1e-5 above a
 /// texel, under the ray offset, was missed or found by chance of the tree's
 /// shape. At 2^20 that is 1e-10 of the extent, under f32's resolution, and a
-/// power of two scales every coordinate and distance exactly.
+/// power of two scales every coordinate and distance exactly. (The kept
+/// triangles are not degenerate, so their extent lies within about 1e-11 to
+/// 1e9 and the scale within f32's normal range.)
 fn bvh_scale(tris: &[Tri]) -> f32 {
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for t in tris {

@@ -643,3 +643,44 @@ fn a_face_nearer_than_the_offset_covers_the_texel() {
         check(&at("back, ignore"), &run(&back, &ignore), 0.0, 64, 0.0);
     }
 }
+
+/// The BVH's scale is a power of two for scenes of every size a triangle
+/// can have and stay usable (half-sides 1e-8, 1 and 1e9; smaller or larger
+/// ones are degenerate in f32 and dropped), and far from the origin; the
+/// scaled BVH finds the square under a point above it and misses beside it.
+#[test]
+fn bvh_scale_is_exact_at_every_size() {
+    for (a, shift) in [(1e-8f32, 0.0f32), (1.0, 0.0), (1e9, 0.0), (1.0, 1e6)] {
+        let occ: Vec<[Vec3; 3]> = square(a, 0.0, Vec3::Z)
+            .into_iter()
+            .map(|t| t.map(|p| p + Vec3::X * shift))
+            .collect();
+        let tris: Vec<Tri> = occ
+            .iter()
+            .map(|&[p0, p1, p2]| Tri {
+                p0,
+                e1: p1 - p0,
+                e2: p2 - p0,
+                probed: true,
+                source: 0,
+            })
+            .collect();
+        assert!(tris.iter().all(|t| !t.degenerate()), "half-side {a}");
+        let s = bvh_scale(&tris);
+        assert!(s.is_finite() && s > 0.0, "half-side {a}: scale {s}");
+        assert_eq!(s.log2().fract(), 0.0, "a power of two: {s}");
+        let extent = 2.0 * a * s;
+        assert!((5e5..=2.1e6).contains(&extent), "half-side {a}: {extent}");
+        let scene = Scene::new(&occ);
+        let above = Vec3::new(shift + 0.1 * a, 0.2 * a, 0.5 * a);
+        assert!(
+            scene.any_hit(above, -Vec3::Z, a, Sides::Both),
+            "half-side {a}"
+        );
+        let beside = above + Vec3::X * (2.0 * a);
+        assert!(
+            !scene.any_hit(beside, -Vec3::Z, a, Sides::Both),
+            "half-side {a}"
+        );
+    }
+}
