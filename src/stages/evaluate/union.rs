@@ -234,8 +234,13 @@ pub fn resolve(
                 if !x.is_finite() || nrm == glam::Vec3::ZERO || scene.is_empty() {
                     continue;
                 }
-                let contact = scene.contact(x + offset * nrm, nrm, offset);
-                if !open(k) && contact {
+                let in_dense = dense(k);
+                if scene.contact(x + offset * nrm, nrm, offset) {
+                    match (open(k), in_dense) {
+                        (false, _) => {}
+                        (true, true) => row_dense += 1,
+                        (true, false) => row_traced += 1,
+                    }
                     *o = 1.0;
                     continue;
                 }
@@ -244,15 +249,6 @@ pub fn resolve(
                 // it): its bracket says nothing, and only rays measure it.
                 let (origin, below) = scene.ray_origin_below(x, nrm, offset, two_sided);
                 if !open(k) && !below {
-                    continue;
-                }
-                let in_dense = dense(k);
-                if contact {
-                    match in_dense {
-                        true => row_dense += 1,
-                        false => row_traced += 1,
-                    }
-                    *o = 1.0;
                     continue;
                 }
                 // Dense tiles, and closed-bracket texels under a face:
