@@ -46,6 +46,12 @@ impl UnwrapOptions {
     /// 17 s for 66.9% coverage, where the rows take 2.2 s for 59.0%), and a
     /// map of that many charts is past the target already.
     pub const SHAPE_MAX_CHARTS: u32 = 4096;
+    /// The most charts whose shape pack tries each chart's four rotations;
+    /// above this the charts keep the row layout's orientation. Each rotation
+    /// is another placement search: at 1024² the merged engine's 2,679 charts
+    /// packed in 2.9 s for 61.7% coverage without them, 10.0 s for 62.5%
+    /// with them; dragon-100k's 1,845 in 1.2 s for 60.6%, 4.8 s for 63.1%.
+    pub const SHAPE_ROTATE_MAX_CHARTS: u32 = 1024;
 }
 
 impl Default for UnwrapOptions {
@@ -167,7 +173,12 @@ fn repack(
         .map(|((m, map), input)| {
             (
                 map.iter().map(|&v| input.positions[v as usize]).collect(),
-                m.vertices.iter().map(|v| v.uv).collect(),
+                // Each page's charts moved a page apart, so that no two
+                // pages' charts meet in uv and join into one island.
+                m.vertices
+                    .iter()
+                    .map(|v| [v.uv[0] + v.page.unwrap_or(0) as f32 * 2.0, v.uv[1]])
+                    .collect(),
             )
         })
         .collect();
@@ -353,27 +364,36 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         reason,
     };
     let mut atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
-    // Auto density spills onto several pages only when the padding alone does not
-    // fit (many charts on a small map): halve the padding until one page holds all.
-    while atlas.page_count > 1 && opts.texels_per_unit.is_none() && options.padding > 0 {
-        options.padding /= 2;
-        log::warn!(
-            "mesh {:?}: charts do not fit one {size}x{size} map, padding lowered to {} texels",
-            object.name,
-            options.padding
-        );
-        atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
-    }
-    // Too much of the map in padding rings: repack the same charts tighter.
-    let coverage = |a: &uvunwrap::Atlas| {
-        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
-    };
     // Per output mesh, the compact vertex each vertex of the current layout copies.
     let mut to_compact: Vec<Vec<u32>> = atlas
         .meshes
         .iter()
         .map(|m| m.vertices.iter().map(|v| v.xref).collect())
         .collect();
+    // Auto density spills onto several pages only when the padding alone does not
+    // fit (many charts on a small map): lower the padding until one page holds
+    // all, repacking the same charts (no new segmentation or parameterization:
+    // on dragon-100k at 256² a new unwrap cost 2.3 s, a repack 0.7 s). Halved
+    // at a fixed padding; adaptive padding, which would halve on to 1 texel
+    // anyway (a map the padding overflows is far below its target), goes
+    // straight there.
+    while atlas.page_count > 1 && opts.texels_per_unit.is_none() && options.padding > 0 {
+        options.padding = match adaptive && options.padding > 2 {
+            true => 1,
+            false => options.padding / 2,
+        };
+        log::warn!(
+            "mesh {:?}: charts do not fit one {size}x{size} map, padding lowered to {} texels",
+            object.name,
+            options.padding
+        );
+        atlas = repack(&atlas, &to_compact, &inputs, &options).map_err(|e| fail(e.to_string()))?;
+        to_compact = chain(&atlas, &to_compact);
+    }
+    // Too much of the map in padding rings: repack the same charts tighter.
+    let coverage = |a: &uvunwrap::Atlas| {
+        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
+    };
     if adaptive {
         while atlas.page_count == 1
             && coverage(&atlas) < UnwrapOptions::TARGET_COVERAGE
@@ -409,6 +429,7 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
     if shape_last && atlas.page_count == 1 && atlas.chart_count <= UnwrapOptions::SHAPE_MAX_CHARTS {
         let shape = uvunwrap::Options {
             packing: uvunwrap::Packing::Shape,
+            allow_rotation: atlas.chart_count <= UnwrapOptions::SHAPE_ROTATE_MAX_CHARTS,
             ..options
         };
         let next = repack(&atlas, &to_compact, &inputs, &shape).map_err(|e| fail(e.to_string()))?;
@@ -463,110 +484,5 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::Primitive;
-
-    /// `n × n` separate unit quads (every one its own chart), a gap apart.
-    fn scattered_quads(n: u32) -> Object {
-        let (mut positions, mut triangles) = (Vec::new(), Vec::new());
-        for i in 0..n {
-            for j in 0..n {
-                let (x, y) = (2.0 * i as f32, 2.0 * j as f32);
-                let base = positions.len() as u32;
-                positions.extend([
-                    Vec3::new(x, y, 0.0),
-                    Vec3::new(x + 1.0, y, 0.0),
-                    Vec3::new(x + 1.0, y + 1.0, 0.0),
-                    Vec3::new(x, y + 1.0, 0.0),
-                ]);
-                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
-            }
-        }
-        Object {
-            name: "quads".into(),
-            mesh_index: 0,
-            instances: vec![glam::Mat4::IDENTITY],
-            nodes: vec![0],
-            primitives: vec![Primitive {
-                index: 0,
-                positions,
-                normals: None,
-                tangents: None,
-                texcoords: Vec::new(),
-                triangles,
-            }],
-        }
-    }
-
-    fn coverage(object: &Object, opts: UnwrapOptions, size: u32) -> (f64, ObjectUvs) {
-        let size = MapSize::new(size).unwrap();
-        let uvs = bake_uvs(object, &UvSource::Unwrap(opts), size).unwrap();
-        let n = size.edge();
-        let stats = coverage_stats(n, n, uvs.uv_triangles().map(|t| t.uv));
-        assert_eq!(stats.overlapping, 0, "charts overlap");
-        (stats.covered as f64 / (n * n) as f64, uvs)
-    }
-
-    /// Many small charts on a small map: 4-texel rings leave little room, so
-    /// adaptive padding repacks the same charts tighter and covers far more
-    /// of the map; an explicit padding is kept as given.
-    #[test]
-    fn adaptive_padding_repacks_many_small_charts() {
-        let object = scattered_quads(16);
-        let fixed = UnwrapOptions {
-            adaptive_padding: false,
-            ..Default::default()
-        };
-        let (at_4, _) = coverage(&object, fixed.clone(), 256);
-        let (adaptive, uvs) = coverage(&object, UnwrapOptions::default(), 256);
-        assert!(at_4 < UnwrapOptions::TARGET_COVERAGE, "{at_4}");
-        eprintln!("16² quads at 256²: 4 texels {at_4:.3}, adaptive {adaptive:.3}");
-        assert!(
-            adaptive >= UnwrapOptions::TARGET_COVERAGE && adaptive > 1.5 * at_4,
-            "4 texels: {at_4:.3}, adaptive: {adaptive:.3}"
-        );
-        // The same charts, and every bake vertex still copies a vertex of its quad.
-        assert_eq!(uvs.charts, 16 * 16);
-        let p = &uvs.primitives[0];
-        let xref = p.xref.as_ref().unwrap();
-        for t in &p.triangles {
-            let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
-            assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
-            for &v in t {
-                assert_eq!(
-                    p.positions[v as usize],
-                    object.primitives[0].positions[xref[v as usize] as usize]
-                );
-            }
-        }
-        // A map the charts cover well is left at 4 texels.
-        let (big_fixed, _) = coverage(&scattered_quads(3), fixed, 256);
-        let (big_adaptive, _) = coverage(&scattered_quads(3), UnwrapOptions::default(), 256);
-        assert!(big_fixed >= UnwrapOptions::TARGET_COVERAGE, "{big_fixed}");
-        assert_eq!(big_fixed, big_adaptive);
-    }
-
-    /// Adaptive padding picks its padding on row layouts, then shape-packs
-    /// the charts once at that padding: never sparser than the rows alone;
-    /// above SHAPE_MAX_CHARTS charts the row layout itself is kept.
-    #[test]
-    fn adaptive_padding_shape_packs_once_up_to_its_chart_limit() {
-        let rows = UnwrapOptions {
-            fast_packing: true,
-            ..Default::default()
-        };
-        let object = scattered_quads(16);
-        let (rows_cov, _) = coverage(&object, rows.clone(), 256);
-        let (shape_cov, _) = coverage(&object, UnwrapOptions::default(), 256);
-        assert!(
-            shape_cov >= rows_cov,
-            "rows {rows_cov:.3}, shape {shape_cov:.3}"
-        );
-        let many = scattered_quads(65);
-        let (_, rows_uvs) = coverage(&many, rows, 512);
-        let (_, default_uvs) = coverage(&many, UnwrapOptions::default(), 512);
-        assert!(default_uvs.charts > UnwrapOptions::SHAPE_MAX_CHARTS);
-        assert_eq!(rows_uvs, default_uvs);
-    }
-}
+#[path = "unwrap_tests.rs"]
+mod tests;

@@ -1,0 +1,134 @@
+//! Tests of the unwrap stage: adaptive padding, the page spill, shape packing.
+use super::*;
+use crate::scene::Primitive;
+
+/// `n × n` separate unit quads (every one its own chart), a gap apart.
+fn scattered_quads(n: u32) -> Object {
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) = (2.0 * i as f32, 2.0 * j as f32);
+            let base = positions.len() as u32;
+            positions.extend([
+                Vec3::new(x, y, 0.0),
+                Vec3::new(x + 1.0, y, 0.0),
+                Vec3::new(x + 1.0, y + 1.0, 0.0),
+                Vec3::new(x, y + 1.0, 0.0),
+            ]);
+            triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+        }
+    }
+    Object {
+        name: "quads".into(),
+        mesh_index: 0,
+        instances: vec![glam::Mat4::IDENTITY],
+        nodes: vec![0],
+        primitives: vec![Primitive {
+            index: 0,
+            positions,
+            normals: None,
+            tangents: None,
+            texcoords: Vec::new(),
+            triangles,
+        }],
+    }
+}
+
+fn coverage(object: &Object, opts: UnwrapOptions, size: u32) -> (f64, ObjectUvs) {
+    let size = MapSize::new(size).unwrap();
+    let uvs = bake_uvs(object, &UvSource::Unwrap(opts), size).unwrap();
+    let n = size.edge();
+    let stats = coverage_stats(n, n, uvs.uv_triangles().map(|t| t.uv));
+    assert_eq!(stats.overlapping, 0, "charts overlap");
+    (stats.covered as f64 / (n * n) as f64, uvs)
+}
+
+/// Many small charts on a small map: 4-texel rings leave little room, so
+/// adaptive padding repacks the same charts tighter and covers far more
+/// of the map; an explicit padding is kept as given.
+#[test]
+fn adaptive_padding_repacks_many_small_charts() {
+    let object = scattered_quads(16);
+    let fixed = UnwrapOptions {
+        adaptive_padding: false,
+        ..Default::default()
+    };
+    let (at_4, _) = coverage(&object, fixed.clone(), 256);
+    let (adaptive, uvs) = coverage(&object, UnwrapOptions::default(), 256);
+    assert!(at_4 < UnwrapOptions::TARGET_COVERAGE, "{at_4}");
+    eprintln!("16² quads at 256²: 4 texels {at_4:.3}, adaptive {adaptive:.3}");
+    assert!(
+        adaptive >= UnwrapOptions::TARGET_COVERAGE && adaptive > 1.5 * at_4,
+        "4 texels: {at_4:.3}, adaptive: {adaptive:.3}"
+    );
+    // The same charts, and every bake vertex still copies a vertex of its quad.
+    assert_eq!(uvs.charts, 16 * 16);
+    let p = &uvs.primitives[0];
+    let xref = p.xref.as_ref().unwrap();
+    for t in &p.triangles {
+        let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
+        assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
+        for &v in t {
+            assert_eq!(
+                p.positions[v as usize],
+                object.primitives[0].positions[xref[v as usize] as usize]
+            );
+        }
+    }
+    // A map the charts cover well is left at 4 texels.
+    let (big_fixed, _) = coverage(&scattered_quads(3), fixed, 256);
+    let (big_adaptive, _) = coverage(&scattered_quads(3), UnwrapOptions::default(), 256);
+    assert!(big_fixed >= UnwrapOptions::TARGET_COVERAGE, "{big_fixed}");
+    assert_eq!(big_fixed, big_adaptive);
+}
+
+/// Charts that spill off one map at 4 texels (16² quads at 64²: each
+/// needs 9 × 9 texels with its rings) are repacked onto one, the same
+/// charts, each bake vertex still a copy of its own quad's, with either
+/// padding rule.
+#[test]
+fn charts_that_spill_off_the_map_are_repacked_onto_one() {
+    let object = scattered_quads(16);
+    let fixed = UnwrapOptions {
+        adaptive_padding: false,
+        ..Default::default()
+    };
+    for opts in [fixed, UnwrapOptions::default()] {
+        let (cov, uvs) = coverage(&object, opts.clone(), 64);
+        assert_eq!(uvs.charts, 16 * 16, "{opts:?}");
+        assert!(cov > 0.1, "{opts:?}: {cov}");
+        let p = &uvs.primitives[0];
+        let xref = p.xref.as_ref().unwrap();
+        for t in &p.triangles {
+            let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
+            assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
+            for &v in t {
+                let original = object.primitives[0].positions[xref[v as usize] as usize];
+                assert_eq!(p.positions[v as usize], original);
+            }
+        }
+    }
+}
+
+/// Adaptive padding picks its padding on row layouts, then shape-packs
+/// the charts once at that padding: never sparser than the rows alone;
+/// above SHAPE_MAX_CHARTS charts the row layout itself is kept.
+#[test]
+fn adaptive_padding_shape_packs_once_up_to_its_chart_limit() {
+    let rows = UnwrapOptions {
+        fast_packing: true,
+        ..Default::default()
+    };
+    let object = scattered_quads(16);
+    let (rows_cov, _) = coverage(&object, rows.clone(), 256);
+    let (shape_cov, _) = coverage(&object, UnwrapOptions::default(), 256);
+    assert!(
+        shape_cov >= rows_cov,
+        "rows {rows_cov:.3}, shape {shape_cov:.3}"
+    );
+    let many = scattered_quads(65);
+    let (_, rows_uvs) = coverage(&many, rows, 512);
+    let (_, default_uvs) = coverage(&many, UnwrapOptions::default(), 512);
+    assert!(default_uvs.charts > UnwrapOptions::SHAPE_MAX_CHARTS);
+    assert_eq!(rows_uvs, default_uvs);
+}
