@@ -43,6 +43,21 @@ fn coverage(object: &Object, opts: UnwrapOptions, size: u32) -> (f64, ObjectUvs)
     (stats.covered as f64 / (n * n) as f64, uvs)
 }
 
+/// Every bake triangle of `uvs` copies vertices of one quad of
+/// [`scattered_quads`] `object`, at their positions.
+fn assert_copies_its_quad(object: &Object, uvs: &ObjectUvs) {
+    let p = &uvs.primitives[0];
+    let xref = p.xref.as_ref().unwrap();
+    for t in &p.triangles {
+        let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
+        assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
+        for &v in t {
+            let original = object.primitives[0].positions[xref[v as usize] as usize];
+            assert_eq!(p.positions[v as usize], original);
+        }
+    }
+}
+
 /// Many small charts on a small map: 4-texel rings leave little room, so
 /// adaptive padding repacks the same charts tighter and covers far more
 /// of the map; an explicit padding is kept as given.
@@ -63,18 +78,7 @@ fn adaptive_padding_repacks_many_small_charts() {
     );
     // The same charts, and every bake vertex still copies a vertex of its quad.
     assert_eq!(uvs.charts, 16 * 16);
-    let p = &uvs.primitives[0];
-    let xref = p.xref.as_ref().unwrap();
-    for t in &p.triangles {
-        let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
-        assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
-        for &v in t {
-            assert_eq!(
-                p.positions[v as usize],
-                object.primitives[0].positions[xref[v as usize] as usize]
-            );
-        }
-    }
+    assert_copies_its_quad(&object, &uvs);
     // A map the charts cover well is left at 4 texels.
     let (big_fixed, _) = coverage(&scattered_quads(3), fixed, 256);
     let (big_adaptive, _) = coverage(&scattered_quads(3), UnwrapOptions::default(), 256);
@@ -97,16 +101,7 @@ fn charts_that_spill_off_the_map_are_repacked_onto_one() {
         let (cov, uvs) = coverage(&object, opts.clone(), 64);
         assert_eq!(uvs.charts, 16 * 16, "{opts:?}");
         assert!(cov > 0.1, "{opts:?}: {cov}");
-        let p = &uvs.primitives[0];
-        let xref = p.xref.as_ref().unwrap();
-        for t in &p.triangles {
-            let quads: Vec<u32> = t.iter().map(|&v| xref[v as usize] / 4).collect();
-            assert!(quads.iter().all(|&q| q == quads[0]), "{quads:?}");
-            for &v in t {
-                let original = object.primitives[0].positions[xref[v as usize] as usize];
-                assert_eq!(p.positions[v as usize], original);
-            }
-        }
+        assert_copies_its_quad(&object, &uvs);
     }
 }
 
