@@ -58,16 +58,22 @@ fn assert_copies_its_quad(object: &Object, uvs: &ObjectUvs) {
     }
 }
 
+/// The default options with the padding kept at 4 texels, as an explicit
+/// `--padding` keeps it.
+fn fixed_padding() -> UnwrapOptions {
+    UnwrapOptions {
+        adaptive_padding: false,
+        ..Default::default()
+    }
+}
+
 /// Many small charts on a small map: 4-texel rings leave little room, so
 /// adaptive padding repacks the same charts tighter and covers far more
 /// of the map; an explicit padding is kept as given.
 #[test]
 fn adaptive_padding_repacks_many_small_charts() {
     let object = scattered_quads(16);
-    let fixed = UnwrapOptions {
-        adaptive_padding: false,
-        ..Default::default()
-    };
+    let fixed = fixed_padding();
     let (at_4, _) = coverage(&object, fixed.clone(), 256);
     let (adaptive, uvs) = coverage(&object, UnwrapOptions::default(), 256);
     assert!(at_4 < UnwrapOptions::TARGET_COVERAGE, "{at_4}");
@@ -93,10 +99,7 @@ fn adaptive_padding_repacks_many_small_charts() {
 #[test]
 fn charts_that_spill_off_the_map_are_repacked_onto_one() {
     let object = scattered_quads(16);
-    let fixed = UnwrapOptions {
-        adaptive_padding: false,
-        ..Default::default()
-    };
+    let fixed = fixed_padding();
     for opts in [fixed, UnwrapOptions::default()] {
         let (cov, uvs) = coverage(&object, opts.clone(), 64);
         assert_eq!(uvs.charts, 16 * 16, "{opts:?}");
