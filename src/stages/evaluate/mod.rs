@@ -18,6 +18,7 @@ pub mod raytrace;
 mod sampling;
 pub mod sides;
 pub mod union;
+mod wide;
 
 pub use backend::{encode_gpu, Backend, Evaluator, OnGpuFailure, TexelGBuffer};
 

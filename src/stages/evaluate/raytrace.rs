@@ -13,8 +13,9 @@
 //! AO(x) = (1/π) ∫ V(x,ω) (n·ω) dω with binary visibility V (spec §1). Hits
 //! count within δ (the [`Delta`] passed in) of the ray origin, on either
 //! triangle side or only on front sides ([`Backfaces`]). Traversal is any-hit
-//! (a ray stops at its first hit) through a compressed wide BVH (`obvhs`)
-//! built once per call; triangles are tested with Möller–Trumbore in f32.
+//! (a ray stops at its first hit) through a wide BVH built once per call by
+//! `obvhs` and walked with its boxes decoded to f32 ([`super::wide`]);
+//! triangles are tested with Möller–Trumbore in f32.
 //!
 //! Bias: each ray starts at x + (1e-4 · object_size) · n, not at x. A ray that
 //! starts exactly on the receiver's own triangle can re-hit that triangle at
@@ -48,6 +49,7 @@
 pub(crate) use super::sampling::directions;
 #[cfg(test)]
 use super::sampling::{concentric_disk, hammersley, orthonormal_basis};
+use super::wide::Wide;
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use glam::Vec3;
@@ -271,6 +273,9 @@ pub struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
     tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
+    /// The same tree with its boxes decoded, for the any-hit and every-hit
+    /// walks ([`super::wide`]); None where it would not fit its stack.
+    wide: Option<Wide>,
     /// The power of two the BVH's coordinates are the world's times
     /// ([`bvh_scale`]); rays, distances and boxes cross into it exactly.
     to_bvh: f32,
@@ -326,6 +331,7 @@ impl Scene {
             return Self {
                 tris: kept,
                 bvh: None,
+                wide: None,
                 to_bvh: 1.0,
             };
         }
@@ -351,6 +357,7 @@ impl Scene {
             .collect();
         Self {
             tris,
+            wide: Wide::new(&bvh),
             bvh: Some(bvh),
             to_bvh,
         }
@@ -398,10 +405,9 @@ impl Scene {
             return (0, false);
         };
         let d = d + Vec3::ZERO; // as in any_hit
-        let ray = self.bvh_ray(o, d, t_max);
         let tris = &self.tris;
         let (mut hits, mut blocked) = (0, false);
-        bvh.ray_traverse_miss(ray, |_, slot| {
+        let mut test = |slot: usize| {
             let t = &tris[slot];
             // A back side counts only for an original, two-sided: one test
             // for both sides there.
@@ -417,8 +423,22 @@ impl Scene {
                 Some((_, false)) => blocked = true,
                 None => {}
             }
-            f32::INFINITY // never stop: count them all
-        });
+        };
+        match &self.wide {
+            Some(wide) => {
+                let to = self.to_bvh;
+                wide.walk(to * o, d, to * t_max, |slot| {
+                    test(slot);
+                    false // never stop: count them all
+                });
+            }
+            None => {
+                bvh.ray_traverse_miss(self.bvh_ray(o, d, t_max), |_, slot| {
+                    test(slot);
+                    f32::INFINITY
+                });
+            }
+        }
         (hits, blocked)
     }
 
@@ -455,8 +475,14 @@ impl Scene {
         // ray with a negative-zero component (−n of an axis-aligned normal).
         let d = d + Vec3::ZERO;
         // The BVH's own tmax prunes boxes; the exact test is ours.
-        let ray = self.bvh_ray(o, d, t_max);
         let tris = &self.tris;
+        if let Some(wide) = &self.wide {
+            let to = self.to_bvh;
+            return wide.walk(to * o, d, to * t_max, |slot| {
+                keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides)
+            });
+        }
+        let ray = self.bvh_ray(o, d, t_max);
         !bvh.ray_traverse_miss(ray, |_, slot| {
             if keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides) {
                 0.0 // any value below ray.tmax stops traversal as a hit
