@@ -17,6 +17,7 @@ pub mod overlap;
 pub mod raytrace;
 mod sampling;
 pub mod sides;
+mod triangle;
 pub mod union;
 mod wide;
 
