@@ -306,6 +306,13 @@ impl Scene {
         self.bvh.is_none()
     }
 
+    /// Whether the rays walk the decoded tree ([`super::wide`]) rather than
+    /// obvhs' own walk.
+    #[cfg(test)]
+    pub(super) fn walks_decoded(&self) -> bool {
+        self.wide.is_some()
+    }
+
     /// Whether the texel at offset origin `origin` (normal `nrm`, offset
     /// `offset` from the surface) touches a triangle facing it. Such a
     /// triangle (a cube resting on a floor, seen from either face) covers the

@@ -20,11 +20,10 @@
 //! t = 0, and replaces a direction component of magnitude below 1e−30 by
 //! ±1e−30 rather than dividing by it, so a box a ray can meet within t_max is
 //! never skipped; the hit itself is decided by the caller's exact triangle
-//! test. Which boxes a ray visits, and in which order, differs from obvhs'
-//! walk (which clamps 1/d at 1/ε and skips boxes ending within 1e−4 of the
-//! origin), so this walk can only visit more, never fewer: any-hit and
-//! every-hit queries, which do not depend on the order, give the same
-//! answers or find a hit obvhs' walk skipped.
+//! test. Which boxes a ray visits, and in which order, can differ from
+//! obvhs' walk (which clamps 1/d at 1/ε and skips boxes ending within 1e−4
+//! of the origin), but every triangle the ray can hit is offered, and the
+//! answers of any-hit and every-hit queries do not depend on the order.
 
 use glam::{Vec3, Vec4};
 
@@ -297,5 +296,17 @@ mod tests {
             stopped && calls == 1,
             "stopped {stopped} after {calls} calls"
         );
+    }
+
+    /// The ray tracer's scene walks the decoded tree: a scene of 20,000
+    /// triangles fits its stack.
+    #[test]
+    fn the_scene_walks_the_decoded_tree() {
+        let mut rng = signed(5);
+        let tris: Vec<[Vec3; 3]> = random_tris(&mut rng, 20_000)
+            .iter()
+            .map(|t| [t.v0, t.v1, t.v2].map(|p| Vec3::from_array(p.to_array())))
+            .collect();
+        assert!(super::super::raytrace::Scene::new(&tris).walks_decoded());
     }
 }
