@@ -5,11 +5,11 @@
 //! layout made for a GPU's memory bandwidth. On the CPU each node visit
 //! first turns 48 bytes back into floats (obvhs' own note calls that the
 //! most expensive part of its box test), and its traversal calls our
-//! triangle test through a closure it does not inline. The rays of a dense
+//! triangle test through a closure. The rays of a dense
 //! tile visit about 9 nodes and 5 triangles each (stanford-dragon-100k at
 //! 256²), so the node visit is the cost of a ray. This module decodes each
 //! node's child boxes once, at build, into two lanes of four `Vec4`s per
-//! plane (SIMD on every target glam supports), and walks the same tree with
+//! plane (SIMD where glam has it: SSE2, NEON, wasm's simd128), and walks the same tree with
 //! a fixed stack, the leaf test inlined into the walk.
 //!
 //! Exactness: the tree, its leaves and the triangles they hold are obvhs'.
