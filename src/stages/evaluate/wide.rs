@@ -108,7 +108,7 @@ impl Slab {
 
 impl Wide {
     /// The decoded copy of `bvh`, or None where its depth could overflow the
-    /// walk's stack (obvhs' own limit is lower) or a slot does not fit a u32.
+    /// walk's stack (obvhs' own traversal allows fewer levels).
     pub(super) fn new(bvh: &obvhs::cwbvh::CwBvh) -> Option<Self> {
         let widen_lo = |x: f32| x.next_down().next_down();
         let widen_hi = |x: f32| x.next_up().next_up();
