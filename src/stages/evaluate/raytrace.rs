@@ -290,6 +290,27 @@ impl Scene {
         }
     }
 
+    /// Offers `leaf` every BVH slot whose box the world ray o + t·d
+    /// (0 < t <= t_max) meets, through the decoded tree where there is one
+    /// ([`super::wide`]), else obvhs' own walk, until it returns true;
+    /// returns whether it did (false for an empty scene).
+    #[inline(always)]
+    fn walk(&self, o: Vec3, d: Vec3, t_max: f32, mut leaf: impl FnMut(usize) -> bool) -> bool {
+        let to = self.to_bvh;
+        match (&self.wide, &self.bvh) {
+            (Some(wide), _) => wide.walk(to * o, d, to * t_max, leaf),
+            (None, Some(bvh)) => !bvh.ray_traverse_miss(self.bvh_ray(o, d, t_max), |_, slot| {
+                // Any value below the ray's tmax stops traversal as a hit.
+                if leaf(slot) {
+                    0.0
+                } else {
+                    f32::INFINITY
+                }
+            }),
+            (None, None) => false,
+        }
+    }
+
     /// The BVH's ray for the world ray o + t·d, 0 < t <= t_max.
     fn bvh_ray(&self, o: Vec3, d: Vec3, t_max: f32) -> obvhs::ray::Ray {
         let o = self.to_bvh * o;
@@ -335,9 +356,6 @@ impl Scene {
         t_max: f32,
         two_sided: bool,
     ) -> (u32, bool) {
-        let Some(bvh) = &self.bvh else {
-            return (0, false);
-        };
         let d = d + Vec3::ZERO; // as in any_hit
         let tris = &self.tris;
         let (mut hits, mut blocked) = (0, false);
@@ -358,21 +376,10 @@ impl Scene {
                 None => {}
             }
         };
-        match &self.wide {
-            Some(wide) => {
-                let to = self.to_bvh;
-                wide.walk(to * o, d, to * t_max, |slot| {
-                    test(slot);
-                    false // never stop: count them all
-                });
-            }
-            None => {
-                bvh.ray_traverse_miss(self.bvh_ray(o, d, t_max), |_, slot| {
-                    test(slot);
-                    f32::INFINITY
-                });
-            }
-        }
+        self.walk(o, d, t_max, |slot| {
+            test(slot);
+            false // never stop: count them all
+        });
         (hits, blocked)
     }
 
@@ -402,27 +409,13 @@ impl Scene {
         sides: Sides,
         keep: impl Fn(&Tri) -> bool,
     ) -> bool {
-        let Some(bvh) = &self.bvh else {
-            return false;
-        };
         // −0.0 components become +0.0: obvhs' box test misses every box on a
         // ray with a negative-zero component (−n of an axis-aligned normal).
         let d = d + Vec3::ZERO;
-        // The BVH's own tmax prunes boxes; the exact test is ours.
+        // The walk's tmax prunes boxes; the exact test is ours.
         let tris = &self.tris;
-        if let Some(wide) = &self.wide {
-            let to = self.to_bvh;
-            return wide.walk(to * o, d, to * t_max, |slot| {
-                keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides)
-            });
-        }
-        let ray = self.bvh_ray(o, d, t_max);
-        !bvh.ray_traverse_miss(ray, |_, slot| {
-            if keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides) {
-                0.0 // any value below ray.tmax stops traversal as a hit
-            } else {
-                f32::INFINITY
-            }
+        self.walk(o, d, t_max, |slot| {
+            keep(&tris[slot]) && tris[slot].hit(o, d, t_max, sides)
         })
     }
 }
