@@ -14,6 +14,7 @@ mod backend;
 pub mod exact;
 mod footprint;
 pub mod overlap;
+mod packets;
 pub mod raytrace;
 mod sampling;
 pub mod sides;

@@ -47,6 +47,7 @@
 //! conservative bound.
 
 pub(crate) use super::sampling::directions;
+use super::sampling::{coherent_order, direction, texel_frame};
 #[cfg(test)]
 use super::sampling::{concentric_disk, hammersley, orthonormal_basis};
 pub(crate) use super::triangle::Sides;
@@ -142,10 +143,12 @@ pub fn occlusion_fraction(
     };
     let total = h as u64;
     let done = AtomicU64::new(0);
+    let order = coherent_order(rays);
     out.par_chunks_mut(w).enumerate().for_each(|(row, texels)| {
         if crate::cancel::requested() {
             return;
         }
+        let mut dirs = Vec::with_capacity(rays as usize);
         for (col, o) in texels.iter_mut().enumerate() {
             let k = row * w + col;
             if !gbuffer.covered[k] {
@@ -165,9 +168,10 @@ pub fn occlusion_fraction(
                 continue;
             }
             let origin = scene.ray_origin(x, nrm, offset, sides == Sides::Both);
-            let hits = directions(nrm, options.seed, k as u64, rays)
-                .filter(|&dir| scene.any_hit(origin, dir, t_max, sides))
-                .count();
+            let frame = texel_frame(nrm, options.seed, k as u64);
+            dirs.clear();
+            dirs.extend(order.iter().map(|&i| direction(frame, i, rays)));
+            let hits = scene.count_where(origin, &dirs, t_max, sides, |_| true);
             *o = hits as f32 / rays as f32;
         }
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -198,14 +202,14 @@ pub fn standard_error(p: f32, rays: u32) -> f32 {
 /// The occluders and their BVH, built once per call.
 pub struct Scene {
     /// `tris[slot]` is the triangle of BVH primitive slot `slot`.
-    tris: Vec<Tri>,
+    pub(super) tris: Vec<Tri>,
     bvh: Option<obvhs::cwbvh::CwBvh>,
     /// The same tree with its boxes decoded, for the any-hit and every-hit
     /// walks ([`super::wide`]); None where it would not fit its stack.
-    wide: Option<Wide>,
+    pub(super) wide: Option<Wide>,
     /// The power of two the BVH's coordinates are the world's times
     /// ([`bvh_scale`]); rays, distances and boxes cross into it exactly.
-    to_bvh: f32,
+    pub(super) to_bvh: f32,
 }
 
 /// BVH coordinates per world unit for triangles `tris`: the power of two
@@ -386,6 +390,7 @@ impl Scene {
     /// Whether the ray o + t·d (d unit) is blocked within t_max as the ray
     /// tracer sees it: by an original triangle (not a flipped copy) on either
     /// side when `two_sided`, else by any front side.
+    #[cfg(test)]
     pub(super) fn blocks(&self, o: Vec3, d: Vec3, t_max: f32, two_sided: bool) -> bool {
         match two_sided {
             true => self.any_hit_where(o, d, t_max, Sides::Both, |t| t.probed),
@@ -401,7 +406,7 @@ impl Scene {
 
     /// [`Scene::any_hit`] on the triangles `keep` accepts.
     #[inline(always)]
-    fn any_hit_where(
+    pub(super) fn any_hit_where(
         &self,
         o: Vec3,
         d: Vec3,

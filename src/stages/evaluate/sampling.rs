@@ -16,14 +16,57 @@ use glam::Vec3;
 /// `nrm`: the texel's shifted Hammersley set (module docs), from
 /// (`seed`, `k`) alone.
 pub(crate) fn directions(nrm: Vec3, seed: u64, k: u64, rays: u32) -> impl Iterator<Item = Vec3> {
+    let frame = texel_frame(nrm, seed, k);
+    (0..rays).map(move |i| direction(frame, i, rays))
+}
+
+/// The indices 0..`rays` of the set's points in an order where consecutive
+/// points lie near each other on the square (Morton order of the unshifted
+/// Hammersley points), so that consecutive directions are near each other
+/// too. Why: rays walked together ([`super::raytrace::Scene::blocked_count`])
+/// share more of their walk the nearer their directions; a count of blocked
+/// rays does not depend on the order. The texel's shift moves every point
+/// by the same amount on the torus, so neighbours stay neighbours but for
+/// the few groups it wraps.
+pub(crate) fn coherent_order(rays: u32) -> Vec<u32> {
+    // The bits of v spread to the even bits of a u64.
+    let spread = |v: u32| {
+        let mut v = v as u64;
+        v = (v | (v << 16)) & 0x0000_FFFF_0000_FFFF;
+        v = (v | (v << 8)) & 0x00FF_00FF_00FF_00FF;
+        v = (v | (v << 4)) & 0x0F0F_0F0F_0F0F_0F0F;
+        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+        (v | (v << 1)) & 0x5555_5555_5555_5555
+    };
+    let morton = |i: u32| {
+        let x = ((((i as u64) << 32) / rays.max(1) as u64) as u32) >> 16;
+        let y = i.reverse_bits() >> 16;
+        spread(x) | (spread(y) << 1)
+    };
+    let mut order: Vec<u32> = (0..rays).collect();
+    order.sort_by_key(|&i| (morton(i), i));
+    order
+}
+
+/// The frame of texel `k`'s ray set about unit `nrm` (seed `seed`): its
+/// basis (tangent, bitangent, normal) and its shift, for [`direction`].
+pub(crate) type Frame = ((Vec3, Vec3, Vec3), (u32, u32));
+
+/// [`Frame`] of texel `k` about unit `nrm`.
+pub(crate) fn texel_frame(nrm: Vec3, seed: u64, k: u64) -> Frame {
     let (tangent, bitangent) = orthonormal_basis(nrm);
-    let (sx, sy) = texel_shift(seed, k);
-    (0..rays).map(move |i| {
-        let (u, v) = hammersley(i, rays, sx, sy);
-        let (dx, dy) = concentric_disk(u, v);
-        let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
-        (dx * tangent + dy * bitangent + dz * nrm).normalize()
-    })
+    ((tangent, bitangent, nrm), texel_shift(seed, k))
+}
+
+/// Direction `i` of the `rays` of a texel's set (its [`Frame`]): the
+/// [`directions`] iterator's i-th item, float for float.
+#[inline]
+pub(crate) fn direction(frame: Frame, i: u32, rays: u32) -> Vec3 {
+    let ((tangent, bitangent, nrm), (sx, sy)) = frame;
+    let (u, v) = hammersley(i, rays, sx, sy);
+    let (dx, dy) = concentric_disk(u, v);
+    let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+    (dx * tangent + dy * bitangent + dz * nrm).normalize()
 }
 
 /// splitmix64 (Steele et al. 2014): a fast, well-mixing 64-bit hash.

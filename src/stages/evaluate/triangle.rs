@@ -80,10 +80,124 @@ impl Tri {
     }
 }
 
+/// What the tests of one triangle against rays from one origin o share:
+/// s = o − p0, q = s × e1 and e2·q ([`Tri::origin_part`]).
+pub(super) struct FromOrigin {
+    s: Vec3,
+    q: Vec3,
+    e2q: f32,
+}
+
+impl Tri {
+    /// The shared part of [`Tri::hit_from`]'s tests from origin `o`.
+    #[inline(always)]
+    pub(super) fn origin_part(&self, o: Vec3) -> FromOrigin {
+        let s = o - self.p0;
+        let q = s.cross(self.e1);
+        FromOrigin {
+            s,
+            q,
+            e2q: self.e2.dot(q),
+        }
+    }
+
+    /// [`Tri::hit`] for the ray from the origin `from` was made for: the
+    /// same operations on the same values, so the same answer, bit for bit
+    /// (tested), with the origin's share computed once.
+    #[inline(always)]
+    pub(super) fn hit_from(&self, from: &FromOrigin, d: Vec3, t_max: f32, sides: Sides) -> bool {
+        self.side_from(from, d, t_max, sides).is_some()
+    }
+
+    /// [`Tri::hit_from`] and whether the ray met the front side, as
+    /// [`Tri::hit_t_side`] says.
+    #[inline(always)]
+    pub(super) fn side_from(
+        &self,
+        from: &FromOrigin,
+        d: Vec3,
+        t_max: f32,
+        sides: Sides,
+    ) -> Option<bool> {
+        let p = d.cross(self.e2);
+        let det = self.e1.dot(p);
+        let usable = match sides {
+            Sides::Front => det > 0.0,
+            Sides::Back => det < 0.0,
+            Sides::Both => det != 0.0 && !det.is_nan(),
+        };
+        if !usable {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let u = from.s.dot(p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let v = d.dot(from.q) * inv;
+        if !(v >= 0.0 && u + v <= 1.0) {
+            return None;
+        }
+        let t = from.e2q * inv;
+        (t > 0.0 && t <= t_max).then_some(det > 0.0)
+    }
+}
+
 /// Which sides of a triangle a ray test accepts.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Sides {
     Front,
     Back,
     Both,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_rng::signed;
+
+    /// The shared-origin test answers as the plain one on every ray: random
+    /// triangles, origins and directions, near misses across edges, rays in
+    /// the triangle's plane, both sides.
+    #[test]
+    fn the_shared_origin_test_answers_as_the_plain_one() {
+        let mut rng = signed(29);
+        let mut v = || Vec3::new(rng(), rng(), rng());
+        let (mut hits, mut cases) = (0, 0);
+        for k in 0..20_000 {
+            let (p0, p1, p2) = (v(), v(), v());
+            let t = Tri {
+                p0,
+                e1: p1 - p0,
+                e2: p2 - p0,
+                probed: true,
+                source: 0,
+            };
+            let o = v() * 2.0;
+            // Toward a point of the triangle's plane near its edges, or anywhere.
+            let aim = match k % 3 {
+                0 => p0 + t.e1 * (v().x + 0.5) + t.e2 * (v().y * 0.01),
+                1 => p0 + (t.e1 + t.e2) * 0.5 + v() * 1e-3,
+                _ => v(),
+            };
+            let d = (aim - o).normalize_or(Vec3::X);
+            let from = t.origin_part(o);
+            for sides in [Sides::Front, Sides::Back, Sides::Both] {
+                // At the hit's own distance, and an ulp short of it.
+                if let Some(at) = t.hit_t(o, d, f32::INFINITY, sides) {
+                    assert!(t.hit_from(&from, d, at, sides), "case {k} at {at}");
+                    assert!(!t.hit_from(&from, d, at.next_down(), sides), "case {k}");
+                }
+                for t_max in [0.1, 1.0, 10.0] {
+                    let a = t.hit(o, d, t_max, sides);
+                    assert_eq!(a, t.hit_from(&from, d, t_max, sides), "case {k}");
+                    let side = t.hit_t_side(o, d, t_max, sides).map(|(_, front)| front);
+                    assert_eq!(side, t.side_from(&from, d, t_max, sides), "case {k}");
+                    hits += a as u32;
+                    cases += 1;
+                }
+            }
+        }
+        assert!(hits > cases / 20, "{hits} hits of {cases}");
+    }
 }

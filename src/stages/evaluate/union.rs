@@ -81,7 +81,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::exact::{union_form_factor, Region, MAX_REGIONS};
-use super::raytrace::{directions, ray_offset, Backfaces, Scene};
+use super::raytrace::{ray_offset, Backfaces, Scene};
+use super::sampling::{coherent_order, direction, texel_frame};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
@@ -210,6 +211,11 @@ pub fn resolve(
     let two_sided = backfaces == Backfaces::Count;
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let exact_texels = AtomicU64::new(0);
+    let dense_order = coherent_order(options.dense.max(1));
+    let (look_order, refined_order) = (
+        coherent_order(rays),
+        coherent_order(rays.saturating_mul(REFINE)),
+    );
     let occluder_set = Occluders {
         scene: &scene,
         occluders,
@@ -225,6 +231,7 @@ pub fn resolve(
             }
             let (mut row_traced, mut row_dense, mut row_exact) = (0, 0, 0);
             let mut scratch = Scratch::default();
+            let (mut dirs, mut each) = (Vec::new(), Vec::new());
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
                 if sum[k] < 0.0 {
@@ -259,9 +266,10 @@ pub fn resolve(
                         false => row_traced += 1,
                     }
                     let n = options.dense.max(1);
-                    let blocked = directions(nrm, options.seed, k as u64, n)
-                        .filter(|&dir| scene.blocks(origin, dir, t_max, two_sided))
-                        .count();
+                    let frame = texel_frame(nrm, options.seed, k as u64);
+                    dirs.clear();
+                    dirs.extend(dense_order.iter().map(|&i| direction(frame, i, n)));
+                    let blocked = scene.blocked_count(origin, &dirs, t_max, two_sided);
                     *o = blocked as f32 / n as f32;
                     continue;
                 }
@@ -279,15 +287,20 @@ pub fn resolve(
                     *o = solve(&scratch);
                     continue;
                 }
-                let scene = &scene;
-                let hits = |n: u32| {
-                    directions(nrm, options.seed, k as u64, n)
-                        .map(move |dir| scene.front_hits_blocked(origin, dir, t_max, two_sided))
+                let frame = texel_frame(nrm, options.seed, k as u64);
+                // Every ray of the set `order` (coherent_order of its count)
+                // into `each`: its front hits and whether it is blocked.
+                let mut trace = |order: &[u32], each: &mut Vec<(u32, bool)>| {
+                    let n = order.len() as u32;
+                    dirs.clear();
+                    dirs.extend(order.iter().map(|&i| direction(frame, i, n)));
+                    scene.front_hits_blocked_each(origin, &dirs, t_max, two_sided, each);
                 };
                 // A first look: where no ray meets two occluders, and every
                 // ray is blocked exactly when it meets one, the texel keeps
                 // its sum.
-                if hits(rays).all(|(k, v)| k <= 1 && v == (k == 1)) {
+                trace(&look_order, &mut each);
+                if each.iter().all(|&(k, v)| k <= 1 && v == (k == 1)) {
                     row_traced += 1;
                     continue;
                 }
@@ -306,7 +319,8 @@ pub fn resolve(
                 // with the sum as control variate.
                 row_traced += 1;
                 let mut m = Moments::default();
-                hits(rays.saturating_mul(REFINE)).for_each(|(k, v)| m.add(k, v));
+                trace(&refined_order, &mut each);
+                each.iter().for_each(|&(k, v)| m.add(k, v));
                 *o = m.union(sum[k]).clamp(largest[k].clamp(0.0, 1.0), 1.0);
             }
             traced.fetch_add(row_traced, Ordering::Relaxed);
