@@ -197,5 +197,6 @@ mod tests {
             blocked > total / 10 && blocked < total * 9 / 10,
             "{blocked} of {total}"
         );
+        assert!(layered > total / 50, "{layered} rays meet two front sides");
     }
 }
