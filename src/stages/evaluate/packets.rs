@@ -3,7 +3,8 @@
 //! Why: the rays of a texel (dense tiles' 512, the ray tracer's) share
 //! their origin, and in [`super::sampling::coherent_order`] neighbouring
 //! rays share most of their walk: on stanford-dragon-100k's dense tiles at
-//! 256², eight such rays visit 13.6 nodes together against 75 one by one.
+//! 256², eight such rays visit 13.6 nodes together against 75 one by one,
+//! sixteen 17 against 150 (counted by a temporary build).
 //! Walked as a packet ([`super::wide::Wide::walk_packet`]), a node is
 //! fetched, offset by the origin and its children ordered once for every
 //! ray that meets it; a leaf's triangle shares the origin's part of its
@@ -17,7 +18,7 @@ use glam::Vec3;
 
 use super::raytrace::Scene;
 use super::triangle::{Sides, Tri};
-use super::wide::PACKET;
+use super::wide::{Rays, PACKET};
 
 impl Scene {
     /// How many of the rays o + t·d (each d of `dirs` unit) [`Scene::blocks`]
@@ -61,7 +62,7 @@ impl Scene {
                     return 0;
                 }
                 let from = t.origin_part(o);
-                let (mut closed, mut m) = (0u8, rays);
+                let (mut closed, mut m) = (0 as Rays, rays);
                 while m != 0 {
                     let r = m.trailing_zeros();
                     m &= m - 1;

@@ -28,7 +28,7 @@
 use glam::{Vec3, Vec4};
 
 mod packet;
-pub(super) use packet::PACKET;
+pub(super) use packet::{Rays, PACKET};
 
 /// Children per node.
 const WIDTH: usize = 8;

@@ -63,7 +63,10 @@ impl Slab {
 }
 
 /// Most rays in one packet of [`Wide::walk_packet`].
-pub(in crate::stages::evaluate) const PACKET: usize = 8;
+pub(in crate::stages::evaluate) const PACKET: usize = 16;
+
+/// A set of a packet's rays, bit r for ray r.
+pub(in crate::stages::evaluate) type Rays = u16;
 
 /// [`Relative::new`], eight lanes at a time where `AVX`.
 #[inline(always)]
@@ -110,19 +113,19 @@ impl Wide {
     /// `rays` it closes, and a closed ray is offered nothing more. Returns
     /// the mask of closed rays. Why: the rays of one texel share their
     /// origin and most of their walk (on dragon-100k's dense tiles, eight
-    /// rays in [`super::sampling::coherent_order`] visit 13.6 nodes
-    /// together against 75 one by one), so the walk's loop and loads are
-    /// shared. Which boxes each ray is tested against is a superset of
-    /// those its own walk visits, so every slot it could meet is offered,
-    /// as in [`Wide::walk`].
+    /// rays in the sampling's coherent order visit 13.6 nodes together
+    /// against 75 one by one, sixteen 17 against 150), so the walk's loop
+    /// and loads are shared. A ray descends into a child exactly where its
+    /// own box test passes, as in [`Wide::walk`], so it is offered every
+    /// slot its own walk would offer, until it closes.
     #[inline(always)]
     pub(in crate::stages::evaluate) fn walk_packet(
         &self,
         o: Vec3,
         dirs: &[Vec3],
         t_max: f32,
-        leaf: impl FnMut(usize, u8) -> u8,
-    ) -> u8 {
+        leaf: impl FnMut(usize, Rays) -> Rays,
+    ) -> Rays {
         #[cfg(target_arch = "x86_64")]
         if self.avx {
             // SAFETY: `avx` is set only where the CPU has AVX (Wide::new).
@@ -139,18 +142,18 @@ impl Wide {
         o: Vec3,
         dirs: &[Vec3],
         t_max: f32,
-        mut leaf: impl FnMut(usize, u8) -> u8,
-    ) -> u8 {
+        mut leaf: impl FnMut(usize, Rays) -> Rays,
+    ) -> Rays {
         let n = dirs.len().min(PACKET);
         if self.nodes.is_empty() || n == 0 {
             return 0;
         }
         let slabs: [Slab; PACKET] =
             std::array::from_fn(|r| Slab::new(o, dirs[r.min(n - 1)], t_max));
-        let all = (((1u16) << n) - 1) as u8;
+        let all = ((1u32 << n) - 1) as Rays;
         let mut open = all;
         let octant = slabs[0].octant;
-        let mut stack = [(0u32, 0u8); STACK];
+        let mut stack = [(0u32, 0 as Rays); STACK];
         stack[0] = (0, all);
         let mut top = 1;
         while top > 0 {
@@ -162,20 +165,26 @@ impl Wide {
             }
             let node = &self.nodes[index as usize];
             let relative = relative::<AVX>(node, &slabs[0].o);
-            let mut rows = 0u64;
+            // Row r (byte r % 8 of rows[r / 8]): the children ray r meets.
+            let mut rows = [0u64; PACKET / 8];
             while rays != 0 {
                 let r = rays.trailing_zeros();
                 rays &= rays - 1;
-                rows |= (hits::<AVX>(&slabs[r as usize], &relative) as u64) << (8 * r);
+                let hit = hits::<AVX>(&slabs[r as usize], &relative) as u64;
+                rows[r as usize / 8] |= hit << (8 * (r % 8));
             }
-            if rows == 0 {
+            if rows == [0; PACKET / 8] {
                 continue;
             }
-            // Byte c: the rays that meet child c.
-            let by_child = transpose8(rows).to_le_bytes();
+            // Byte c of each: the rays of its eight that meet child c.
+            let by_child = rows.map(|r| transpose8(r).to_le_bytes());
             for k in 0..WIDTH {
                 let ch = k ^ octant;
-                let mut live = by_child[ch] & open;
+                let mut live = by_child
+                    .iter()
+                    .rev()
+                    .fold(0, |m, b| (m << 8) | b[ch] as Rays)
+                    & open;
                 if live == 0 {
                     continue;
                 }
@@ -228,7 +237,7 @@ mod tests {
 
     /// The packet walk offers each ray exactly the slots its own walk could
     /// meet: every truly hit (slot, ray) pair once, none twice, and a ray
-    /// once closed nothing more; packets of 1 to 8 rays from one origin.
+    /// once closed nothing more; packets of 1 to [`PACKET`] rays from one origin.
     #[test]
     fn the_packet_walk_offers_each_ray_what_it_meets() {
         let mut rng = signed(17);
@@ -260,11 +269,11 @@ mod tests {
             let mut offered = vec![[0u8; PACKET]; slots.len()];
             let closed = wide.walk_packet(o, &dirs, t_max, |s, rays| {
                 assert!(
-                    rays != 0 && (rays as u16) >> n == 0,
+                    rays != 0 && (rays as u32) >> n == 0,
                     "mask {rays:#b} for {n} rays"
                 );
                 for r in 0..n {
-                    offered[s][r] += (rays >> r) & 1;
+                    offered[s][r] += ((rays >> r) & 1) as u8;
                 }
                 0
             });
@@ -288,7 +297,7 @@ mod tests {
         // Closing: a ray closed at its first slot is offered nothing more.
         let dirs = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X];
         let mut after = [0u32; 4];
-        let mut seen = 0u8;
+        let mut seen: Rays = 0;
         let closed = wide.walk_packet(Vec3::splat(150.0), &dirs, 1e6, |_, rays| {
             for r in 0..4 {
                 if rays >> r & 1 == 1 && seen >> r & 1 == 1 {

@@ -13,7 +13,7 @@ use std::arch::x86_64::*;
 use glam::{Vec3, Vec4};
 
 use super::super::{Node, Slab, Wide};
-use super::Relative;
+use super::{Rays, Relative};
 
 /// [`Wide::walk_packet`] compiled with AVX, so that [`relative`] and
 /// [`hits`] inline into it.
@@ -26,8 +26,8 @@ pub(super) unsafe fn walk_packet(
     o: Vec3,
     dirs: &[Vec3],
     t_max: f32,
-    leaf: impl FnMut(usize, u8) -> u8,
-) -> u8 {
+    leaf: impl FnMut(usize, Rays) -> Rays,
+) -> Rays {
     wide.walk_packet_with::<true>(o, dirs, t_max, leaf)
 }
 
