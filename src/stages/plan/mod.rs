@@ -221,7 +221,10 @@ pub fn choose_rays(
 
 /// Groups the plan-size estimate plans, at most (sampled evenly along the
 /// occluder order, which follows the mesh, so the sample spreads over it).
-const SAMPLED_GROUPS: usize = 4096;
+/// 512: at 4,096 the estimate planned every group of meshes up to 131k
+/// triangles, the plan's own work done twice (dragon-100k at 1024²: 1.5 s
+/// of the estimate, 1.5 s of the plan itself).
+const SAMPLED_GROUPS: usize = 512;
 
 /// The number of (group, tile, mask) triples [`plan`] would make, estimated
 /// from every k-th disjoint group (k chosen so that about
