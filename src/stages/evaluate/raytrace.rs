@@ -14,8 +14,9 @@
 //! count within δ (the [`Delta`] passed in) of the ray origin, on either
 //! triangle side or only on front sides ([`Backfaces`]). Traversal is any-hit
 //! (a ray stops at its first hit) through a wide BVH built once per call by
-//! `obvhs` and walked with its boxes decoded to f32 ([`super::wide`]);
-//! triangles are tested with Möller–Trumbore in f32.
+//! `obvhs` and walked with its boxes decoded to f32 ([`super::wide`]), a
+//! texel's rays sixteen at a time ([`super::packets`]); triangles are tested
+//! with Möller–Trumbore in f32.
 //!
 //! Bias: each ray starts at x + (1e-4 · object_size) · n, not at x. A ray that
 //! starts exactly on the receiver's own triangle can re-hit that triangle at
