@@ -23,7 +23,7 @@ use super::wide::{Rays, PACKET};
 impl Scene {
     /// How many of the rays o + t·d (each d of `dirs` unit) [`Scene::blocks`]
     /// calls blocked, walked [`PACKET`] at a time through the decoded tree
-    /// ([`Wide::walk_packet`]; one by one where there is none). The same
+    /// ([`super::wide::Wide::walk_packet`]; one by one where there is none). The same
     /// count as [`Scene::blocks`] ray by ray; faster where consecutive
     /// directions are near each other ([`super::sampling::coherent_order`]).
     pub(super) fn blocked_count(&self, o: Vec3, dirs: &[Vec3], t_max: f32, two_sided: bool) -> u32 {
