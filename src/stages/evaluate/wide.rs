@@ -253,6 +253,27 @@ mod tests {
             .collect()
     }
 
+    /// The decoded tree over `n` random triangles, and the triangle of
+    /// each primitive slot.
+    pub(super) fn random_tree(
+        rng: &mut impl FnMut() -> f32,
+        n: usize,
+    ) -> (Wide, Vec<obvhs::triangle::Triangle>) {
+        let tris = random_tris(rng, n);
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &tris,
+            obvhs::BvhBuildParams::medium_build(),
+            &mut std::time::Duration::default(),
+        );
+        let wide = Wide::new(&bvh).expect("a shallow tree");
+        let slots = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| tris[i as usize])
+            .collect();
+        (wide, slots)
+    }
+
     /// Every slot whose triangle the ray truly meets within t_max (tested
     /// by brute force over all slots) is offered by the walk, and the walk
     /// offers each slot at most once, on random rays, axis-aligned ones and
@@ -260,18 +281,7 @@ mod tests {
     #[test]
     fn the_walk_offers_every_triangle_a_ray_meets() {
         let mut rng = signed(11);
-        let tris = random_tris(&mut rng, 3000);
-        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
-            &tris,
-            obvhs::BvhBuildParams::medium_build(),
-            &mut std::time::Duration::default(),
-        );
-        let wide = Wide::new(&bvh).expect("a shallow tree");
-        let slots: Vec<obvhs::triangle::Triangle> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| tris[i as usize])
-            .collect();
+        let (wide, slots) = random_tree(&mut rng, 3000);
         let mut checked = 0;
         for r in 0..2000 {
             let o = unit(&mut rng) * 300.0;

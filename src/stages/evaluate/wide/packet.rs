@@ -212,7 +212,7 @@ impl Wide {
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{random_tris, unit};
+    use super::super::tests::{random_tree, unit};
     use super::*;
     use crate::test_rng::signed;
 
@@ -241,18 +241,7 @@ mod tests {
     #[test]
     fn the_packet_walk_offers_each_ray_what_it_meets() {
         let mut rng = signed(17);
-        let tris = random_tris(&mut rng, 3000);
-        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
-            &tris,
-            obvhs::BvhBuildParams::medium_build(),
-            &mut std::time::Duration::default(),
-        );
-        let wide = Wide::new(&bvh).expect("a shallow tree");
-        let slots: Vec<obvhs::triangle::Triangle> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| tris[i as usize])
-            .collect();
+        let (wide, slots) = random_tree(&mut rng, 3000);
         let mut checked = 0;
         for p in 0..300 {
             let o = unit(&mut rng) * 300.0;
@@ -325,13 +314,7 @@ mod tests {
                 return;
             }
             let mut rng = signed(23);
-            let tris = random_tris(&mut rng, 2000);
-            let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
-                &tris,
-                obvhs::BvhBuildParams::medium_build(),
-                &mut std::time::Duration::default(),
-            );
-            let wide = Wide::new(&bvh).expect("a shallow tree");
+            let (wide, _) = random_tree(&mut rng, 2000);
             let empty = wide.nodes.iter().filter(|n| n.used != 0xFF).count();
             assert!(empty > 0, "no node with an empty slot");
             let (mut met, mut tested) = (0u32, 0u32);
