@@ -17,8 +17,8 @@
 use glam::Vec3;
 
 use super::raytrace::Scene;
-use super::triangle::{Sides, Tri};
-use super::wide::{Rays, PACKET};
+use super::triangle::{Lanes, Sides, Tri};
+use super::wide::PACKET;
 
 impl Scene {
     /// How many of the rays o + t·d (each d of `dirs` unit) [`Scene::blocks`]
@@ -56,21 +56,14 @@ impl Scene {
             // As in any_hit_where: −0.0 components become +0.0.
             let d: [Vec3; PACKET] =
                 std::array::from_fn(|r| packet[r.min(packet.len() - 1)] + Vec3::ZERO);
+            let lanes = Lanes::new(&d, wide.avx());
             let closed = wide.walk_packet(to * o, &d[..packet.len()], to * t_max, |slot, rays| {
                 let t = &tris[slot];
                 if !keep(t) {
                     return 0;
                 }
-                let from = t.origin_part(o);
-                let (mut closed, mut m) = (0 as Rays, rays);
-                while m != 0 {
-                    let r = m.trailing_zeros();
-                    m &= m - 1;
-                    if t.hit_from(&from, d[r as usize], t_max, sides) {
-                        closed |= 1 << r;
-                    }
-                }
-                closed
+                t.hits_lanes(&t.origin_part(o), &lanes, rays, t_max, sides)
+                    .0
             });
             blocked += closed.count_ones();
         }
@@ -102,6 +95,7 @@ impl Scene {
             let d: [Vec3; PACKET] =
                 std::array::from_fn(|r| packet[r.min(packet.len() - 1)] + Vec3::ZERO);
             let mut each = [(0u32, false); PACKET];
+            let lanes = Lanes::new(&d, wide.avx());
             wide.walk_packet(to * o, &d[..packet.len()], to * t_max, |slot, rays| {
                 let t = &tris[slot];
                 // As in front_hits_blocked: a back side counts only for an
@@ -110,18 +104,17 @@ impl Scene {
                     true => Sides::Both,
                     false => Sides::Front,
                 };
-                let from = t.origin_part(o);
-                let mut m = rays;
+                let (hit, front) = t.hits_lanes(&t.origin_part(o), &lanes, rays, t_max, sides);
+                let mut m = hit;
                 while m != 0 {
                     let r = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    match t.side_from(&from, d[r], t_max, sides) {
-                        Some(true) => {
+                    match front >> r & 1 == 1 {
+                        true => {
                             each[r].0 += 1;
                             each[r].1 |= t.probed || !two_sided;
                         }
-                        Some(false) => each[r].1 = true,
-                        None => {}
+                        false => each[r].1 = true,
                     }
                 }
                 0 // never close a ray: count them all

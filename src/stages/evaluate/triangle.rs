@@ -7,6 +7,9 @@
 
 use glam::Vec3;
 
+mod lanes;
+pub(super) use lanes::Lanes;
+
 /// One occluder, ready for Möller–Trumbore: a corner and the two edges from it.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Tri {
@@ -89,7 +92,7 @@ pub(super) struct FromOrigin {
 }
 
 impl Tri {
-    /// The shared part of [`Tri::hit_from`]'s tests from origin `o`.
+    /// The shared part of [`Tri::side_from`]'s tests from origin `o`.
     #[inline(always)]
     pub(super) fn origin_part(&self, o: Vec3) -> FromOrigin {
         let s = o - self.p0;
@@ -103,13 +106,15 @@ impl Tri {
 
     /// [`Tri::hit`] for the ray from the origin `from` was made for: the
     /// same operations on the same values, so the same answer, bit for bit
-    /// (tested), with the origin's share computed once.
-    #[inline(always)]
+    /// (tested), with the origin's share computed once. (The walks take
+    /// [`Tri::side_from`]'s answers a packet at a time, [`Lanes`].)
+    #[cfg(test)]
     pub(super) fn hit_from(&self, from: &FromOrigin, d: Vec3, t_max: f32, sides: Sides) -> bool {
         self.side_from(from, d, t_max, sides).is_some()
     }
 
-    /// [`Tri::hit_from`] and whether the ray met the front side, as
+    /// Whether the ray from the origin `from` was made for hits (as
+    /// [`Tri::hit`] says, bit for bit) and whether it met the front side, as
     /// [`Tri::hit_t_side`] says.
     #[inline(always)]
     pub(super) fn side_from(

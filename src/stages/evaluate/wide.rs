@@ -61,6 +61,14 @@ pub(super) struct Wide {
     avx: bool,
 }
 
+impl Wide {
+    /// Whether the packet walk uses AVX (the CPU has it): the triangle
+    /// lanes ([`super::triangle::Lanes`]) then may too.
+    pub(super) fn avx(&self) -> bool {
+        self.avx
+    }
+}
+
 /// A ray prepared for the slab test, in the BVH's coordinates.
 struct Slab {
     o: [Vec4; 3],
