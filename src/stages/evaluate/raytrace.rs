@@ -48,7 +48,7 @@
 //! conservative bound.
 
 pub(crate) use super::sampling::directions;
-use super::sampling::{coherent_order, direction, texel_frame};
+use super::sampling::{coherent_points, direction_at, texel_frame};
 #[cfg(test)]
 use super::sampling::{concentric_disk, hammersley, orthonormal_basis};
 pub(crate) use super::triangle::Sides;
@@ -144,7 +144,7 @@ pub fn occlusion_fraction(
     };
     let total = h as u64;
     let done = AtomicU64::new(0);
-    let order = coherent_order(rays);
+    let points = coherent_points(rays);
     out.par_chunks_mut(w).enumerate().for_each(|(row, texels)| {
         if crate::cancel::requested() {
             return;
@@ -171,7 +171,7 @@ pub fn occlusion_fraction(
             let origin = scene.ray_origin(x, nrm, offset, sides == Sides::Both);
             let frame = texel_frame(nrm, options.seed, k as u64);
             dirs.clear();
-            dirs.extend(order.iter().map(|&i| direction(frame, i, rays)));
+            dirs.extend(points.iter().map(|&(x, y)| direction_at(frame, x, y)));
             let hits = scene.count_where(origin, &dirs, t_max, sides, |_| true);
             *o = hits as f32 / rays as f32;
         }

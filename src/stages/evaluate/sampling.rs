@@ -48,6 +48,23 @@ pub(crate) fn coherent_order(rays: u32) -> Vec<u32> {
     order
 }
 
+/// The set's points, unshifted (32-bit fixed point), in [`coherent_order`]:
+/// what [`direction_at`] takes. Why: a point's x, i/n, costs a 64-bit
+/// division, the same for every texel; computed once per set, not per ray.
+pub(crate) fn coherent_points(rays: u32) -> Vec<(u32, u32)> {
+    coherent_order(rays)
+        .into_iter()
+        .map(|i| point(i, rays))
+        .collect()
+}
+
+/// Point `i` of the `n`-point Hammersley set, unshifted, in 32-bit fixed
+/// point: (i/n, the radical inverse of i).
+#[inline]
+fn point(i: u32, n: u32) -> (u32, u32) {
+    ((((i as u64) << 32) / n as u64) as u32, i.reverse_bits())
+}
+
 /// The frame of texel `k`'s ray set about unit `nrm` (seed `seed`): its
 /// basis (tangent, bitangent, normal) and its shift, for [`direction`].
 pub(crate) type Frame = ((Vec3, Vec3, Vec3), (u32, u32));
@@ -62,8 +79,16 @@ pub(crate) fn texel_frame(nrm: Vec3, seed: u64, k: u64) -> Frame {
 /// [`directions`] iterator's i-th item, float for float.
 #[inline]
 pub(crate) fn direction(frame: Frame, i: u32, rays: u32) -> Vec3 {
+    let (x, y) = point(i, rays);
+    direction_at(frame, x, y)
+}
+
+/// The direction of the set's unshifted point (x, y) ([`coherent_points`])
+/// in a texel's [`Frame`]: [`direction`]'s, float for float.
+#[inline]
+pub(crate) fn direction_at(frame: Frame, x: u32, y: u32) -> Vec3 {
     let ((tangent, bitangent, nrm), (sx, sy)) = frame;
-    let (u, v) = hammersley(i, rays, sx, sy);
+    let (u, v) = (to_unit(x.wrapping_add(sx)), to_unit(y.wrapping_add(sy)));
     let (dx, dy) = concentric_disk(u, v);
     let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
     (dx * tangent + dy * bitangent + dz * nrm).normalize()
@@ -86,10 +111,9 @@ fn texel_shift(seed: u64, k: u64) -> (u32, u32) {
 
 /// Point `i` of the `n`-point Hammersley set shifted modulo 1 by (sx, sy)
 /// (32-bit fixed point, so the wrap is exact), as floats in [0,1).
-#[inline]
+#[cfg(test)]
 pub(super) fn hammersley(i: u32, n: u32, sx: u32, sy: u32) -> (f32, f32) {
-    let x = (((i as u64) << 32) / n as u64) as u32;
-    let y = i.reverse_bits();
+    let (x, y) = point(i, n);
     (to_unit(x.wrapping_add(sx)), to_unit(y.wrapping_add(sy)))
 }
 

@@ -82,7 +82,7 @@ use glam::Vec3;
 
 use super::exact::{union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{ray_offset, Backfaces, Scene};
-use super::sampling::{coherent_order, direction, texel_frame};
+use super::sampling::{coherent_points, direction_at, texel_frame};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
@@ -211,10 +211,10 @@ pub fn resolve(
     let two_sided = backfaces == Backfaces::Count;
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let exact_texels = AtomicU64::new(0);
-    let dense_order = coherent_order(options.dense.max(1));
+    let dense_points = coherent_points(options.dense.max(1));
     let (look_order, refined_order) = (
-        coherent_order(rays),
-        coherent_order(rays.saturating_mul(REFINE)),
+        coherent_points(rays),
+        coherent_points(rays.saturating_mul(REFINE)),
     );
     let occluder_set = Occluders {
         scene: &scene,
@@ -268,7 +268,7 @@ pub fn resolve(
                     let n = options.dense.max(1);
                     let frame = texel_frame(nrm, options.seed, k as u64);
                     dirs.clear();
-                    dirs.extend(dense_order.iter().map(|&i| direction(frame, i, n)));
+                    dirs.extend(dense_points.iter().map(|&(x, y)| direction_at(frame, x, y)));
                     let blocked = scene.blocked_count(origin, &dirs, t_max, two_sided);
                     *o = blocked as f32 / n as f32;
                     continue;
@@ -288,12 +288,11 @@ pub fn resolve(
                     continue;
                 }
                 let frame = texel_frame(nrm, options.seed, k as u64);
-                // Every ray of the set `order` (coherent_order of its count)
-                // into `each`: its front hits and whether it is blocked.
-                let mut trace = |order: &[u32], each: &mut Vec<(u32, bool)>| {
-                    let n = order.len() as u32;
+                // Every ray of the set `points` (coherent_points of its
+                // count) into `each`: its front hits and whether it is blocked.
+                let mut trace = |points: &[(u32, u32)], each: &mut Vec<(u32, bool)>| {
                     dirs.clear();
-                    dirs.extend(order.iter().map(|&i| direction(frame, i, n)));
+                    dirs.extend(points.iter().map(|&(x, y)| direction_at(frame, x, y)));
                     scene.front_hits_blocked_each(origin, &dirs, t_max, two_sided, each);
                 };
                 // A first look: where no ray meets two occluders, and every
