@@ -91,6 +91,32 @@ fn hits<const AVX: bool>(slab: &Slab, node: &Relative) -> u32 {
     slab.hits_relative(node)
 }
 
+/// Bit c set where byte c of `x` is not zero.
+#[inline(always)]
+fn nonzero_bytes(x: u64) -> u32 {
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    // Bit 7 of each byte: set where the byte is not zero.
+    let high = (((x & LOW7) + LOW7) | x) & !LOW7;
+    // Gather the eight bits 7, 15, ..., 63 into the top byte.
+    ((high >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+}
+
+/// Asks for `node`'s cache lines ahead of its visit (x86-64; elsewhere
+/// nothing). Why: a pushed child is visited soon, and the decoded tree
+/// (240 bytes a node) outgrows the per-core cache on dense meshes.
+#[inline(always)]
+fn prefetch(node: &Node) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (node as *const Node).cast::<i8>();
+        for line in 0..4 {
+            // SAFETY: prefetching is a hint: it reads nothing and cannot fault.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line)) };
+        }
+    }
+}
+
 /// The 8×8 bit matrix `x` (row r in byte r, column c in bit c of it)
 /// transposed: bit r of byte c is bit c of byte r (Hacker's Delight 7–3).
 #[inline(always)]
@@ -177,14 +203,16 @@ impl Wide {
                 continue;
             }
             // Byte c of each: the rays of its eight that meet child c.
-            let by_child = rows.map(|r| transpose8(r).to_le_bytes());
+            let by_child = rows.map(transpose8);
+            let met = nonzero_bytes(by_child.iter().fold(0, |a, &b| a | b));
             for k in 0..WIDTH {
                 let ch = k ^ octant;
-                let mut live = by_child
-                    .iter()
-                    .rev()
-                    .fold(0, |m, b| (m << 8) | b[ch] as Rays)
-                    & open;
+                if met >> ch & 1 == 0 {
+                    continue;
+                }
+                let mut live = by_child.iter().enumerate().fold(0, |m, (h, &b)| {
+                    m | ((b >> (8 * ch)) as u8 as Rays) << (8 * h)
+                }) & open;
                 if live == 0 {
                     continue;
                 }
@@ -192,6 +220,7 @@ impl Wide {
                 if count == 0 {
                     stack[top] = (first, live);
                     top += 1;
+                    prefetch(&self.nodes[first as usize]);
                     continue;
                 }
                 for slot in first..first + count as u32 {
@@ -215,6 +244,27 @@ mod tests {
     use super::super::tests::{random_tree, unit};
     use super::*;
     use crate::test_rng::signed;
+
+    #[test]
+    fn nonzero_bytes_marks_each_nonzero_byte() {
+        let mut rng = signed(5);
+        for k in 0..2000 {
+            let mut bytes = [0u8; 8];
+            for (i, b) in bytes.iter_mut().enumerate() {
+                // Zero, one bit (the high one too), or anything.
+                *b = match (k + i * 7) % 4 {
+                    0 => 0,
+                    1 => 1 << ((k + i) % 8),
+                    _ => ((rng() * 0.5 + 0.5) * 255.0) as u8,
+                };
+            }
+            let want = bytes
+                .iter()
+                .enumerate()
+                .fold(0, |m, (i, &b)| m | ((b != 0) as u32) << i);
+            assert_eq!(nonzero_bytes(u64::from_le_bytes(bytes)), want, "{bytes:?}");
+        }
+    }
 
     #[test]
     fn transpose8_swaps_rows_and_columns() {
