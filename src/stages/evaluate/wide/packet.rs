@@ -185,20 +185,25 @@ impl Wide {
         while top > 0 {
             top -= 1;
             let (index, rays) = stack[top];
-            let mut rays = rays & open;
+            let rays = rays & open;
             if rays == 0 {
                 continue;
             }
             let node = &self.nodes[index as usize];
             let relative = relative::<AVX>(node, &slabs[0].o);
             // Row r (byte r % 8 of rows[r / 8]): the children ray r meets.
-            let mut rows = [0u64; PACKET / 8];
-            while rays != 0 {
-                let r = rays.trailing_zeros();
-                rays &= rays - 1;
-                let hit = hits::<AVX>(&slabs[r as usize], &relative) as u64;
-                rows[r as usize / 8] |= hit << (8 * (r % 8));
-            }
+            // Gathered in a register per eight rays, so that the rays' box
+            // tests do not wait on one another through memory.
+            let rows: [u64; PACKET / 8] = std::array::from_fn(|h| {
+                let (mut m, mut row) = ((rays as u32 >> (8 * h)) & 0xFF, 0u64);
+                while m != 0 {
+                    let r = m.trailing_zeros();
+                    m &= m - 1;
+                    let hit = hits::<AVX>(&slabs[8 * h + r as usize], &relative) as u64;
+                    row |= hit << (8 * r);
+                }
+                row
+            });
             if rows == [0; PACKET / 8] {
                 continue;
             }
