@@ -427,18 +427,19 @@ impl Scene {
 }
 
 impl Scene {
-    /// Appends to `out` the index (into the occluders given to
+    /// Calls `visit` with the index (into the occluders given to
     /// [`Scene::with_copies`]) of every original triangle, flipped copies
     /// aside, whose bounding box meets the box [`lo`, `hi`] and that `keep`
     /// accepts (given its corner p0 and edges p1 − p0, p2 − p0), in BVH
-    /// order. Stops and returns false once `out` would hold more than `limit`.
+    /// order. Stops and returns false once more than `limit` were accepted,
+    /// or as soon as `visit` returns false.
     pub(super) fn originals_in_box(
         &self,
         lo: Vec3,
         hi: Vec3,
         limit: usize,
         keep: impl Fn([Vec3; 3]) -> bool,
-        out: &mut Vec<u32>,
+        mut visit: impl FnMut(u32) -> bool,
     ) -> bool {
         use glam_obvhs::UVec2; // named by obvhs::traverse!
         let Some(bvh) = &self.bvh else {
@@ -448,7 +449,7 @@ impl Scene {
         let aabb = obvhs::aabb::Aabb::new(lo.to_array().into(), hi.to_array().into());
         let mut state = bvh.new_traversal(glam_obvhs::Vec3A::ONE);
         let mut node;
-        let mut within = true;
+        let (mut within, mut kept) = (true, 0);
         'walk: {
             obvhs::traverse!(
                 bvh,
@@ -458,11 +459,11 @@ impl Scene {
                 {
                     let t = &self.tris[state.primitive_id as usize];
                     if t.probed && keep([t.p0, t.e1, t.e2]) {
-                        if out.len() == limit {
+                        if kept == limit || !visit(t.source) {
                             within = false;
                             break 'walk;
                         }
-                        out.push(t.source);
+                        kept += 1;
                     }
                 }
             );

@@ -352,7 +352,6 @@ struct Occluders<'a> {
 /// One worker's buffers for [`Occluders::gather`].
 #[derive(Default)]
 struct Scratch {
-    candidates: Vec<u32>,
     regions: Vec<Region>,
 }
 
@@ -363,11 +362,7 @@ impl Occluders<'_> {
     /// nothing): false where more than [`MAX_CANDIDATES`] triangles lie near
     /// or more than `limit` contribute.
     fn gather(&self, x: Vec3, n: Vec3, limit: usize, scratch: &mut Scratch) -> bool {
-        let Scratch {
-            candidates,
-            regions,
-        } = scratch;
-        candidates.clear();
+        let regions = &mut scratch.regions;
         regions.clear();
         let reach = Vec3::splat(self.t_max);
         let (t_max, two_sided) = (self.t_max, self.two_sided);
@@ -385,26 +380,26 @@ impl Occluders<'_> {
             let within = |d: f32| h * h <= (1.0001 * d * d + slack * slack) * e.length_squared();
             above > -slack && (two_sided || h > -slack * e.length()) && delta.is_none_or(within)
         };
-        if !self
-            .scene
-            .originals_in_box(x - reach, x + reach, MAX_CANDIDATES, keep, candidates)
-        {
-            return false;
-        }
         let inv_delta = match self.t_max.is_finite() {
             true => 1.0 / self.t_max,
             false => 0.0,
         };
-        for &c in candidates.iter() {
-            let t = self.occluders[c as usize];
-            if let Some(region) = Region::new(x, n, t, inv_delta, self.two_sided) {
-                if regions.len() == limit {
-                    return false;
+        // Each candidate's region as the walk finds it, so that a texel
+        // that sees more than `limit` stops there: most texels that try
+        // the exact union on a dense mesh do, and the walk to a full list
+        // of candidates was most of their cost.
+        self.scene
+            .originals_in_box(x - reach, x + reach, MAX_CANDIDATES, keep, |c| {
+                let t = self.occluders[c as usize];
+                match Region::new(x, n, t, inv_delta, self.two_sided) {
+                    Some(_) if regions.len() == limit => false,
+                    Some(region) => {
+                        regions.push(region);
+                        true
+                    }
+                    None => true,
                 }
-                regions.push(region);
-            }
-        }
-        true
+            })
     }
 }
 
