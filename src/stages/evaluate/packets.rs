@@ -8,9 +8,11 @@
 //! Walked as a packet ([`super::wide::Wide::walk_packet`]), a node is
 //! fetched, offset by the origin and its children ordered once for every
 //! ray that meets it; a leaf's triangle shares the origin's part of its
-//! Möller–Trumbore test ([`super::triangle::Tri::origin_part`]). Each ray
-//! keeps its own box and triangle tests, the same operations as one by
-//! one, so a count is the same number, bit for bit the same map. The
+//! Möller–Trumbore test ([`super::triangle::Tri::origin_part`]) and meets
+//! the packet's open rays eight lanes at a time
+//! ([`super::triangle::Lanes`]). Each ray keeps its own box and triangle
+//! tests, the same operations as one by one, so a count is the same
+//! number, bit for bit the same map. The
 //! union's every-hit rays ([`Scene::front_hits_blocked_each`]) walk the
 //! same way, no ray closed before its walk ends.
 

@@ -25,7 +25,8 @@ pub(in crate::stages::evaluate) struct Lanes {
 }
 
 impl Lanes {
-    /// The directions `d` (the first `n` used) by axis.
+    /// The packet's directions `d` by axis (lanes past the packet's rays
+    /// hold any direction: the masks leave them out).
     pub(in crate::stages::evaluate) fn new(d: &[Vec3; PACKET], avx: bool) -> Self {
         Lanes {
             x: d.map(|v| v.x),
