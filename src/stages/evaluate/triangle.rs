@@ -156,6 +156,20 @@ pub(crate) enum Sides {
     Both,
 }
 
+/// A triangle of three points from `v` (an original, source 0), for the
+/// tests of the ray-triangle tests.
+#[cfg(test)]
+pub(super) fn random_tri(v: &mut impl FnMut() -> Vec3) -> Tri {
+    let (p0, p1, p2) = (v(), v(), v());
+    Tri {
+        p0,
+        e1: p1 - p0,
+        e2: p2 - p0,
+        probed: true,
+        source: 0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,15 +184,8 @@ mod tests {
         let mut v = || Vec3::new(rng(), rng(), rng());
         let (mut hits, mut cases) = (0, 0);
         for k in 0..20_000 {
-            let (p0, p1, p2) = (v(), v(), v());
-            let t = Tri {
-                p0,
-                e1: p1 - p0,
-                e2: p2 - p0,
-                probed: true,
-                source: 0,
-            };
-            let o = v() * 2.0;
+            let t = random_tri(&mut v);
+            let (p0, o) = (t.p0, v() * 2.0);
             // Toward a point of the triangle's plane near its edges, or anywhere.
             let aim = match k % 3 {
                 0 => p0 + t.e1 * (v().x + 0.5) + t.e2 * (v().y * 0.01),

@@ -153,8 +153,8 @@ mod tests {
     /// The lanes answer as [`Tri::side_from`] ray by ray, with and without
     /// AVX: random triangles and packets from random origins, rays grazing
     /// edges and lying in the triangle's plane, every side rule, partial
-    /// masks, t_max at a hit's distance and an ulp short. (Without AVX on the CPU only the scalar path is compared; it
-    /// says so.)
+    /// masks, t_max at a hit's distance and an ulp short. (Without AVX on
+    /// the CPU only the scalar path is compared; it says so.)
     #[test]
     fn the_lanes_answer_as_the_ray_by_ray_test() {
         let mut rng = signed(31);
@@ -174,15 +174,9 @@ mod tests {
         }
         let (mut hits, mut fronts, mut backs) = (0, 0, 0);
         for k in 0..4000 {
-            let (p0, p1, p2) = (v(), v(), v());
-            let t = Tri {
-                p0,
-                e1: p1 - p0,
-                e2: p2 - p0,
-                probed: true,
-                source: 0,
-            };
-            let o = v() * 2.0;
+            let t = super::super::random_tri(&mut v);
+            let (p0, o) = (t.p0, v() * 2.0);
+            let (p1, p2) = (p0 + t.e1, p0 + t.e2);
             let d: [Vec3; PACKET] = std::array::from_fn(|r| match (k + r) % 7 {
                 // Toward a corner, an edge's midpoint, or along the plane.
                 0 => (p0 - o).normalize_or(Vec3::X),
