@@ -47,7 +47,8 @@ impl Tri {
     }
 
     /// [`Tri::hit_t`] and whether the ray met the front side (one test
-    /// for either side, where [`Sides::Both`] is asked).
+    /// for either side, where [`Sides::Both`] is asked): the shared-origin
+    /// test ([`Tri::t_side_from`]) for this one ray.
     #[inline(always)]
     pub(super) fn hit_t_side(
         &self,
@@ -56,30 +57,7 @@ impl Tri {
         t_max: f32,
         sides: Sides,
     ) -> Option<(f32, bool)> {
-        let p = d.cross(self.e2);
-        // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
-        let det = self.e1.dot(p);
-        let usable = match sides {
-            Sides::Front => det > 0.0,
-            Sides::Back => det < 0.0,
-            Sides::Both => det != 0.0 && !det.is_nan(),
-        };
-        if !usable {
-            return None;
-        }
-        let inv = 1.0 / det;
-        let s = o - self.p0;
-        let u = s.dot(p) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            return None;
-        }
-        let q = s.cross(self.e1);
-        let v = d.dot(q) * inv;
-        if !(v >= 0.0 && u + v <= 1.0) {
-            return None;
-        }
-        let t = self.e2.dot(q) * inv;
-        (t > 0.0 && t <= t_max).then_some((t, det > 0.0))
+        self.t_side_from(&self.origin_part(o), d, t_max, sides)
     }
 }
 
@@ -114,8 +92,7 @@ impl Tri {
     }
 
     /// Whether the ray from the origin `from` was made for hits (as
-    /// [`Tri::hit`] says, bit for bit) and whether it met the front side, as
-    /// [`Tri::hit_t_side`] says.
+    /// [`Tri::hit`] says) and whether it met the front side.
     #[inline(always)]
     pub(super) fn side_from(
         &self,
@@ -124,7 +101,24 @@ impl Tri {
         t_max: f32,
         sides: Sides,
     ) -> Option<bool> {
+        self.t_side_from(from, d, t_max, sides)
+            .map(|(_, front)| front)
+    }
+
+    /// Möller–Trumbore for the ray from the origin `from` was made for: its
+    /// distance t where it hits for 0 < t <= t_max on a side `sides`
+    /// accepts, and whether that is the front side. Every ray test of the
+    /// scene ends here (or in [`Lanes`], its operations in eight lanes).
+    #[inline(always)]
+    pub(super) fn t_side_from(
+        &self,
+        from: &FromOrigin,
+        d: Vec3,
+        t_max: f32,
+        sides: Sides,
+    ) -> Option<(f32, bool)> {
         let p = d.cross(self.e2);
+        // det = e1·(d×e2) = −d·(e1×e2): positive when the ray meets the front side.
         let det = self.e1.dot(p);
         let usable = match sides {
             Sides::Front => det > 0.0,
@@ -144,7 +138,7 @@ impl Tri {
             return None;
         }
         let t = from.e2q * inv;
-        (t > 0.0 && t <= t_max).then_some(det > 0.0)
+        (t > 0.0 && t <= t_max).then_some((t, det > 0.0))
     }
 }
 
