@@ -87,10 +87,10 @@ impl ObjectInputs {
 
     /// The tiles that rays evaluate instead of the sum, as `config`'s
     /// method chooses them (made once, for the estimate and the plan).
-    pub fn ray_tiles(&self, config: &BakeConfig) -> RayTiles {
+    pub fn ray_tiles(&self, config: &BakeConfig, receivers: plan::Receivers<'_>) -> RayTiles {
         plan::choose_rays(
             config.size,
-            self.plan_receivers(),
+            receivers,
             &self.occluders,
             &self.params,
             self.delta,
@@ -100,10 +100,15 @@ impl ObjectInputs {
 
     /// The number of plan triples [`ObjectInputs::plan`] will make with
     /// `ray_tiles`, sampled.
-    pub fn estimate_triples(&self, config: &BakeConfig, ray_tiles: &RayTiles) -> u64 {
+    pub fn estimate_triples(
+        &self,
+        config: &BakeConfig,
+        receivers: plan::Receivers<'_>,
+        ray_tiles: &RayTiles,
+    ) -> u64 {
         plan::estimate_triples(
             config.size,
-            self.plan_receivers(),
+            receivers,
             &self.occluders,
             &self.params,
             self.delta,
@@ -115,15 +120,21 @@ impl ObjectInputs {
     /// The plan stage for these inputs, culling and choosing as `config`'s
     /// method asks.
     pub fn plan(&self, config: &BakeConfig) -> CullPlan {
-        self.plan_chosen(config, self.ray_tiles(config))
+        let receivers = self.plan_receivers();
+        self.plan_chosen(config, receivers, self.ray_tiles(config, receivers))
     }
 
     /// [`ObjectInputs::plan`] with the method choice `ray_tiles` made (by
     /// [`ObjectInputs::ray_tiles`]).
-    pub fn plan_chosen(&self, config: &BakeConfig, ray_tiles: RayTiles) -> CullPlan {
+    pub fn plan_chosen(
+        &self,
+        config: &BakeConfig,
+        receivers: plan::Receivers<'_>,
+        ray_tiles: RayTiles,
+    ) -> CullPlan {
         plan::plan_chosen(
             config.size,
-            self.plan_receivers(),
+            receivers,
             &self.occluders,
             &self.params,
             self.delta,
@@ -369,11 +380,19 @@ impl<'a> SceneBake<'a> {
                 .gbuffer(evaluator, config.size, &inputs.receivers),
         };
         on_stage(Stage::Plan, 0);
-        let ray_tiles = inputs.ray_tiles(config);
+        // The tiles' bounds once, for the choice, the estimate and the plan.
+        let of = inputs.plan_receivers();
+        let bounds = of.map_tiles(config.size);
+        let receivers = plan::Receivers::Known {
+            of: &of,
+            size: config.size.get(),
+            bounds: &bounds,
+        };
+        let ray_tiles = inputs.ray_tiles(config, receivers);
         // The plan's size, sampled, before the plan and the sum allocate.
         let memory = match self.budget {
             Some(_) => {
-                let triples = inputs.estimate_triples(config, &ray_tiles);
+                let triples = inputs.estimate_triples(config, receivers, &ray_tiles);
                 log::debug!("plan estimate: {triples} triples");
                 let counts = self.counts(object, triples);
                 // Where the OS does not say what is held, all of it is estimated.
@@ -385,7 +404,7 @@ impl<'a> SceneBake<'a> {
             }
             None => None,
         };
-        let plan = inputs.plan_chosen(config, ray_tiles);
+        let plan = inputs.plan_chosen(config, receivers, ray_tiles);
         // Once more with the plan held (measured): the estimate the report
         // gives, made before the sum and the rays, the stages it models.
         let memory = match (memory, memory::resident()) {

@@ -128,15 +128,39 @@ pub enum Receivers<'a> {
     Triangles(&'a [UvTriangle]),
     /// The texels themselves (a high-to-low bake's moved G-buffer).
     Texels(&'a TexelBuffer),
+    /// Receivers whose tiles' bounds on a `size × size` map's tile grid
+    /// ([`tile_size`]) were made already ([`Receivers::map_tiles`]): a bake's
+    /// method choice, estimate and plan share them. Why: on dense meshes at
+    /// 1024² each making took 0.1–0.2 s, three times per bake.
+    Known {
+        /// The receivers they were made from (for any other grid).
+        of: &'a Receivers<'a>,
+        /// The map's size, texels.
+        size: u32,
+        /// Their bounds on its tile grid.
+        bounds: &'a TileBounds,
+    },
 }
 
 impl Receivers<'_> {
     /// The bounds of every `tile × tile` tile of a `size × size` map.
-    fn tile_bounds(&self, size: u32, tile: u32) -> TileBounds {
+    fn tile_bounds(&self, size: u32, tile: u32) -> std::borrow::Cow<'_, TileBounds> {
+        use std::borrow::Cow;
         match self {
-            Receivers::Triangles(t) => tile_bounds(size, tile, t),
-            Receivers::Texels(t) => texel_bounds(size, tile, t),
+            Receivers::Triangles(t) => Cow::Owned(tile_bounds(size, tile, t)),
+            Receivers::Texels(t) => Cow::Owned(texel_bounds(size, tile, t)),
+            Receivers::Known {
+                size: s, bounds, ..
+            } if *s == size && tile == tile_size(size) => Cow::Borrowed(*bounds),
+            Receivers::Known { of, .. } => of.tile_bounds(size, tile),
         }
+    }
+
+    /// The bounds of the tiles of a `size` map on its tile grid
+    /// ([`tile_size`]), for [`Receivers::Known`].
+    pub fn map_tiles(&self, size: MapSize) -> TileBounds {
+        let size = size.get();
+        self.tile_bounds(size, tile_size(size)).into_owned()
     }
 }
 
@@ -329,7 +353,7 @@ fn plan_every(
         tiles_per_row: per_row,
         pairs,
         groups,
-        covered_per_tile: tb.covered,
+        covered_per_tile: tb.covered.clone(),
         exhaustive: mode == CullMode::None,
         ray_tiles: RayTiles::default(),
     }
