@@ -82,15 +82,6 @@ impl Tri {
         }
     }
 
-    /// [`Tri::hit`] for the ray from the origin `from` was made for: the
-    /// same operations on the same values, so the same answer, bit for bit
-    /// (tested), with the origin's share computed once. (The walks take
-    /// [`Tri::side_from`]'s answers a packet at a time, [`Lanes`].)
-    #[cfg(test)]
-    pub(super) fn hit_from(&self, from: &FromOrigin, d: Vec3, t_max: f32, sides: Sides) -> bool {
-        self.side_from(from, d, t_max, sides).is_some()
-    }
-
     /// Whether the ray from the origin `from` was made for hits (as
     /// [`Tri::hit`] says) and whether it met the front side.
     #[inline(always)]
@@ -169,11 +160,14 @@ mod tests {
     use super::*;
     use crate::test_rng::signed;
 
-    /// The shared-origin test answers as the plain one on every ray: random
-    /// triangles, origins and directions, near misses across edges, rays in
-    /// the triangle's plane, both sides.
+    /// The test's t is the hit's distance along the ray (the point lies in
+    /// the triangle's plane), and t_max agrees with it: a ray hits at that
+    /// distance and misses an ulp short of it, on random triangles, origins
+    /// and directions, near misses across edges, rays in the triangle's
+    /// plane, every side rule. (The packet walks' lanes are held to this
+    /// test ray by ray in `lanes.rs`.)
     #[test]
-    fn the_shared_origin_test_answers_as_the_plain_one() {
+    fn a_hit_is_met_at_its_distance_and_not_an_ulp_short() {
         let mut rng = signed(29);
         let mut v = || Vec3::new(rng(), rng(), rng());
         let (mut hits, mut cases) = (0, 0);
@@ -187,21 +181,17 @@ mod tests {
                 _ => v(),
             };
             let d = (aim - o).normalize_or(Vec3::X);
-            let from = t.origin_part(o);
             for sides in [Sides::Front, Sides::Back, Sides::Both] {
-                // At the hit's own distance, and an ulp short of it.
                 if let Some(at) = t.hit_t(o, d, f32::INFINITY, sides) {
-                    assert!(t.hit_from(&from, d, at, sides), "case {k} at {at}");
-                    assert!(!t.hit_from(&from, d, at.next_down(), sides), "case {k}");
+                    // The hit lies in the triangle's plane.
+                    let n = t.e1.cross(t.e2).normalize();
+                    let off = n.dot(o + at * d - p0).abs();
+                    assert!(off <= 1e-4 * (1.0 + at), "case {k}: {off} off the plane");
+                    assert!(t.hit(o, d, at, sides), "case {k} at {at}");
+                    assert!(!t.hit(o, d, at.next_down(), sides), "case {k}");
+                    hits += 1;
                 }
-                for t_max in [0.1, 1.0, 10.0] {
-                    let a = t.hit(o, d, t_max, sides);
-                    assert_eq!(a, t.hit_from(&from, d, t_max, sides), "case {k}");
-                    let side = t.hit_t_side(o, d, t_max, sides).map(|(_, front)| front);
-                    assert_eq!(side, t.side_from(&from, d, t_max, sides), "case {k}");
-                    hits += a as u32;
-                    cases += 1;
-                }
+                cases += 1;
             }
         }
         assert!(hits > cases / 20, "{hits} hits of {cases}");
