@@ -40,9 +40,12 @@ const PLAN_COLLECT: f64 = 1.6;
 const PER_TILE: u64 = 8;
 /// Sums, maxima and the resolved map, per texel, while evaluating.
 const EVAL_TEXEL: u64 = 12;
-/// The ray tracer's triangles and BVH (obvhs CWBVH build) per occluder,
-/// measured like [`UNWRAP_PER_TRIANGLE`].
-const BVH_PER_OCCLUDER: u64 = 400;
+/// The ray tracer's triangles and BVH (obvhs CWBVH build, and its decoded
+/// copy) per occluder, flipped copies included: the peak less what was held
+/// before the rays, release build, 256², 2026-12-23: 218 B on dragon-100k
+/// (200k occluders), 211 B on dragon-vcg-23k (48k); rounded up. (400, an
+/// earlier figure, put the estimate 37% over dragon-100k's peak.)
+const BVH_PER_OCCLUDER: u64 = 240;
 /// The map (4) and coverage (1), the push-pull pyramid (value and weight,
 /// 8 × 1/3), the EXR's sample copy and output (about 6) and the PNG's
 /// (about 3), per texel.

@@ -8,12 +8,29 @@ mod common;
 
 use aobake::{
     AnalyticOptions, BakeConfig, Evaluator, Falloff, MaxDistance, OccluderScope, Occlusion,
+    OverlapMode,
 };
 use common::{map_size, shared};
 use std::path::Path;
 
+/// `config` with the sum evaluated in every tile: no tile sliced instead
+/// (slices run on the CPU whatever the backend), so that the two backends'
+/// sums, which these tests compare, cover the map.
+fn summed(config: &BakeConfig) -> BakeConfig {
+    let mut config = config.clone();
+    if let Occlusion::Analytic(AnalyticOptions {
+        overlap: OverlapMode::Union(rays),
+        ..
+    }) = &mut config.occlusion
+    {
+        rays.planes = 0;
+    }
+    config
+}
+
 /// Same receivers for both: the CPU G-buffer is uploaded for the GPU pass.
 fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
+    let config = &summed(config);
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
         let texels = common::texel_positions(config.size, &inputs.receivers);
@@ -40,6 +57,7 @@ fn occlusion_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
 
 /// Each backend rasterises its own G-buffer (the full pipeline).
 fn bake_both(input: &Path, config: &BakeConfig) -> Vec<(f32, f32)> {
+    let config = &summed(config);
     let mut pairs = Vec::new();
     for (_, inputs) in common::scene_inputs(input, config) {
         let g = common::evaluate(common::test_gpu(), config, &inputs);
@@ -161,11 +179,11 @@ fn chunked_occluders_give_identical_sums() {
     };
     let whole = aobake::gpu::OcclusionPass::new(&ctx.device);
     let chunked = aobake::gpu::OcclusionPass::new(&ctx.device).with_chunk_limit(37);
-    let config = BakeConfig {
+    let config = summed(&BakeConfig {
         size: map_size(64),
         occluders: OccluderScope::Scene,
         ..Default::default()
-    };
+    });
     let mut objects = 0;
     for (_, inputs) in common::scene_inputs(&shared("sample-room/sample-room.glb"), &config) {
         assert!(inputs.occluders.len() > 37 * 3, "several chunks");

@@ -40,10 +40,22 @@ fn a_plan_too_big_for_the_budget_is_refused_before_it_is_built() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let input = shared("stanford-dragon-vcg-23k/stanford-dragon-vcg-23k.glb");
-    // At 1024² the estimate without the plan is about 52 MiB and with the
-    // sampled plan about 130 MiB (docs/performance.md): 90M passes the first
-    // check and fails the second.
-    let o = bake(&input, &out, &["--size", "1024", "--max-memory", "90M"]);
+    // At 1024², with the sum in every tile (no tile sliced instead, so the
+    // plan holds them all), the estimate without the plan is about 52 MiB
+    // and with the sampled plan about 130 MiB (docs/performance.md): 90M
+    // passes the first check and fails the second.
+    let o = bake(
+        &input,
+        &out,
+        &[
+            "--size",
+            "1024",
+            "--overlap-planes",
+            "0",
+            "--max-memory",
+            "90M",
+        ],
+    );
     assert_refused(&o, &out, "90.00 MiB", "plan");
 }
 

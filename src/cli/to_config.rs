@@ -46,6 +46,7 @@ impl BakeArgs {
                         rays: self.overlap_rays,
                         seed: self.seed,
                         dense: self.dense_rays,
+                        planes: self.overlap_planes,
                     }),
                 },
                 backend: match self.backend {

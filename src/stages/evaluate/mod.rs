@@ -18,6 +18,7 @@ mod packets;
 pub mod raytrace;
 mod sampling;
 pub mod sides;
+pub(crate) mod slices;
 mod triangle;
 pub mod union;
 mod wide;
@@ -31,7 +32,7 @@ use crate::distance::Delta;
 use crate::gpu::{GpuError, OcclusionInputs, TexelSums};
 use crate::map::{AoMap, MapSize};
 use crate::stages::gbuffer::{self, UvTriangle};
-use crate::stages::plan::{CullMode, CullPlan, PlanOptions, PAIRS_PER_RAY};
+use crate::stages::plan::{CullMode, CullPlan, PlanOptions, PAIRS_PER_PLANE, PAIRS_PER_RAY};
 use overlap::OverlapMode;
 use raytrace::RayOptions;
 
@@ -190,10 +191,17 @@ impl Occlusion {
                     }
                     _ => None,
                 },
+                slices_above: match (a.falloff, a.overlap) {
+                    (Falloff::HardCut, OverlapMode::Union(u)) if u.planes > 0 => {
+                        Some(u.planes.saturating_mul(PAIRS_PER_PLANE))
+                    }
+                    _ => None,
+                },
             },
             Occlusion::Raytrace(_) => PlanOptions {
                 cull: CullMode::None,
                 rays_above: None,
+                slices_above: None,
             },
         }
     }
@@ -307,6 +315,7 @@ impl Occlusion {
                 // the sum is another quantity, and only the rays correct it.
                 if a.falloff != Falloff::HardCut {
                     rays.exact = 0;
+                    rays.planes = 0;
                 }
                 let texels = gbuffer.cpu_texels()?;
                 // The rays' rows are a second long part.

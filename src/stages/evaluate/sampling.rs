@@ -119,7 +119,7 @@ pub(super) fn hammersley(i: u32, n: u32, sx: u32, sy: u32) -> (f32, f32) {
 
 /// A 32-bit fixed-point fraction as a float in [0,1) (top 24 bits, exact).
 #[inline]
-fn to_unit(x: u32) -> f32 {
+pub(super) fn to_unit(x: u32) -> f32 {
     (x >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 

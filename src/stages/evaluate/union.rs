@@ -26,7 +26,13 @@
 //! [`UnionRays::exact`] triangles have a region (directions whose ray meets
 //! them within δ), the union of those regions is computed in closed form
 //! ([`super::exact`]) before any ray (with [`UnionRays::exact_first`], the
-//! default). Elsewhere each texel traces
+//! default). Elsewhere, by default, the texel takes [`UnionRays::planes`]
+//! slices ([`super::slices`]): planes through its normal, each integrated
+//! exactly in elevation, stratified only in azimuth, which measure O itself
+//! (the ray tracer's blocking rule) with far less noise than rays of the
+//! same cost (suzanne at 256²: RMSE 0.0013 against the rays' 0.0034 below,
+//! in a third of the time). With `planes` 0 (the rays of earlier versions),
+//! each texel traces
 //! [`UnionRays::rays`] cosine-weighted rays from the ray tracer's shifted
 //! Hammersley set (deterministic per texel, so two runs agree bit for bit)
 //! and counts every front face k each meets within δ, and whether it is
@@ -61,6 +67,10 @@
 //! the sum was not computed there, and each covered texel of the tile traces
 //! `dense` rays of the same set, any hit on a front face within δ blocking:
 //! plain ray tracing of the same quantity, stratified, with no control variate.
+//! Tiles whose texels each meet more occluders than the slices cost, but no
+//! more than the rays do ([`crate::stages::plan::RayTiles::sliced`]), take
+//! the slices in the same way: the sum there cost more than they do
+//! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s).
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal, or half-way to a face nearer than that:
@@ -95,10 +105,11 @@ pub const EXACT_GAP: f32 = 1e-4;
 /// have found occluders that overlap.
 pub const REFINE: u32 = 8;
 
-/// How the union is resolved where occluders may overlap (a first look by
-/// rays, then the exact union where a texel sees few triangles, else more
-/// rays), and the rays of dense tiles. Default: 64 rays, the exact union up
-/// to [`MAX_REGIONS`] regions, 512 rays in dense tiles, seed 0.
+/// How the union is resolved where occluders may overlap (the exact union
+/// where a texel sees few triangles, else slices, or with `planes` 0 a
+/// first look by rays and more rays), and the rays of dense tiles.
+/// Default: the exact union up to [`MAX_REGIONS`] regions, else 16 slices,
+/// 512 rays in dense tiles, seed 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UnionRays {
     /// Most regions (triangles a ray of the texel can meet within δ) that
@@ -128,7 +139,20 @@ pub struct UnionRays {
     /// refined set's count ([`REFINE`] × 64), whose stratified estimate on
     /// dragon-100k at 256² came within RMSE 0.0035 of 4096 rays.
     pub dense: u32,
+    /// Slices ([`super::slices`]) per texel where the exact union does not
+    /// apply (a texel whose bracket is open and that sees more than `exact`
+    /// triangles), instead of the first look and the refined rays (with
+    /// `exact_first` false, instead of the refined rays only, after the
+    /// first look), and in the tiles the plan gives slices
+    /// ([`RayTiles::sliced`]). 0: rays
+    /// there, and no slice tiles. Default [`PLANES`] (16): on suzanne,
+    /// Duck and the lantern at 256² their RMSE against 4096 rays was
+    /// 0.0013 / 0.0012 / 0.0028 against the rays' 0.0034 / 0.0018 / 0.0038.
+    pub planes: u32,
 }
+
+/// Default slices per texel ([`UnionRays::planes`]).
+pub const PLANES: u32 = 16;
 
 impl Default for UnionRays {
     fn default() -> Self {
@@ -138,6 +162,7 @@ impl Default for UnionRays {
             rays: 64,
             seed: 0,
             dense: 512,
+            planes: PLANES,
         }
     }
 }
@@ -232,6 +257,7 @@ pub fn resolve(
             let (mut row_traced, mut row_dense, mut row_exact) = (0, 0, 0);
             let mut scratch = Scratch::default();
             let (mut dirs, mut each) = (Vec::new(), Vec::new());
+            let mut spans = Vec::new();
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
                 if sum[k] < 0.0 {
@@ -267,6 +293,17 @@ pub fn resolve(
                     }
                     let n = options.dense.max(1);
                     let frame = texel_frame(nrm, options.seed, k as u64);
+                    if in_dense && ray_tiles.sliced(k % w, k / w) {
+                        *o = scene.sliced(
+                            origin,
+                            frame,
+                            options.planes,
+                            t_max,
+                            two_sided,
+                            &mut spans,
+                        );
+                        continue;
+                    }
                     dirs.clear();
                     dirs.extend(dense_points.iter().map(|&(x, y)| direction_at(frame, x, y)));
                     let blocked = scene.blocked_count(origin, &dirs, t_max, two_sided);
@@ -288,6 +325,13 @@ pub fn resolve(
                     continue;
                 }
                 let frame = texel_frame(nrm, options.seed, k as u64);
+                // The exact union did not apply: slices, where they are on
+                // (after the first look where that decides).
+                if options.planes > 0 && options.exact_first {
+                    row_traced += 1;
+                    *o = scene.sliced(origin, frame, options.planes, t_max, two_sided, &mut spans);
+                    continue;
+                }
                 // Every ray of the set `points` (coherent_points of its
                 // count) into `each`: its front hits and whether it is blocked.
                 let mut trace = |points: &[(u32, u32)], each: &mut Vec<(u32, bool)>| {
@@ -317,6 +361,10 @@ pub fn resolve(
                 // one stratified set keeps its strata) measures the union
                 // with the sum as control variate.
                 row_traced += 1;
+                if options.planes > 0 {
+                    *o = scene.sliced(origin, frame, options.planes, t_max, two_sided, &mut spans);
+                    continue;
+                }
                 let mut m = Moments::default();
                 trace(&refined_order, &mut each);
                 each.iter().for_each(|&(k, v)| m.add(k, v));

@@ -29,7 +29,9 @@
 use glam::{Vec3, Vec4};
 
 mod packet;
+mod plane;
 pub(super) use packet::{Rays, PACKET};
+pub(super) use plane::PLANES;
 
 /// Children per node.
 const WIDTH: usize = 8;

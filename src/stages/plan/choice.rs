@@ -39,6 +39,15 @@ use crate::scene::Aabb;
 /// the noise-free sum is kept a little longer).
 pub const PAIRS_PER_RAY: u32 = 4;
 
+/// Sum terms one slice costs where the two meet (CPU, 2 cores, 256²:
+/// suzanne's texels meet about 680 occluders each, and there 16 slices
+/// took 23 µs per texel against the hard-cut sum's 31 µs; a slice's cost
+/// grows about as the occluders' 0.73th power (dragon-100k: 14 µs per
+/// slice at about 15,000), which puts the crossover for 16 slices near
+/// 240 occluders). A tile is sliced when its texels each meet more than
+/// `planes × PAIRS_PER_PLANE` occluders, and not more than the rays' limit.
+pub const PAIRS_PER_PLANE: u32 = 16;
+
 /// Occluders counted, at least, before a tile's count reaches a large limit:
 /// every k-th one is tested with k = limit / this (the count's relative
 /// spread is then about 1/√256 ≈ 6% at the limit).
@@ -56,37 +65,55 @@ pub struct RayTiles {
     pub per_row: u32,
     /// Per tile, whether rays evaluate it.
     pub traced: Vec<bool>,
+    /// Per tile, whether slices evaluate it instead of the sum
+    /// ([`crate::stages::evaluate::union::UnionRays::planes`]): its texels
+    /// meet more occluders than the slices cost, but not more than the
+    /// rays do. Empty: none.
+    pub sliced: Vec<bool>,
 }
 
 impl RayTiles {
-    /// Whether rays evaluate texel (x, y).
+    /// Whether rays or slices evaluate texel (x, y) instead of the sum.
     pub fn texel(&self, x: usize, y: usize) -> bool {
-        if self.tile == 0 {
-            return false;
-        }
-        let (tx, ty) = (x / self.tile as usize, y / self.tile as usize);
-        self.traced
-            .get(ty * self.per_row as usize + tx)
-            .copied()
-            .unwrap_or(false)
+        self.index(x, y).is_some_and(|k| self.skips(k))
     }
 
-    /// How many tiles rays evaluate.
+    /// Whether slices evaluate texel (x, y) (then [`RayTiles::texel`] too).
+    pub fn sliced(&self, x: usize, y: usize) -> bool {
+        self.index(x, y)
+            .is_some_and(|k| self.sliced.get(k).copied().unwrap_or(false))
+    }
+
+    /// Whether tile `k` is left out of the sum (traced or sliced).
+    pub fn skips(&self, k: usize) -> bool {
+        self.traced.get(k).copied().unwrap_or(false) || self.sliced.get(k).copied().unwrap_or(false)
+    }
+
+    /// The tile of texel (x, y), None where there is no choice.
+    fn index(&self, x: usize, y: usize) -> Option<usize> {
+        (self.tile > 0)
+            .then(|| (y / self.tile as usize) * self.per_row as usize + x / self.tile as usize)
+    }
+
+    /// How many tiles rays or slices evaluate.
     pub fn count(&self) -> usize {
-        self.traced.iter().filter(|&&t| t).count()
+        (0..self.traced.len().max(self.sliced.len()))
+            .filter(|&k| self.skips(k))
+            .count()
     }
 }
 
 /// Per tile of `bounds` (tile edge `tile`, `per_row` per row), whether more
-/// than `limit` occluders pass the culling rules for it (counted over every
-/// k-th occluder and scaled, k as the module says).
+/// than `limit` occluders pass the culling rules for it (traced), or else
+/// more than `slices` (sliced; None: none is), counted over every k-th
+/// occluder and scaled, k as the module says.
 pub(super) fn choose(
     bounds: &TileBounds,
     (tile, per_row): (u32, u32),
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    limit: u32,
+    (slices, limit): (Option<u32>, u32),
 ) -> RayTiles {
     // δ = ∞ (or a needle corner): an unbounded box, kept out of the tree and
     // visited for every tile.
@@ -106,13 +133,13 @@ pub(super) fn choose(
         .map(|r| r.volume.unwrap_or(unbounded))
         .collect();
     let index = TileIndex::new(&volumes);
-    let traced = bounds
+    let counts: Vec<u32> = bounds
         .bounds
         .par_iter()
         .zip(&bounds.parts)
         .map_init(Vec::new, |stack, (b, parts)| {
             let Some(b) = b else {
-                return false;
+                return 0;
             };
             let mut count = 0u32;
             index.visit(
@@ -126,13 +153,18 @@ pub(super) fn choose(
                     count <= limit
                 },
             );
-            count > limit
+            count
         })
         .collect();
+    let sliced = match slices {
+        Some(s) if s < limit => counts.iter().map(|&c| c > s && c <= limit).collect(),
+        _ => Vec::new(),
+    };
     RayTiles {
         tile,
         per_row,
-        traced,
+        traced: counts.iter().map(|&c| c > limit).collect(),
+        sliced,
     }
 }
 
@@ -215,11 +247,41 @@ mod tests {
         let (occluders, params, delta) = (scene(600).1, params(), delta());
         let (per_tile, tb, (tile, per_row)) = planned(600);
         for limit in [0, 10, 100, 300, 10_000] {
-            let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, limit);
+            let rays = choose(
+                &tb,
+                (tile, per_row),
+                &occluders,
+                &params,
+                delta,
+                (None, limit),
+            );
             let want: Vec<bool> = per_tile.iter().map(|&c| c > limit).collect();
             assert_eq!(rays.traced, want, "limit {limit}");
         }
-        let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, 50);
+        // With a slice limit below: the tiles between the two are sliced,
+        // none is both, and the traced ones are as without it.
+        for (slices, limit) in [(10, 100), (0, 300), (100, 100)] {
+            let both = choose(
+                &tb,
+                (tile, per_row),
+                &occluders,
+                &params,
+                delta,
+                (Some(slices), limit),
+            );
+            let want: Vec<bool> = per_tile.iter().map(|&c| c > slices && c <= limit).collect();
+            match slices < limit {
+                true => assert_eq!(both.sliced, want, "slices {slices}, limit {limit}"),
+                false => assert!(both.sliced.is_empty()),
+            }
+            let traced: Vec<bool> = per_tile.iter().map(|&c| c > limit).collect();
+            assert_eq!(both.traced, traced);
+            assert!(both.sliced.iter().any(|&s| s) || slices >= limit);
+            for k in 0..per_tile.len() {
+                assert_eq!(both.skips(k), per_tile[k] > slices.min(limit), "tile {k}");
+            }
+        }
+        let rays = choose(&tb, (tile, per_row), &occluders, &params, delta, (None, 50));
         // In front of the triangles (they face +x) and within δ of many:
         // traced; farther than δ to their right: summed.
         assert!(rays.texel(19, 40), "in front of the triangles");
@@ -232,7 +294,7 @@ mod tests {
             &occluders,
             &params,
             Delta::INFINITE,
-            100,
+            (None, 100),
         );
         assert!(inf.count() >= rays.count());
     }
@@ -245,7 +307,7 @@ mod tests {
         let (per_tile, tb, grid) = planned(12_000);
         let limit = 2048;
         assert_eq!(limit / SAMPLED_LIMIT, MAX_STRIDE, "the count is sampled");
-        let rays = choose(&tb, grid, &occluders, &params, delta, limit);
+        let rays = choose(&tb, grid, &occluders, &params, delta, (None, limit));
         let (mut over, mut under) = (0, 0);
         for (k, &count) in per_tile.iter().enumerate() {
             if count > 2 * limit {

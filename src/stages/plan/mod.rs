@@ -27,7 +27,7 @@ mod index;
 mod rules;
 mod tiles;
 
-pub use choice::{RayTiles, PAIRS_PER_RAY};
+pub use choice::{RayTiles, PAIRS_PER_PLANE, PAIRS_PER_RAY};
 
 pub use rules::{below_horizon, edge_normals, outside_falloff, volume_bounds};
 pub use tiles::{texel_bounds, tile_bounds, tile_size, NormalCone, TileBounds};
@@ -59,6 +59,10 @@ pub struct PlanOptions {
     /// the sum everywhere (the default here; the default bake's method sets
     /// it, `Occlusion::plan_options`).
     pub rays_above: Option<u32>,
+    /// Occluders per texel (after culling) above which slices evaluate the
+    /// tile instead of the sum, where rays do not ([`choice`]; below
+    /// `rays_above`); None: no slice tiles.
+    pub slices_above: Option<u32>,
 }
 
 /// Tiles of a `size × size` map and the occluders each one evaluates.
@@ -177,6 +181,7 @@ pub fn plan(
     let options = PlanOptions {
         cull: mode,
         rays_above: None,
+        slices_above: None,
     };
     plan_for(size, receivers, occluders, params, delta, options)
 }
@@ -240,7 +245,14 @@ pub fn choose_rays(
     let tile = tile_size(size);
     let bounds = receivers.tile_bounds(size, tile);
     let grid = (tile, size.div_ceil(tile));
-    choice::choose(&bounds, grid, occluders, params, delta, limit)
+    choice::choose(
+        &bounds,
+        grid,
+        occluders,
+        params,
+        delta,
+        (options.slices_above, limit),
+    )
 }
 
 /// Groups the plan-size estimate plans, at most (sampled evenly along the
@@ -294,8 +306,7 @@ fn plan_every(
     };
     let tb = receivers.tile_bounds(size, tile);
     let per_row = size.div_ceil(tile);
-    let summed =
-        |k: usize| mode == CullMode::None || !ray_tiles.traced.get(k).copied().unwrap_or(false);
+    let summed = |k: usize| mode == CullMode::None || !ray_tiles.skips(k);
     let live: Vec<(u32, Aabb, &[(Aabb, NormalCone)])> = tb
         .bounds
         .iter()

@@ -120,7 +120,7 @@ fn prefetch(node: &Node) {
 /// The 8×8 bit matrix `x` (row r in byte r, column c in bit c of it)
 /// transposed: bit r of byte c is bit c of byte r (Hacker's Delight 7–3).
 #[inline(always)]
-fn transpose8(mut x: u64) -> u64 {
+pub(super) fn transpose8(mut x: u64) -> u64 {
     let t = (x ^ (x >> 7)) & 0x00AA_00AA_00AA_00AA;
     x ^= t ^ (t << 7);
     let t = (x ^ (x >> 14)) & 0x0000_CCCC_0000_CCCC;
