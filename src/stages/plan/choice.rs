@@ -39,14 +39,16 @@ use crate::scene::Aabb;
 /// the noise-free sum is kept a little longer).
 pub const PAIRS_PER_RAY: u32 = 4;
 
-/// Sum terms one slice costs where the two meet (CPU, 2 cores, 256²:
-/// suzanne's texels meet about 680 occluders each, and there 16 slices
-/// took 23 µs per texel against the hard-cut sum's 31 µs; a slice's cost
-/// grows about as the occluders' 0.73th power (dragon-100k: 14 µs per
-/// slice at about 15,000), which puts the crossover for 16 slices near
-/// 240 occluders). A tile is sliced when its texels each meet more than
+/// Sum terms one slice costs, counted as the sum's whole path costs: the
+/// terms, then where a texel's bracket is open the exact union or the
+/// slices anyway. A tile is sliced when its texels each meet more than
 /// `planes × PAIRS_PER_PLANE` occluders, and not more than the rays' limit.
-pub const PAIRS_PER_PLANE: u32 = 16;
+/// Measured (CPU, 2 cores, 256², δ 10%, scene occluders, 16 slices; the
+/// occlusion stage with 1 / 4 / 8 / 16 here): suzanne 0.50 / 0.48 / 0.45 /
+/// 0.55 s, the lantern 2.51 / 2.23 / 2.63 / 3.02, the low-res bunny
+/// 0.31 / 0.32 / 0.38 / 0.81, Duck 0.31 / 0.32 / 0.33 / 0.37, the
+/// maps' RMSE against 4096 rays moving by at most 1.5e-4.
+pub const PAIRS_PER_PLANE: u32 = 4;
 
 /// Occluders counted, at least, before a tile's count reaches a large limit:
 /// every k-th one is tested with k = limit / this (the count's relative
