@@ -539,4 +539,4 @@ impl Arcs {
 
 #[cfg(test)]
 #[path = "exact_tests.rs"]
-mod tests;
+pub(super) mod tests;

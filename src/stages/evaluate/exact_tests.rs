@@ -32,21 +32,21 @@ fn hardcut(x: Vec3, n: Vec3, t: &[Vec3; 3], p: &AoParams) -> f64 {
 }
 
 /// A small deterministic generator (xorshift), uniform in [lo, hi).
-struct Rng(u64);
+pub(in crate::stages::evaluate) struct Rng(pub(in crate::stages::evaluate) u64);
 impl Rng {
-    fn next(&mut self, lo: f32, hi: f32) -> f32 {
+    pub(in crate::stages::evaluate) fn next(&mut self, lo: f32, hi: f32) -> f32 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
         lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
     }
-    fn point(&mut self, lo: f32, hi: f32) -> Vec3 {
+    pub(in crate::stages::evaluate) fn point(&mut self, lo: f32, hi: f32) -> Vec3 {
         vec3(self.next(lo, hi), self.next(lo, hi), self.next(lo, hi))
     }
 }
 
 /// A triangle facing the receiver at the origin (normal +z) from above.
-fn facing(mut t: [Vec3; 3]) -> [Vec3; 3] {
+pub(in crate::stages::evaluate) fn facing(mut t: [Vec3; 3]) -> [Vec3; 3] {
     let e = (t[1] - t[0]).cross(t[2] - t[0]);
     if e.dot(-t[0]) < 0.0 {
         t.swap(1, 2);
@@ -124,10 +124,9 @@ fn a_duplicate_counts_once() {
     }
 }
 
-/// T14: a square of half-side 1 at height 1 hides the one at height 2
-/// (spec: 0.555 with the bake's offset, 0.794 summed).
-#[test]
-fn stacked_squares_give_the_lower_one() {
+/// T14's four triangles: squares of half-side 1 at heights 1 and 2 over the
+/// origin, facing it.
+pub(in crate::stages::evaluate) fn t14() -> [[Vec3; 3]; 4] {
     let square = |h: f32| {
         let c = [
             vec3(-1.0, -1.0, h),
@@ -137,9 +136,16 @@ fn stacked_squares_give_the_lower_one() {
         ];
         [facing([c[0], c[1], c[2]]), facing([c[0], c[2], c[3]])]
     };
-    let p = AoParams::exact();
     let (lower, upper) = (square(1.0), square(2.0));
-    let all = [lower[0], lower[1], upper[0], upper[1]];
+    [lower[0], lower[1], upper[0], upper[1]]
+}
+
+/// T14: a square of half-side 1 at height 1 hides the one at height 2
+/// (spec: 0.555 with the bake's offset, 0.794 summed).
+#[test]
+fn stacked_squares_give_the_lower_one() {
+    let p = AoParams::exact();
+    let all = t14();
     let u = union_of(Vec3::ZERO, Vec3::Z, &all, &p);
     // The square's form factor from its axis, (4/π)(1/√2)atan(1/√2) = 0.55409.
     let alone = (4.0 / std::f64::consts::PI) * 0.5f64.sqrt() * 0.5f64.sqrt().atan();
@@ -152,6 +158,21 @@ fn stacked_squares_give_the_lower_one() {
         .map(|t| hardcut(Vec3::ZERO, Vec3::Z, t, &p))
         .sum();
     assert!((sum - 0.7936).abs() < 1e-3, "T14 sum {sum}");
+}
+
+/// `n` random triangles over the origin facing it, overlapping one another
+/// as seen from it, some crossing its tangent plane.
+pub(in crate::stages::evaluate) fn random_facing(rng: &mut Rng, n: usize) -> Vec<[Vec3; 3]> {
+    (0..n)
+        .map(|_| {
+            let c = rng.point(-0.6, 0.6) + vec3(0.0, 0.0, 0.3);
+            facing([
+                c + rng.point(-0.5, 0.5),
+                c + rng.point(-0.5, 0.5),
+                c + rng.point(-0.5, 0.5),
+            ])
+        })
+        .collect()
 }
 
 /// Whether direction `d` lies in region `r` (every cap holds).
@@ -189,16 +210,7 @@ fn random_overlaps_match_a_dense_count() {
     let (x, n) = (Vec3::ZERO, Vec3::Z);
     for case in 0..12 {
         let p = params([Some(0.7), None][case % 2]);
-        let tris: Vec<[Vec3; 3]> = (0..2 + case % 6)
-            .map(|_| {
-                let c = rng.point(-0.6, 0.6) + vec3(0.0, 0.0, 0.3);
-                facing([
-                    c + rng.point(-0.5, 0.5),
-                    c + rng.point(-0.5, 0.5),
-                    c + rng.point(-0.5, 0.5),
-                ])
-            })
-            .collect();
+        let tris = random_facing(&mut rng, 2 + case % 6);
         let regions: Vec<Region> = tris
             .iter()
             .filter_map(|t| Region::new(x, n, *t, p.inv_max_distance, false))

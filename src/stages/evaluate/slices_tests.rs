@@ -3,32 +3,11 @@
 //! are unbiased over the texels' shifts, back faces block only two-sided,
 //! and one slice's weight is the hemisphere's where everything is covered.
 
+use super::super::exact::tests::{facing, random_facing, t14, Rng};
 use super::super::exact::{union_form_factor, Region};
 use super::super::sampling::texel_frame;
 use super::*;
 use glam::vec3;
-
-/// A small deterministic generator (xorshift), uniform in [lo, hi).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self, lo: f32, hi: f32) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
-    }
-    fn point(&mut self, lo: f32, hi: f32) -> Vec3 {
-        vec3(self.next(lo, hi), self.next(lo, hi), self.next(lo, hi))
-    }
-}
-
-/// A triangle whose front faces the origin.
-fn facing(mut t: [Vec3; 3]) -> [Vec3; 3] {
-    if (t[1] - t[0]).cross(t[2] - t[0]).dot(-t[0]) < 0.0 {
-        t.swap(1, 2);
-    }
-    t
-}
 
 /// The exact union of `tris` seen from the origin, normal +z, cut at δ
 /// (`None`: ∞), front faces.
@@ -48,19 +27,6 @@ fn sliced(scene: &Scene, planes: u32, delta: Option<f32>, two_sided: bool, k: u6
     scene.sliced(Vec3::ZERO, frame, planes, t_max, two_sided, &mut Vec::new()) as f64
 }
 
-fn random_tris(rng: &mut Rng, n: usize) -> Vec<[Vec3; 3]> {
-    (0..n)
-        .map(|_| {
-            let c = rng.point(-0.6, 0.6) + vec3(0.0, 0.0, 0.3);
-            facing([
-                c + rng.point(-0.5, 0.5),
-                c + rng.point(-0.5, 0.5),
-                c + rng.point(-0.5, 0.5),
-            ])
-        })
-        .collect()
-}
-
 /// Random overlapping triangles (some crossing the tangent plane, some
 /// past δ): 2048 slices come within 1e-3 of the closed-form union.
 #[test]
@@ -69,7 +35,7 @@ fn many_slices_give_the_exact_union() {
     let mut checked = 0;
     for case in 0..16 {
         let delta = [Some(0.7), None][case % 2];
-        let tris = random_tris(&mut rng, 2 + case % 6);
+        let tris = random_facing(&mut rng, 2 + case % 6);
         let scene = Scene::new(&tris);
         let (want, got) = (
             exact(&tris, delta),
@@ -88,16 +54,7 @@ fn many_slices_give_the_exact_union() {
 /// lower square's form factor from its axis; 0.794 summed).
 #[test]
 fn stacked_squares_give_the_lower_one() {
-    let square = |h: f32| {
-        let c = [
-            vec3(-1.0, -1.0, h),
-            vec3(1.0, -1.0, h),
-            vec3(1.0, 1.0, h),
-            vec3(-1.0, 1.0, h),
-        ];
-        [facing([c[0], c[1], c[2]]), facing([c[0], c[2], c[3]])]
-    };
-    let tris: Vec<[Vec3; 3]> = square(1.0).into_iter().chain(square(2.0)).collect();
+    let tris = t14();
     let alone = (4.0 / std::f64::consts::PI) * 0.5f64.sqrt() * 0.5f64.sqrt().atan();
     let got = sliced(&Scene::new(&tris), 1024, None, false, 3);
     assert!(
@@ -111,7 +68,7 @@ fn stacked_squares_give_the_lower_one() {
 #[test]
 fn sixteen_slices_are_unbiased_over_the_shifts() {
     let mut rng = Rng(0x9e3779b97f4a7c15);
-    let tris = random_tris(&mut rng, 6);
+    let tris = random_facing(&mut rng, 6);
     let scene = Scene::new(&tris);
     let want = exact(&tris, Some(0.8));
     let each: Vec<f64> = (0..256)
@@ -131,7 +88,7 @@ fn sixteen_slices_are_unbiased_over_the_shifts() {
 #[test]
 fn sides_and_the_cut() {
     let mut rng = Rng(0x1234_5678_9abc_def1);
-    let away: Vec<[Vec3; 3]> = random_tris(&mut rng, 5)
+    let away: Vec<[Vec3; 3]> = random_facing(&mut rng, 5)
         .into_iter()
         .map(|[a, b, c]| [a, c, b])
         .collect();
