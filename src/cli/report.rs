@@ -307,7 +307,7 @@ pub(crate) fn print_summary(report: &BakeReport, wall: Duration) {
             .filter_map(|o| o.counts.exact_texels)
             .sum();
         eprintln!(
-            "overlap: {:.1}% of {covered} covered texels solved analytically ({exact} by the exact union of overlapping occluders), {t} took rays for the double count, {dense} in dense tiles were traced instead of summed",
+            "overlap: {:.1}% of {covered} covered texels solved analytically ({exact} by the exact union of overlapping occluders), {t} took slices or rays where that did not apply, {dense} in dense or sliced tiles were traced or sliced instead of summed",
             100.0 * (1.0 - (t + dense) as f64 / covered.max(1) as f64)
         );
     }

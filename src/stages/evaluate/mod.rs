@@ -135,15 +135,15 @@ pub struct PairCounts {
     /// falloff, tangent-plane clip) to the clipped Lambert sum, the expensive
     /// part (with exhaustive culling, every pair).
     pub evaluated: Option<u64>,
-    /// Covered texels whose occluders may overlap, so that rays measured
-    /// what the sum counts twice ([`OverlapMode::Union`]; the rest were
-    /// solved analytically).
+    /// Covered texels whose occluders may overlap and whose union the exact
+    /// union did not solve, so that slices (or rays) measured it
+    /// ([`OverlapMode::Union`]; the rest were solved analytically).
     pub traced_texels: Option<u64>,
     /// Covered texels whose occluders may overlap, solved by the exact
     /// union of their regions ([`exact`]) with no ray.
     pub exact_texels: Option<u64>,
     /// Covered texels of tiles whose occluders were too many for the sum,
-    /// traced with rays instead ([`crate::stages::plan::RayTiles`]).
+    /// traced with rays or sliced instead ([`crate::stages::plan::RayTiles`]).
     pub dense_texels: Option<u64>,
 }
 
