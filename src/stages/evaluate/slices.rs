@@ -37,9 +37,9 @@ impl Scene {
         two_sided: bool,
         spans: &mut Spans,
     ) -> f32 {
-        let Some(wide) = &self.wide else {
+        if self.is_empty() {
             return 0.0;
-        };
+        }
         let ((tangent, bitangent, nrm), (sx, _)) = frame;
         let planes = planes.max(1) as usize;
         let xi = to_unit(sx);
@@ -62,48 +62,50 @@ impl Scene {
                     Vec4::from_array(std::array::from_fn(|l| normals[4 * g + l][a]))
                 })
             });
-            wide.walk_planes(
-                to * o,
-                (&normals[..count], nrm),
-                to * t_max,
-                |slot, mut mask| {
-                    let tri = &self.tris[slot];
-                    if two_sided && !tri.probed {
-                        return;
+            let mut leaf = |slot: usize, mut mask: u16| {
+                let tri = &self.tris[slot];
+                if two_sided && !tri.probed {
+                    return;
+                }
+                let p0 = tri.p0 - o;
+                if !two_sided && tri.e1.cross(tri.e2).dot(p0) >= 0.0 {
+                    return;
+                }
+                let v = [p0, p0 + tri.e1, p0 + tri.e2];
+                // Each plane's side of each corner, four planes at a time:
+                // the planes the triangle crosses, without a branch each.
+                let mut sides = [[Vec4::ZERO; PLANES / 4]; 3];
+                let mut crossed = 0u16;
+                for g in 0..PLANES / 4 {
+                    if (mask >> (4 * g)) & 0xF == 0 {
+                        continue;
                     }
-                    let p0 = tri.p0 - o;
-                    if !two_sided && tri.e1.cross(tri.e2).dot(p0) >= 0.0 {
-                        return;
+                    for (c, p) in v.iter().enumerate() {
+                        sides[c][g] =
+                            by_axis[0][g] * p.x + by_axis[1][g] * p.y + by_axis[2][g] * p.z;
                     }
-                    let v = [p0, p0 + tri.e1, p0 + tri.e2];
-                    // Each plane's side of each corner, four planes at a time:
-                    // the planes the triangle crosses, without a branch each.
-                    let mut sides = [[Vec4::ZERO; PLANES / 4]; 3];
-                    let mut crossed = 0u16;
-                    for g in 0..PLANES / 4 {
-                        if (mask >> (4 * g)) & 0xF == 0 {
-                            continue;
-                        }
-                        for (c, p) in v.iter().enumerate() {
-                            sides[c][g] =
-                                by_axis[0][g] * p.x + by_axis[1][g] * p.y + by_axis[2][g] * p.z;
-                        }
-                        let lo = sides[0][g].min(sides[1][g]).min(sides[2][g]);
-                        let hi = sides[0][g].max(sides[1][g]).max(sides[2][g]);
-                        crossed |= ((lo.cmplt(Vec4::ZERO) & hi.cmpge(Vec4::ZERO)).bitmask() as u16)
-                            << (4 * g);
+                    let lo = sides[0][g].min(sides[1][g]).min(sides[2][g]);
+                    let hi = sides[0][g].max(sides[1][g]).max(sides[2][g]);
+                    crossed |=
+                        ((lo.cmplt(Vec4::ZERO) & hi.cmpge(Vec4::ZERO)).bitmask() as u16) << (4 * g);
+                }
+                mask &= crossed;
+                while mask != 0 {
+                    let p = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let side = [0, 1, 2].map(|c| sides[c][p / 4][p % 4]);
+                    if let Some(span) = span(v, side, (axes[p].0, nrm), t_max) {
+                        spans[p].push(span);
                     }
-                    mask &= crossed;
-                    while mask != 0 {
-                        let p = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let side = [0, 1, 2].map(|c| sides[c][p / 4][p % 4]);
-                        if let Some(span) = span(v, side, (axes[p].0, nrm), t_max) {
-                            spans[p].push(span);
-                        }
-                    }
-                },
-            );
+                }
+            };
+            let all = ((1u32 << count) - 1) as u16;
+            match &self.wide {
+                Some(wide) => wide.walk_planes(to * o, (&normals[..count], nrm), to * t_max, leaf),
+                // A tree too deep for the walk's stack: every triangle, each
+                // for every plane (its own tests reject what is not cut).
+                None => (0..self.tris.len()).for_each(|slot| leaf(slot, all)),
+            }
             total += spans[..count]
                 .iter_mut()
                 .map(|s| union_weight(s))

@@ -36,10 +36,18 @@ fn many_slices_give_the_exact_union() {
     for case in 0..16 {
         let delta = [Some(0.7), None][case % 2];
         let tris = random_facing(&mut rng, 2 + case % 6);
-        let scene = Scene::new(&tris);
+        let mut scene = Scene::new(&tris);
         let (want, got) = (
             exact(&tris, delta),
             sliced(&scene, 2048, delta, false, case as u64),
+        );
+        // Without the decoded tree (too deep for its stack), every triangle
+        // is offered: the same answer.
+        scene.wide = None;
+        let plain = sliced(&scene, 2048, delta, false, case as u64);
+        assert!(
+            (plain - got).abs() < 1e-6,
+            "case {case}: {plain} without the tree, {got}"
         );
         assert!(
             (want - got).abs() < 1e-3,
