@@ -21,7 +21,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 use super::raytrace::Scene;
 use super::sampling::{to_unit, Frame};
-use super::wide::PLANES;
+use super::wide::PLANE_PACKET;
 
 impl Scene {
     /// The occlusion of the hemisphere of the texel frame `frame` seen from
@@ -44,20 +44,20 @@ impl Scene {
         let planes = planes.max(1) as usize;
         let xi = to_unit(sx);
         let to = self.to_bvh;
-        spans.resize_with(PLANES, Vec::new);
+        spans.resize_with(PLANE_PACKET, Vec::new);
         let mut total = 0.0f32;
-        for first in (0..planes).step_by(PLANES) {
-            let count = (planes - first).min(PLANES);
-            let mut axes = [(Vec3::ZERO, Vec3::ZERO); PLANES];
+        for first in (0..planes).step_by(PLANE_PACKET) {
+            let count = (planes - first).min(PLANE_PACKET);
+            let mut axes = [(Vec3::ZERO, Vec3::ZERO); PLANE_PACKET];
             for (p, axis) in axes[..count].iter_mut().enumerate() {
                 let phi = std::f32::consts::PI * ((first + p) as f32 + xi) / planes as f32;
                 let (s, c) = phi.sin_cos();
                 *axis = (c * tangent + s * bitangent, c * bitangent - s * tangent);
                 spans[p].clear();
             }
-            let normals: [Vec3; PLANES] = std::array::from_fn(|p| axes[p].1);
+            let normals: [Vec3; PLANE_PACKET] = std::array::from_fn(|p| axes[p].1);
             // The planes' normals by axis, four planes per lane group.
-            let by_axis: [[Vec4; PLANES / 4]; 3] = std::array::from_fn(|a| {
+            let by_axis: [[Vec4; PLANE_PACKET / 4]; 3] = std::array::from_fn(|a| {
                 std::array::from_fn(|g| {
                     Vec4::from_array(std::array::from_fn(|l| normals[4 * g + l][a]))
                 })
@@ -74,9 +74,9 @@ impl Scene {
                 let v = [p0, p0 + tri.e1, p0 + tri.e2];
                 // Each plane's side of each corner, four planes at a time:
                 // the planes the triangle crosses, without a branch each.
-                let mut sides = [[Vec4::ZERO; PLANES / 4]; 3];
+                let mut sides = [[Vec4::ZERO; PLANE_PACKET / 4]; 3];
                 let mut crossed = 0u16;
-                for g in 0..PLANES / 4 {
+                for g in 0..PLANE_PACKET / 4 {
                     if (mask >> (4 * g)) & 0xF == 0 {
                         continue;
                     }

@@ -31,7 +31,7 @@ use glam::{Vec3, Vec4};
 mod packet;
 mod plane;
 pub(super) use packet::{Rays, PACKET};
-pub(super) use plane::PLANES;
+pub(super) use plane::PLANE_PACKET;
 
 /// Children per node.
 const WIDTH: usize = 8;

@@ -1,5 +1,5 @@
 //! The plane walk of the decoded tree: every leaf whose box meets one of up
-//! to [`PLANES`] planes through a point, within a distance of it and above
+//! to [`PLANE_PACKET`] planes through a point, within a distance of it and above
 //! a second plane.
 //!
 //! Why: [`crate::stages::evaluate::slices`] integrates the occlusion of one
@@ -17,13 +17,13 @@ use super::packet::transpose8;
 use super::{Wide, STACK, WIDTH};
 
 /// Most planes walked together.
-pub(in crate::stages::evaluate) const PLANES: usize = 16;
+pub(in crate::stages::evaluate) const PLANE_PACKET: usize = 16;
 
 impl Wide {
     /// Calls `leaf(slot, planes)` for each primitive slot of every leaf whose
     /// box meets, within distance `r` of `o` (infinite: any) and on the side
     /// n·(p − o) ≥ 0, the plane m·(p − o) = 0 of each `m` in `normals` (at
-    /// most [`PLANES`]; bit i of `planes` set for `normals[i]`). BVH
+    /// most [`PLANE_PACKET`]; bit i of `planes` set for `normals[i]`). BVH
     /// coordinates; the normals need not be unit.
     #[inline(always)]
     pub(in crate::stages::evaluate) fn walk_planes(
@@ -33,12 +33,12 @@ impl Wide {
         r: f32,
         mut leaf: impl FnMut(usize, u16),
     ) {
-        let count = normals.len().min(PLANES);
+        let count = normals.len().min(PLANE_PACKET);
         if self.nodes.is_empty() || count == 0 {
             return;
         }
         let all = ((1u32 << count) - 1) as u16;
-        let abs: [Vec3; PLANES] = std::array::from_fn(|p| normals[p.min(count - 1)].abs());
+        let abs: [Vec3; PLANE_PACKET] = std::array::from_fn(|p| normals[p.min(count - 1)].abs());
         let r2 = Vec4::splat(r * r);
         let mut stack = [(0u32, 0u16); STACK];
         stack[0] = (0, all);
@@ -69,7 +69,7 @@ impl Wide {
                 continue;
             }
             // Byte p % 8 of rows[p / 8]: the children plane p meets.
-            let rows: [u64; PLANES / 8] = std::array::from_fn(|h| {
+            let rows: [u64; PLANE_PACKET / 8] = std::array::from_fn(|h| {
                 let (mut m, mut row) = ((live as u32 >> (8 * h)) & 0xFF, 0u64);
                 while m != 0 {
                     let p = m.trailing_zeros() as usize;
@@ -125,7 +125,7 @@ mod tests {
             let o = unit(&mut rng) * 300.0;
             let n = Vec3::new(rng(), rng(), rng()).normalize_or(Vec3::Z);
             let (t, b) = crate::stages::evaluate::sampling::orthonormal_basis(n);
-            let count = 1 + case % PLANES;
+            let count = 1 + case % PLANE_PACKET;
             let normals: Vec<Vec3> = (0..count)
                 .map(|p| {
                     let phi =
