@@ -195,4 +195,62 @@ mod tests {
         );
         assert!(layered > total / 50, "{layered} rays meet two front sides");
     }
+
+    /// Two-sided, the flipped copies change nothing the bake asks of the
+    /// scene but the first look's front hits, so [`super::super::union`]
+    /// leaves them out of its tree: a scene of originals with their copies
+    /// and one of the originals alone give the same blocked counts, slices,
+    /// contact probes and ray origins, bit for bit (one-sided, the copies
+    /// do count: the check can tell).
+    #[test]
+    fn two_sided_the_copies_change_no_answer() {
+        use crate::stages::evaluate::sampling::texel_frame;
+        let mut rng = signed(43);
+        let mut v = move || Vec3::new(rng(), rng(), rng());
+        let originals: Vec<[Vec3; 3]> = (0..2000)
+            .map(|_| {
+                let c = v() * 2.0;
+                [c + v() * 0.3, c + v() * 0.3, c + v() * 0.3]
+            })
+            .collect();
+        let n = originals.len();
+        let mut all = originals.clone();
+        all.extend(originals.iter().map(|&[a, b, c]| [a, c, b]));
+        let (with, alone) = (
+            Scene::with_copies(&all, n),
+            Scene::with_copies(&originals, n),
+        );
+        let (mut spans, mut differ_one_sided, mut blocked) = (Vec::new(), 0, 0);
+        for k in 0..300u64 {
+            let (o, nrm) = (v() * 2.0, v().normalize_or(Vec3::Z));
+            let t_max = [0.3, 1.0, f32::INFINITY][k as usize % 3];
+            let frame = texel_frame(nrm, 5, k);
+            let dirs: Vec<Vec3> = (0..48).map(|_| v().normalize_or(nrm)).collect();
+            let count = |s: &Scene, two| s.blocked_count(o, &dirs, t_max, two);
+            assert_eq!(count(&with, true), count(&alone, true), "case {k}");
+            blocked += count(&alone, true);
+            differ_one_sided += (count(&with, false) != count(&alone, false)) as u32;
+            let mut slice = |s: &Scene, two| s.sliced(o, frame, 16, t_max, two, &mut spans);
+            assert_eq!(
+                slice(&with, true).to_bits(),
+                slice(&alone, true).to_bits(),
+                "case {k}"
+            );
+            assert_eq!(
+                with.contact(o, nrm, 0.05),
+                alone.contact(o, nrm, 0.05),
+                "case {k}"
+            );
+            let (a, b) = (
+                with.ray_origin_below(o, nrm, 0.05, true),
+                alone.ray_origin_below(o, nrm, 0.05, true),
+            );
+            assert_eq!((a.0.to_array(), a.1), (b.0.to_array(), b.1), "case {k}");
+        }
+        assert!(blocked > 300 * 48 / 10, "{blocked} rays blocked");
+        assert!(
+            differ_one_sided > 30,
+            "one-sided, the copies changed {differ_one_sided} cases"
+        );
+    }
 }

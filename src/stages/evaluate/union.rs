@@ -229,11 +229,20 @@ pub fn resolve(
             dense: 0,
         };
     }
-    let scene = Scene::with_copies(occluders, copies_from);
+    let two_sided = backfaces == Backfaces::Count;
+    // Two-sided, every ray and slice is blocked by originals alone (either
+    // side); the flipped copies count only in the first look's front hits,
+    // which match the sum's occluders. Where no texel takes a first look,
+    // the scene leaves them out: on the merged two-cylinder engine (double
+    // sided, every triangle copied) they were half the tree.
+    let first_look = options.planes == 0 || !options.exact_first;
+    let scene = match two_sided && !first_look {
+        true => Scene::with_copies(&occluders[..copies_from.min(occluders.len())], copies_from),
+        false => Scene::with_copies(occluders, copies_from),
+    };
     let rays = options.rays.max(1);
     let t_max = delta.finite().unwrap_or(f32::INFINITY);
     let offset = ray_offset(object_size);
-    let two_sided = backfaces == Backfaces::Count;
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let exact_texels = AtomicU64::new(0);
     let dense_points = coherent_points(options.dense.max(1));

@@ -472,3 +472,51 @@ fn a_layer_over_the_texel_within_the_offset_covers_it() {
     let r = resolve_closed_two_sided(&g, &layer, Backfaces::Ignore);
     assert_eq!((r.occlusion, r.traced), (vec![0.0; 8], 0));
 }
+
+/// One-sided (`--backfaces ignore`), a flipped copy's front side blocks
+/// where its original's back does not, so the union keeps the copies in its
+/// scene even where it leaves them out two-sided (no first look): a square
+/// facing away from the floor, with its copy, occludes a dense tile as the
+/// ray tracer sees the copy alone; two-sided the original blocks the same.
+#[test]
+fn one_sided_the_copies_block() {
+    let g = floor_row(4, 0.5);
+    let original = square_up(1.0, 0.0, 1.0);
+    let copy = square(1.0, 0.0, 1.0);
+    let tris: Vec<[Vec3; 3]> = original.into_iter().chain(copy).collect();
+    let sum = vec![0.25f32; 4];
+    let ray_tiles = RayTiles {
+        tile: 4,
+        per_row: 1,
+        traced: vec![true],
+        sliced: Vec::new(),
+    };
+    let options = UnionRays {
+        dense: 256,
+        seed: 3,
+        ..UnionRays::default()
+    };
+    assert!(options.planes > 0 && options.exact_first, "no first look");
+    for backfaces in [Backfaces::Ignore, Backfaces::Count] {
+        let r = resolve(
+            &g,
+            (&tris, 2),
+            (&sum, &sum),
+            options,
+            backfaces,
+            &ray_tiles,
+            Delta::INFINITE,
+            3.0,
+            &no_progress,
+        );
+        let rays = RayOptions {
+            rays: 256,
+            seed: 3,
+            backfaces: Backfaces::Ignore,
+        };
+        let want = occlusion_fraction(&g, &copy, &rays, Delta::INFINITE, 3.0, &no_progress);
+        assert_eq!(r.dense, 4);
+        assert_eq!(r.occlusion, want, "{backfaces:?}");
+        assert!(want.iter().all(|&o| o > 0.3), "{want:?}");
+    }
+}
