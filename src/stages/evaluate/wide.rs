@@ -26,6 +26,8 @@
 //! of the origin), but every triangle the ray can hit is offered, and the
 //! answers of any-hit and every-hit queries do not depend on the order.
 
+use std::mem::MaybeUninit;
+
 use glam::{Vec3, Vec4};
 
 mod packet;
@@ -38,7 +40,43 @@ const WIDTH: usize = 8;
 
 /// Most pending children the walk can hold: obvhs keeps its CWBVH under 32
 /// levels ([`Wide::new`] checks), and a level leaves at most 7 siblings.
-const STACK: usize = 256;
+pub(super) const STACK: usize = 256;
+
+/// A walk's stack of pending nodes: [`STACK`] entries, none written before
+/// it is pushed. Why: the walks ran with `[x; STACK]` arrays, and zeroing
+/// 256 entries was a visible share of every packet walk (the merged
+/// engine's dense tiles take 32 packets a texel, each a few dozen nodes).
+pub(super) struct Stack<T: Copy> {
+    items: [MaybeUninit<T>; STACK],
+    top: usize,
+}
+
+impl<T: Copy> Stack<T> {
+    /// A stack holding `first`.
+    #[inline(always)]
+    pub(super) fn new(first: T) -> Self {
+        let mut items = [MaybeUninit::uninit(); STACK];
+        items[0].write(first);
+        Stack { items, top: 1 }
+    }
+
+    /// Pushes `item` (panics past [`STACK`] entries, which a tree that
+    /// [`Wide::new`] decoded cannot reach).
+    #[inline(always)]
+    pub(super) fn push(&mut self, item: T) {
+        self.items[self.top].write(item);
+        self.top += 1;
+    }
+
+    /// The last item pushed and not yet popped.
+    #[inline(always)]
+    pub(super) fn pop(&mut self) -> Option<T> {
+        self.top = self.top.checked_sub(1)?;
+        // SAFETY: every entry below the old top was written by `new` or
+        // `push`, and `top` only grows through `push`.
+        Some(unsafe { self.items[self.top].assume_init() })
+    }
+}
 
 /// One node: its children's boxes by axis, lanes 0–3 and 4–7, and what each
 /// child is.
@@ -202,11 +240,9 @@ impl Wide {
             return false;
         }
         let slab = Slab::new(o, d, t_max);
-        let mut stack = [0u32; STACK];
-        let mut top = 1; // stack[0] = root
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top] as usize];
+        let mut stack = Stack::new(0u32); // the root
+        while let Some(index) = stack.pop() {
+            let node = &self.nodes[index as usize];
             let mask = slab.hits(node);
             if mask == 0 {
                 continue;
@@ -221,8 +257,7 @@ impl Wide {
                 }
                 let (first, k) = (node.child[ch], node.count[ch]);
                 if k == 0 {
-                    stack[top] = first;
-                    top += 1;
+                    stack.push(first);
                     continue;
                 }
                 for slot in first..first + k as u32 {

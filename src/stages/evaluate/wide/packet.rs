@@ -11,7 +11,7 @@
 
 use glam::{Vec3, Vec4};
 
-use super::{Node, Slab, Wide, STACK, WIDTH};
+use super::{Node, Slab, Stack, Wide, WIDTH};
 
 #[cfg(target_arch = "x86_64")]
 mod avx;
@@ -179,12 +179,8 @@ impl Wide {
         let all = ((1u32 << n) - 1) as Rays;
         let mut open = all;
         let octant = slabs[0].octant;
-        let mut stack = [(0u32, 0 as Rays); STACK];
-        stack[0] = (0, all);
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let (index, rays) = stack[top];
+        let mut stack = Stack::new((0u32, all));
+        while let Some((index, rays)) = stack.pop() {
             let rays = rays & open;
             if rays == 0 {
                 continue;
@@ -223,8 +219,7 @@ impl Wide {
                 }
                 let (first, count) = (node.child[ch], node.count[ch]);
                 if count == 0 {
-                    stack[top] = (first, live);
-                    top += 1;
+                    stack.push((first, live));
                     prefetch(&self.nodes[first as usize]);
                     continue;
                 }
