@@ -40,7 +40,7 @@ const WIDTH: usize = 8;
 
 /// Most pending children the walk can hold: obvhs keeps its CWBVH under 32
 /// levels ([`Wide::new`] checks), and a level leaves at most 7 siblings.
-pub(super) const STACK: usize = 256;
+const STACK: usize = 256;
 
 /// A walk's stack of pending nodes: [`STACK`] entries, none written before
 /// it is pushed. Why: the walks ran with `[x; STACK]` arrays, and zeroing

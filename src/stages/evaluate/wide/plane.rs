@@ -14,7 +14,7 @@
 use glam::{Vec3, Vec4};
 
 use super::packet::transpose8;
-use super::{Wide, STACK, WIDTH};
+use super::{Stack, Wide, WIDTH};
 
 /// Most planes walked together.
 pub(in crate::stages::evaluate) const PLANE_PACKET: usize = 16;
@@ -40,12 +40,8 @@ impl Wide {
         let all = ((1u32 << count) - 1) as u16;
         let abs: [Vec3; PLANE_PACKET] = std::array::from_fn(|p| normals[p.min(count - 1)].abs());
         let r2 = Vec4::splat(r * r);
-        let mut stack = [(0u32, 0u16); STACK];
-        stack[0] = (0, all);
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let (index, live) = stack[top];
+        let mut stack = Stack::new((0u32, all));
+        while let Some((index, live)) = stack.pop() {
             let node = &self.nodes[index as usize];
             let mut centre = [[Vec4::ZERO; 3]; 2];
             let mut extent = [[Vec4::ZERO; 3]; 2];
@@ -96,8 +92,7 @@ impl Wide {
                 }
                 let (first, k) = (node.child[ch], node.count[ch]);
                 if k == 0 {
-                    stack[top] = (first, planes);
-                    top += 1;
+                    stack.push((first, planes));
                 } else {
                     (first..first + k as u32).for_each(|slot| leaf(slot as usize, planes));
                 }
