@@ -48,7 +48,7 @@
 //! conservative bound.
 
 pub(crate) use super::sampling::directions;
-use super::sampling::{coherent_points, direction_at, texel_frame};
+use super::sampling::{coherent_points, directions_at, texel_frame};
 #[cfg(test)]
 use super::sampling::{concentric_disk, hammersley, orthonormal_basis};
 pub(crate) use super::triangle::Sides;
@@ -170,8 +170,7 @@ pub fn occlusion_fraction(
             }
             let origin = scene.ray_origin(x, nrm, offset, sides == Sides::Both);
             let frame = texel_frame(nrm, options.seed, k as u64);
-            dirs.clear();
-            dirs.extend(points.iter().map(|&(x, y)| direction_at(frame, x, y)));
+            directions_at(frame, &points, &mut dirs);
             let hits = scene.count_where(origin, &dirs, t_max, sides, |_| true);
             *o = hits as f32 / rays as f32;
         }

@@ -92,7 +92,7 @@ use glam::Vec3;
 
 use super::exact::{union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{ray_offset, Backfaces, Scene};
-use super::sampling::{coherent_points, direction_at, texel_frame};
+use super::sampling::{coherent_points, directions_at, texel_frame};
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
@@ -313,8 +313,7 @@ pub fn resolve(
                         );
                         continue;
                     }
-                    dirs.clear();
-                    dirs.extend(dense_points.iter().map(|&(x, y)| direction_at(frame, x, y)));
+                    directions_at(frame, &dense_points, &mut dirs);
                     let blocked = scene.blocked_count(origin, &dirs, t_max, two_sided);
                     *o = blocked as f32 / n as f32;
                     continue;
@@ -344,8 +343,7 @@ pub fn resolve(
                 // Every ray of the set `points` (coherent_points of its
                 // count) into `each`: its front hits and whether it is blocked.
                 let mut trace = |points: &[(u32, u32)], each: &mut Vec<(u32, bool)>| {
-                    dirs.clear();
-                    dirs.extend(points.iter().map(|&(x, y)| direction_at(frame, x, y)));
+                    directions_at(frame, points, &mut dirs);
                     scene.front_hits_blocked_each(origin, &dirs, t_max, two_sided, each);
                 };
                 // A first look: where no ray meets two occluders, and every
