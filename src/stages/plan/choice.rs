@@ -52,11 +52,15 @@ pub const PAIRS_PER_PLANE: u32 = 4;
 
 /// Occluders counted, at least, before a tile's count reaches a large limit:
 /// every k-th one is tested with k = limit / this (the count's relative
-/// spread is then about 1/√256 ≈ 6% at the limit).
-pub(super) const SAMPLED_LIMIT: u32 = 256;
+/// spread is then about 1/√64 ≈ 12% at the limit). 64, not 256 (6%): the
+/// choice took 1.1–1.2 s of each dense single mesh's bake at 1024²
+/// (dragon-100k, the merged engine and Sponza), most of it counting to the
+/// rays' limit at stride 8; a tile near the limit costs about the same
+/// either way.
+pub(super) const SAMPLED_LIMIT: u32 = 64;
 
 /// Largest stride of the sampled count.
-pub(super) const MAX_STRIDE: u32 = 8;
+pub(super) const MAX_STRIDE: u32 = 32;
 
 /// The tiles whose texels rays evaluate instead of the sum.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -107,8 +111,11 @@ impl RayTiles {
 
 /// Per tile of `bounds` (tile edge `tile`, `per_row` per row), whether more
 /// than `limit` occluders pass the culling rules for it (traced), or else
-/// more than `slices` (sliced; None: none is), counted over every k-th
-/// occluder and scaled, k as the module says.
+/// more than `slices` (sliced; None: none is), each count taken over every
+/// k-th occluder and scaled, k as the module says for its own limit: the
+/// slices' count runs only over the tiles not traced and stops past its
+/// (smaller) limit, so a coarse count decides the rays and a fine one the
+/// slices.
 pub(super) fn choose(
     bounds: &TileBounds,
     (tile, per_row): (u32, u32),
@@ -117,6 +124,36 @@ pub(super) fn choose(
     delta: Delta,
     (slices, limit): (Option<u32>, u32),
 ) -> RayTiles {
+    let counts = counted(bounds, occluders, params, delta, limit, |_| true);
+    let traced: Vec<bool> = counts.iter().map(|&c| c > limit).collect();
+    let sliced = match slices {
+        Some(s) if s < limit => counted(bounds, occluders, params, delta, s, |k| !traced[k])
+            .iter()
+            .zip(&traced)
+            .map(|(&c, &t)| !t && c > s)
+            .collect(),
+        _ => Vec::new(),
+    };
+    RayTiles {
+        tile,
+        per_row,
+        traced,
+        sliced,
+    }
+}
+
+/// Per tile of `bounds` (0 where `wanted` says no), the occluders passing
+/// the culling rules for it, counted over every k-th one (k = `limit` /
+/// [`SAMPLED_LIMIT`], 1 to [`MAX_STRIDE`]) and scaled by k, stopped once
+/// past `limit`.
+fn counted(
+    bounds: &TileBounds,
+    occluders: &[[Vec3; 3]],
+    params: &AoParams,
+    delta: Delta,
+    limit: u32,
+    wanted: impl Fn(usize) -> bool + Sync,
+) -> Vec<u32> {
     // δ = ∞ (or a needle corner): an unbounded box, kept out of the tree and
     // visited for every tile.
     let unbounded = Aabb {
@@ -135,12 +172,13 @@ pub(super) fn choose(
         .map(|r| r.volume.unwrap_or(unbounded))
         .collect();
     let index = TileIndex::new(&volumes);
-    let counts: Vec<u32> = bounds
+    bounds
         .bounds
         .par_iter()
         .zip(&bounds.parts)
-        .map_init(Vec::new, |stack, (b, parts)| {
-            let Some(b) = b else {
+        .enumerate()
+        .map_init(Vec::new, |stack, (k, (b, parts))| {
+            let Some(b) = b.as_ref().filter(|_| wanted(k)) else {
                 return 0;
             };
             let mut count = 0u32;
@@ -157,17 +195,7 @@ pub(super) fn choose(
             );
             count
         })
-        .collect();
-    let sliced = match slices {
-        Some(s) if s < limit => counts.iter().map(|&c| c > s && c <= limit).collect(),
-        _ => Vec::new(),
-    };
-    RayTiles {
-        tile,
-        per_row,
-        traced: counts.iter().map(|&c| c > limit).collect(),
-        sliced,
-    }
+        .collect()
 }
 
 #[cfg(test)]
@@ -248,7 +276,7 @@ mod tests {
     fn traced_tiles_are_those_the_plan_gives_more_than_the_limit() {
         let (occluders, params, delta) = (scene(600).1, params(), delta());
         let (per_tile, tb, (tile, per_row)) = planned(600);
-        for limit in [0, 10, 100, 300, 10_000] {
+        for limit in [0, 10, 100, 127, 10_000] {
             let rays = choose(
                 &tb,
                 (tile, per_row),
@@ -262,7 +290,7 @@ mod tests {
         }
         // With a slice limit below: the tiles between the two are sliced,
         // none is both, and the traced ones are as without it.
-        for (slices, limit) in [(10, 100), (0, 300), (100, 100)] {
+        for (slices, limit) in [(10, 100), (0, 127), (100, 100)] {
             let both = choose(
                 &tb,
                 (tile, per_row),
