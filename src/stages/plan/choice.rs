@@ -62,6 +62,13 @@ pub(super) const SAMPLED_LIMIT: u32 = 64;
 /// Largest stride of the sampled count.
 pub(super) const MAX_STRIDE: u32 = 32;
 
+/// The slices' count's [`SAMPLED_LIMIT`], against the rays' limit: its
+/// stride is that limit / this, 1 to [`FINE_MAX_STRIDE`] (8 at 2048).
+const FINE_SAMPLED_LIMIT: u32 = 256;
+
+/// Largest stride of the slices' count.
+const FINE_MAX_STRIDE: u32 = 8;
+
 /// The tiles whose texels rays evaluate instead of the sum.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RayTiles {
@@ -112,10 +119,9 @@ impl RayTiles {
 /// Per tile of `bounds` (tile edge `tile`, `per_row` per row), whether more
 /// than `limit` occluders pass the culling rules for it (traced), or else
 /// more than `slices` (sliced; None: none is), each count taken over every
-/// k-th occluder and scaled, k as the module says for its own limit: the
-/// slices' count runs only over the tiles not traced and stops past its
-/// (smaller) limit, so a coarse count decides the rays and a fine one the
-/// slices.
+/// k-th occluder and scaled: a coarse count (k as the module says) decides
+/// the rays, and a finer one ([`FINE_SAMPLED_LIMIT`]), over the tiles not
+/// traced and stopped past `slices`, the slices.
 pub(super) fn choose(
     bounds: &TileBounds,
     (tile, per_row): (u32, u32),
@@ -124,14 +130,21 @@ pub(super) fn choose(
     delta: Delta,
     (slices, limit): (Option<u32>, u32),
 ) -> RayTiles {
-    let counts = counted(bounds, occluders, params, delta, limit, |_| true);
+    let coarse = (limit / SAMPLED_LIMIT).clamp(1, MAX_STRIDE);
+    let counts = counted(bounds, occluders, params, delta, (limit, coarse), |_| true);
     let traced: Vec<bool> = counts.iter().map(|&c| c > limit).collect();
+    // The slices' count at the finer stride the one count had before
+    // (stride 1 cost merged Sponza's plan 5 s: its large triangles' volumes
+    // meet many tiles that few of them reach).
+    let fine = (limit / FINE_SAMPLED_LIMIT).clamp(1, FINE_MAX_STRIDE);
     let sliced = match slices {
-        Some(s) if s < limit => counted(bounds, occluders, params, delta, s, |k| !traced[k])
-            .iter()
-            .zip(&traced)
-            .map(|(&c, &t)| !t && c > s)
-            .collect(),
+        Some(s) if s < limit => {
+            counted(bounds, occluders, params, delta, (s, fine), |k| !traced[k])
+                .iter()
+                .zip(&traced)
+                .map(|(&c, &t)| !t && c > s)
+                .collect()
+        }
         _ => Vec::new(),
     };
     RayTiles {
@@ -143,15 +156,14 @@ pub(super) fn choose(
 }
 
 /// Per tile of `bounds` (0 where `wanted` says no), the occluders passing
-/// the culling rules for it, counted over every k-th one (k = `limit` /
-/// [`SAMPLED_LIMIT`], 1 to [`MAX_STRIDE`]) and scaled by k, stopped once
-/// past `limit`.
+/// the culling rules for it, counted over every `stride`-th one and scaled
+/// by it, stopped once past `limit`.
 fn counted(
     bounds: &TileBounds,
     occluders: &[[Vec3; 3]],
     params: &AoParams,
     delta: Delta,
-    limit: u32,
+    (limit, stride): (u32, u32),
     wanted: impl Fn(usize) -> bool + Sync,
 ) -> Vec<u32> {
     // δ = ∞ (or a needle corner): an unbounded box, kept out of the tree and
@@ -160,7 +172,6 @@ fn counted(
         min: Vec3::NEG_INFINITY,
         max: Vec3::INFINITY,
     };
-    let stride = (limit / SAMPLED_LIMIT).clamp(1, MAX_STRIDE);
     // Each sampled occluder's culling data once, not once per tile.
     let reach: Vec<Reach> = occluders
         .par_iter()
