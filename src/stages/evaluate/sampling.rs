@@ -214,38 +214,6 @@ pub(super) fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
 mod tests {
     use super::*;
 
-    /// The octant's sine and cosine are libm's within 2 ulp (1.2e-7 near
-    /// 1) over the whole of |x| ≤ π/4, and the disk points stay within the
-    /// unit disk at its rim.
-    #[test]
-    fn octant_sin_cos_is_libm_s() {
-        let mut worst = 0.0f64;
-        for i in 0..=200_000 {
-            let x = std::f32::consts::FRAC_PI_4 * (i as f32 / 100_000.0 - 1.0);
-            let (s, c) = sin_cos_octant(x);
-            let (ws, wc) = (x as f64).sin_cos();
-            worst = worst.max((s as f64 - ws).abs()).max((c as f64 - wc).abs());
-        }
-        assert!(worst < 1.2e-7, "worst error {worst:e}");
-        for i in 0..=1000 {
-            let t = i as f32 / 1000.0;
-            for (u, v) in [
-                (t, 0.0),
-                (t, 1.0 - f32::EPSILON),
-                (0.0, t),
-                (1.0 - f32::EPSILON, t),
-            ] {
-                let (x, y) = concentric_disk(u, v);
-                assert!(x * x + y * y <= 1.0 + 3e-7, "({u}, {v}) -> ({x}, {y})");
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod map_tests {
-    use super::*;
-
     /// The octant's sine and cosine are within 1.2e-7 of the true ones
     /// over the whole of |x| ≤ π/4 (fails with the x⁹ term dropped), and
     /// the disk's points stay in the unit disk along its rim.
