@@ -398,3 +398,7 @@ pub mod f64 {
 #[cfg(test)]
 #[path = "hardcut_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "hardcut_edge_tests.rs"]
+mod edge_tests;

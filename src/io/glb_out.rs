@@ -574,3 +574,7 @@ impl<'a> Doc<'a> {
 #[cfg(test)]
 #[path = "glb_out_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "glb_out_edge_tests.rs"]
+mod edge_tests;

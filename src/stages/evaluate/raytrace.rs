@@ -547,3 +547,7 @@ impl Scene {
 #[cfg(test)]
 #[path = "raytrace_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "raytrace_probe_tests.rs"]
+mod probe_tests;
