@@ -233,8 +233,8 @@ pub fn resolve(
     // Two-sided, every ray and slice is blocked by originals alone (either
     // side); the flipped copies count only in the first look's front hits,
     // which match the sum's occluders. Where no texel takes a first look,
-    // the scene leaves them out: on the merged two-cylinder engine (double
-    // sided, every triangle copied) they were half the tree.
+    // the scene leaves them out: on the merged two-cylinder engine (open
+    // parts, so every triangle has a copy) they were half the tree.
     let first_look = options.planes == 0 || !options.exact_first;
     let scene = match two_sided && !first_look {
         true => Scene::with_copies(&occluders[..copies_from.min(occluders.len())], copies_from),

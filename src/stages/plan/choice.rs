@@ -54,8 +54,8 @@ pub const PAIRS_PER_PLANE: u32 = 4;
 /// every k-th one is tested with k = limit / this (the count's relative
 /// spread is then about 1/√64 ≈ 12% at the limit). 64, not 256 (6%): the
 /// choice took 1.1–1.2 s of each dense single mesh's bake at 1024²
-/// (dragon-100k, the merged engine and Sponza), most of it counting to the
-/// rays' limit at stride 8; a tile near the limit costs about the same
+/// (dragon-100k, the merged engine and Sponza) with one count at stride 8
+/// up to the rays' limit; a tile near the limit costs about the same
 /// either way.
 pub(super) const SAMPLED_LIMIT: u32 = 64;
 
