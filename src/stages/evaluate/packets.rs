@@ -4,7 +4,9 @@
 //! their origin, and in [`super::sampling::coherent_order`] neighbouring
 //! rays share most of their walk: on stanford-dragon-100k's dense tiles at
 //! 256², eight such rays visit 13.6 nodes together against 75 one by one,
-//! sixteen 17 against 150 (counted by a temporary build).
+//! sixteen 17 against 150 (counted by a temporary build). Packets of
+//! [`PACKET`] = 32 took 4–9% less of dragon-100k's occlusion stage at 512²
+//! than sixteen, and 64 no less than 32 (2026-12-24, interleaved runs).
 //! Walked as a packet ([`super::wide::Wide::walk_packet`]), a node is
 //! fetched, offset by the origin and its children ordered once for every
 //! ray that meets it; a leaf's triangle shares the origin's part of its

@@ -15,7 +15,7 @@
 //! triangle side or only on front sides ([`Backfaces`]). Traversal is any-hit
 //! (a ray stops at its first hit) through a wide BVH built once per call by
 //! `obvhs` and walked with its boxes decoded to f32 ([`super::wide`]), a
-//! texel's rays sixteen at a time ([`super::packets`]); triangles are tested
+//! texel's rays 32 at a time ([`super::packets`]); triangles are tested
 //! with Möller–Trumbore in f32.
 //!
 //! Bias: each ray starts at x + (1e-4 · object_size) · n, not at x. A ray that
@@ -32,8 +32,10 @@
 //! occluded.
 //!
 //! Seeding and error: the ray directions of texel k come from a Hammersley set
-//! of `rays` points (i/N, radical-inverse₂(i)) shifted modulo 1 by a random 2D
-//! offset (a Cranley–Patterson rotation). The offset is a hash (splitmix64) of
+//! of `rays` points (i/N, radical-inverse₂(i)) with a random digital shift
+//! (each coordinate's 32 fixed-point bits XORed with a random word; a
+//! Cranley–Patterson rotation before 2026-12-24, [`super::sampling`] says
+//! why). The shift is a hash (splitmix64) of
 //! ([`RayOptions::seed`], k) alone, so the result does not depend on the thread
 //! count or on the order in which rows run, and it is bit-identical between
 //! runs. The points go to the unit disk by Shirley–Chiu's concentric map and

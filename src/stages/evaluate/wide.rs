@@ -11,7 +11,7 @@
 //! node's child boxes once, at build, into two lanes of four `Vec4`s per
 //! plane (SIMD where glam has it: SSE2, NEON, wasm's simd128), and walks the same tree with
 //! a fixed stack, the leaf test inlined into the walk; [`packet`] walks up
-//! to sixteen rays from one origin together.
+//! to [`PACKET`] (32) rays from one origin together.
 //!
 //! Exactness: the tree, its leaves and the triangles they hold are obvhs'.
 //! A decoded box is the quantized one, `q · 2^e + p`, which contains its

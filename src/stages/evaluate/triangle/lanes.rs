@@ -97,9 +97,9 @@ mod avx {
         let s = |v: f32| _mm256_set1_ps(v);
         let (e1, e2) = (t.e1, t.e2);
         let (zero, one, tm) = (_mm256_setzero_ps(), s(1.0), s(t_max));
-        let (mut hit, mut front) = (0u32, 0u32);
+        let (mut hit, mut front) = (0 as Rays, 0 as Rays);
         for half in 0..PACKET / 8 {
-            if (rays as u32 >> (8 * half)) & 0xFF == 0 {
+            if (rays >> (8 * half)) & 0xFF == 0 {
                 continue;
             }
             let at = |a: &[f32; PACKET]| _mm256_load_ps(a.as_ptr().add(8 * half));
@@ -138,10 +138,10 @@ mod avx {
             .fold(usable, |a, b| _mm256_and_ps(a, b));
             let m = _mm256_movemask_ps(ok) as u32;
             let f = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(det, zero)) as u32;
-            hit |= m << (8 * half);
-            front |= (m & f) << (8 * half);
+            hit |= (m as Rays) << (8 * half);
+            front |= ((m & f) as Rays) << (8 * half);
         }
-        ((hit & rays as u32) as Rays, (front & rays as u32) as Rays)
+        (hit & rays, front & rays)
     }
 }
 

@@ -63,10 +63,10 @@ impl Slab {
 }
 
 /// Most rays in one packet of [`Wide::walk_packet`].
-pub(in crate::stages::evaluate) const PACKET: usize = 16;
+pub(in crate::stages::evaluate) const PACKET: usize = 32;
 
 /// A set of a packet's rays, bit r for ray r.
-pub(in crate::stages::evaluate) type Rays = u16;
+pub(in crate::stages::evaluate) type Rays = u32;
 
 /// [`Relative::new`], eight lanes at a time where `AVX`.
 #[inline(always)]
@@ -176,7 +176,7 @@ impl Wide {
         }
         let slabs: [Slab; PACKET] =
             std::array::from_fn(|r| Slab::new(o, dirs[r.min(n - 1)], t_max));
-        let all = ((1u32 << n) - 1) as Rays;
+        let all = Rays::MAX >> (PACKET - n);
         let mut open = all;
         let octant = slabs[0].octant;
         let mut stack = Stack::new((0u32, all));
@@ -191,7 +191,7 @@ impl Wide {
             // Gathered in a register per eight rays, so that the rays' box
             // tests do not wait on one another through memory.
             let rows: [u64; PACKET / 8] = std::array::from_fn(|h| {
-                let (mut m, mut row) = ((rays as u32 >> (8 * h)) & 0xFF, 0u64);
+                let (mut m, mut row) = (((rays >> (8 * h)) & 0xFF) as u32, 0u64);
                 while m != 0 {
                     let r = m.trailing_zeros();
                     m &= m - 1;
@@ -308,7 +308,7 @@ mod tests {
             let mut offered = vec![[0u8; PACKET]; slots.len()];
             let closed = wide.walk_packet(o, &dirs, t_max, |s, rays| {
                 assert!(
-                    rays != 0 && (rays as u32) >> n == 0,
+                    rays != 0 && rays.checked_shr(n as u32).unwrap_or(0) == 0,
                     "mask {rays:#b} for {n} rays"
                 );
                 for r in 0..n {
