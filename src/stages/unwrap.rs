@@ -52,6 +52,10 @@ impl UnwrapOptions {
     /// packed in 2.9 s for 61.7% coverage without them, 10.0 s for 62.5%
     /// with them; dragon-100k's 1,845 in 1.2 s for 60.6%, 4.8 s for 63.1%.
     pub const SHAPE_ROTATE_MAX_CHARTS: u32 = 1024;
+    /// Above this many charts the shape pack's density is searched here
+    /// ([`shape_search`]), two fixed densities at a time, rather than by
+    /// uvunwrap's own search (one density at a time, to within 0.25%).
+    pub const SHAPE_SEARCH_MIN_CHARTS: u32 = 1024;
 }
 
 impl Default for UnwrapOptions {
@@ -191,6 +195,62 @@ fn repack(
         })
         .collect();
     uvunwrap::generate(&meshes, options)
+}
+
+/// Rounds of [`shape_search`].
+const SHAPE_SEARCH_ROUNDS: u32 = 2;
+
+/// The shape pack of `atlas`'s charts (a one-page row layout covering
+/// `covered` of the `size`² map) at the highest density found to fit one
+/// page: [`SHAPE_SEARCH_ROUNDS`] rounds, each packing at two fixed
+/// densities at once (one per core), a third and two thirds of the way
+/// (geometrically) through the bracket, which starts at the row layout's
+/// density and at the density of a fully covered map (the row layout's
+/// over √covered). None: neither fit.
+///
+/// Why: uvunwrap's automatic density packs one density at a time from the
+/// row layout's up, to within 0.25%, and its shape placement is serial.
+/// On the merged two-cylinder engine at 1024² (2,679 charts) that took
+/// 3.2 s of a 4.0 s unwrap for 61.7% coverage; one fixed-density shape
+/// pack took 0.43–0.51 s (this machine, 2026-12-24). Two rounds leave the
+/// density within (1/√covered)^(1/9) of the highest that fits (4% at 49%
+/// covered), and the greedy placement is not monotone in density anyway.
+fn shape_search(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    shape: &uvunwrap::Options,
+    size: u32,
+    covered: f64,
+) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+    let (mut lo, mut hi) = (atlas.texels_per_unit as f64, 0.0);
+    hi += lo / covered.clamp(1e-6, 1.0).sqrt();
+    let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+        let fixed = uvunwrap::Options {
+            density: uvunwrap::Density::Fixed {
+                texels_per_unit: s as f32,
+                page_size: Some(size),
+            },
+            ..*shape
+        };
+        let next = repack(atlas, to_compact, inputs, &fixed)?;
+        Ok((next.page_count == 1).then_some(next))
+    };
+    let mut best = None;
+    for _ in 0..SHAPE_SEARCH_ROUNDS {
+        let r = hi / lo;
+        if !(r > 1.0 + 1e-3) {
+            break;
+        }
+        let (s1, s2) = (lo * r.powf(1.0 / 3.0), lo * r.powf(2.0 / 3.0));
+        let (a, b) = rayon::join(|| at(s1), || at(s2));
+        match (a?, b?) {
+            (_, Some(b)) => (lo, best) = (s2, Some(b)),
+            (Some(a), None) => (lo, hi, best) = (s1, s2, Some(a)),
+            (None, None) => hi = s1,
+        }
+    }
+    Ok(best)
 }
 
 /// Per output mesh of `next` (a repack of a layout whose vertices copy
@@ -432,10 +492,16 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             allow_rotation: atlas.chart_count <= UnwrapOptions::SHAPE_ROTATE_MAX_CHARTS,
             ..options
         };
-        let next = repack(&atlas, &to_compact, &inputs, &shape).map_err(|e| fail(e.to_string()))?;
+        let next = match atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS {
+            true => shape_search(&atlas, &to_compact, &inputs, &shape, size, coverage(&atlas))
+                .map_err(|e| fail(e.to_string()))?,
+            false => Some(
+                repack(&atlas, &to_compact, &inputs, &shape).map_err(|e| fail(e.to_string()))?,
+            ),
+        };
         // Kept only when it is at least as dense and on one page (it starts
         // its density search from a row layout's, so it nearly always is).
-        if next.page_count == 1 && coverage(&next) >= coverage(&atlas) {
+        if let Some(next) = next.filter(|n| n.page_count == 1 && coverage(n) >= coverage(&atlas)) {
             to_compact = chain(&next, &to_compact);
             atlas = next;
         }

@@ -130,3 +130,59 @@ fn adaptive_padding_shape_packs_once_up_to_its_chart_limit() {
     assert!(default_uvs.charts > UnwrapOptions::SHAPE_MAX_CHARTS);
     assert_eq!(rows_uvs, default_uvs);
 }
+
+/// The two-at-a-time density search ([`shape_search`]) packs organic
+/// charts onto one page (the lantern's 125 at 256²: rows 48.2%,
+/// uvunwrap's automatic shape pack 55.2%, the search 52.3%), denser than their row layout and within
+/// its bound (4% in density, so 8% in coverage) of uvunwrap's own
+/// automatic shape pack, and never past a fully covered map.
+#[test]
+fn the_shape_search_comes_near_the_automatic_pack() {
+    // The lantern's lantern (125 charts): organic charts, which shapes
+    // pack closer than rows do.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/lantern/lantern.glb");
+    let scene = crate::stages::load::load(&path).unwrap();
+    let object = scene
+        .objects
+        .iter()
+        .find(|o| o.name == "LanternPole_Lantern")
+        .expect("the lantern");
+    let p = &object.primitives[0];
+    let positions: Vec<[f32; 3]> = p.positions.iter().map(|v| v.to_array()).collect();
+    let indices: Vec<u32> = p.triangles.iter().flatten().copied().collect();
+    let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
+    let size = 256;
+    let rows = uvunwrap::Options {
+        padding: 1,
+        density: uvunwrap::Density::Auto { page_size: size },
+        packing: uvunwrap::Packing::Fast,
+        ..Default::default()
+    };
+    let atlas = uvunwrap::generate(&inputs, &rows).unwrap();
+    assert_eq!(atlas.page_count, 1);
+    assert!(atlas.chart_count > 100, "{} charts", atlas.chart_count);
+    let to_compact: Vec<Vec<u32>> = atlas
+        .meshes
+        .iter()
+        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
+        .collect();
+    let covered = |a: &uvunwrap::Atlas| {
+        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
+    };
+    let shape = uvunwrap::Options {
+        packing: uvunwrap::Packing::Shape,
+        allow_rotation: false,
+        ..rows
+    };
+    let found = shape_search(&atlas, &to_compact, &inputs, &shape, size, covered(&atlas))
+        .unwrap()
+        .expect("a density that fits");
+    let auto = repack(&atlas, &to_compact, &inputs, &shape).unwrap();
+    let (r, f, a) = (covered(&atlas), covered(&found), covered(&auto));
+    assert_eq!(found.page_count, 1);
+    assert!(f > r, "rows {r:.3}, searched {f:.3}");
+    assert!(
+        f >= a / 1.09 && f <= 1.0,
+        "searched {f:.3}, automatic {a:.3}"
+    );
+}
