@@ -454,6 +454,14 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
     let coverage = |a: &uvunwrap::Atlas| {
         a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
     };
+    // Whether the charts are shape-packed already (by the search, straight
+    // at the tighter padding).
+    let mut shaped = false;
+    let searched = |a: &uvunwrap::Atlas| {
+        shape_last
+            && a.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS
+            && a.chart_count <= UnwrapOptions::SHAPE_MAX_CHARTS
+    };
     if adaptive {
         while atlas.page_count == 1
             && coverage(&atlas) < UnwrapOptions::TARGET_COVERAGE
@@ -468,6 +476,28 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
                 options.padding / 2
             };
             let tighter = uvunwrap::Options { padding, ..options };
+            // Where the shape search comes last, search straight at the
+            // tighter padding from this layout (its bracket holds the
+            // tighter one's too): kept where it reaches the target, or
+            // where the loop would stop there anyway (1 texel), without the
+            // row pack in between (dragon-100k at 1024²: 0.95 s).
+            if searched(&atlas) {
+                let shape = uvunwrap::Options {
+                    packing: uvunwrap::Packing::Shape,
+                    allow_rotation: atlas.chart_count <= UnwrapOptions::SHAPE_ROTATE_MAX_CHARTS,
+                    ..tighter
+                };
+                let next = shape_search(&atlas, &to_compact, &inputs, &shape, size, before)
+                    .map_err(|e| fail(e.to_string()))?;
+                if let Some(next) = next.filter(|n| {
+                    coverage(n) > before
+                        && (padding == 1 || coverage(n) >= UnwrapOptions::TARGET_COVERAGE)
+                }) {
+                    to_compact = chain(&next, &to_compact);
+                    (options, atlas, shaped) = (tighter, next, true);
+                    break;
+                }
+            }
             let next =
                 repack(&atlas, &to_compact, &inputs, &tighter).map_err(|e| fail(e.to_string()))?;
             log::info!(
@@ -486,13 +516,17 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             atlas = next;
         }
     }
-    if shape_last && atlas.page_count == 1 && atlas.chart_count <= UnwrapOptions::SHAPE_MAX_CHARTS {
+    if shape_last
+        && !shaped
+        && atlas.page_count == 1
+        && atlas.chart_count <= UnwrapOptions::SHAPE_MAX_CHARTS
+    {
         let shape = uvunwrap::Options {
             packing: uvunwrap::Packing::Shape,
             allow_rotation: atlas.chart_count <= UnwrapOptions::SHAPE_ROTATE_MAX_CHARTS,
             ..options
         };
-        let next = match atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS {
+        let next = match searched(&atlas) {
             true => shape_search(&atlas, &to_compact, &inputs, &shape, size, coverage(&atlas))
                 .map_err(|e| fail(e.to_string()))?,
             false => Some(

@@ -186,3 +186,26 @@ fn the_shape_search_comes_near_the_automatic_pack() {
         "searched {f:.3}, automatic {a:.3}"
     );
 }
+
+/// Above [`UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS`] charts, adaptive
+/// padding shape-packs them at the tighter padding straight from the
+/// looser layout: one page, no texel claimed twice, every triangle still
+/// its own quad's, and at least the row layout's coverage.
+#[test]
+fn many_charts_are_searched_at_the_tighter_padding() {
+    let object = scattered_quads(34);
+    let rows = UnwrapOptions {
+        fast_packing: true,
+        ..Default::default()
+    };
+    let (rows_cov, rows_uvs) = coverage(&object, rows, 512);
+    let (cov, uvs) = coverage(&object, UnwrapOptions::default(), 512);
+    assert!(
+        uvs.charts > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS,
+        "{} charts",
+        uvs.charts
+    );
+    assert_eq!(rows_uvs.charts, uvs.charts);
+    assert_copies_its_quad(&object, &uvs);
+    assert!(cov >= rows_cov, "rows {rows_cov:.3}, default {cov:.3}");
+}
