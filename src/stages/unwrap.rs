@@ -223,8 +223,8 @@ fn shape_search(
     size: u32,
     covered: f64,
 ) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-    let (mut lo, mut hi) = (atlas.texels_per_unit as f64, 0.0);
-    hi += lo / covered.clamp(1e-6, 1.0).sqrt();
+    let mut lo = atlas.texels_per_unit as f64;
+    let mut hi = lo / covered.clamp(1e-6, 1.0).sqrt();
     let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
         let fixed = uvunwrap::Options {
             density: uvunwrap::Density::Fixed {
