@@ -11,6 +11,10 @@ use crate::map::MapSize;
 use crate::scene::Object;
 use crate::stages::gbuffer::{coverage_stats, UvTriangle};
 
+#[path = "unwrap_search.rs"]
+mod search;
+use search::{chain, repack, repack_auto, shape_search};
+
 /// Options of the unwrap stage.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UnwrapOptions {
@@ -52,9 +56,11 @@ impl UnwrapOptions {
     /// packed in 2.9 s for 61.7% coverage without them, 10.0 s for 62.5%
     /// with them; dragon-100k's 1,845 in 1.2 s for 60.6%, 4.8 s for 63.1%.
     pub const SHAPE_ROTATE_MAX_CHARTS: u32 = 1024;
-    /// Above this many charts the shape pack's density is searched here
-    /// ([`shape_search`]), two fixed densities at a time, rather than by
-    /// uvunwrap's own search (one density at a time, to within 0.25%).
+    /// Above this many charts the shape pack's density, and the row pack's
+    /// where adaptive padding packs the charts again ([`search::row_search`]),
+    /// is searched here ([`shape_search`]), two fixed densities at a time,
+    /// rather than by uvunwrap's own search (one density at a time, to
+    /// within 0.25%).
     pub const SHAPE_SEARCH_MIN_CHARTS: u32 = 1024;
 }
 
@@ -158,109 +164,6 @@ pub struct PrimitiveUvs {
     pub positions: Vec<Vec3>,
     /// Triangles over bake vertices.
     pub triangles: Vec<[u32; 3]>,
-}
-
-/// Packs `atlas`'s charts again with `options` (its islands kept as they
-/// are, through uvunwrap's `existing_uvs`): `to_compact[m][v]` is the input
-/// vertex of `inputs[m]` that vertex `v` of the atlas's mesh `m` copies.
-fn repack(
-    atlas: &uvunwrap::Atlas,
-    to_compact: &[Vec<u32>],
-    inputs: &[uvunwrap::MeshInput<'_>],
-    options: &uvunwrap::Options,
-) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
-    let data: Vec<(Vec<[f32; 3]>, Vec<[f32; 2]>)> = atlas
-        .meshes
-        .iter()
-        .zip(to_compact)
-        .zip(inputs)
-        .map(|((m, map), input)| {
-            (
-                map.iter().map(|&v| input.positions[v as usize]).collect(),
-                // Each page's charts moved a page apart, so that no two
-                // pages' charts meet in uv and join into one island.
-                m.vertices
-                    .iter()
-                    .map(|v| [v.uv[0] + v.page.unwrap_or(0) as f32 * 2.0, v.uv[1]])
-                    .collect(),
-            )
-        })
-        .collect();
-    let meshes: Vec<uvunwrap::MeshInput<'_>> = data
-        .iter()
-        .zip(&atlas.meshes)
-        .map(|((positions, uvs), m)| uvunwrap::MeshInput {
-            existing_uvs: Some(uvs),
-            ..uvunwrap::MeshInput::new(positions, &m.indices)
-        })
-        .collect();
-    uvunwrap::generate(&meshes, options)
-}
-
-/// Rounds of [`shape_search`].
-const SHAPE_SEARCH_ROUNDS: u32 = 2;
-
-/// The shape pack of `atlas`'s charts (a one-page row layout covering
-/// `covered` of the `size`² map) at the highest density found to fit one
-/// page: [`SHAPE_SEARCH_ROUNDS`] rounds, each packing at two fixed
-/// densities at once (one per core), a third and two thirds of the way
-/// (geometrically) through the bracket, which starts at the row layout's
-/// density and at the density of a fully covered map (the row layout's
-/// over √covered). None: neither fit.
-///
-/// Why: uvunwrap's automatic density packs one density at a time from the
-/// row layout's up, to within 0.25%, and its shape placement is serial.
-/// On the merged two-cylinder engine at 1024² (2,679 charts) that took
-/// 3.2 s of a 4.0 s unwrap for 61.7% coverage; one fixed-density shape
-/// pack took 0.43–0.51 s (this machine, 2026-12-24). Two rounds leave the
-/// density within (1/√covered)^(1/9) of the highest that fits (4% at 49%
-/// covered), and the greedy placement is not monotone in density anyway.
-fn shape_search(
-    atlas: &uvunwrap::Atlas,
-    to_compact: &[Vec<u32>],
-    inputs: &[uvunwrap::MeshInput<'_>],
-    shape: &uvunwrap::Options,
-    size: u32,
-    covered: f64,
-) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-    let mut lo = atlas.texels_per_unit as f64;
-    let mut hi = lo / covered.clamp(1e-6, 1.0).sqrt();
-    let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-        let fixed = uvunwrap::Options {
-            density: uvunwrap::Density::Fixed {
-                texels_per_unit: s as f32,
-                page_size: Some(size),
-            },
-            ..*shape
-        };
-        let next = repack(atlas, to_compact, inputs, &fixed)?;
-        Ok((next.page_count == 1).then_some(next))
-    };
-    let mut best = None;
-    for _ in 0..SHAPE_SEARCH_ROUNDS {
-        let r = hi / lo;
-        if !(r > 1.0 + 1e-3) {
-            break;
-        }
-        let (s1, s2) = (lo * r.powf(1.0 / 3.0), lo * r.powf(2.0 / 3.0));
-        let (a, b) = rayon::join(|| at(s1), || at(s2));
-        match (a?, b?) {
-            (_, Some(b)) => (lo, best) = (s2, Some(b)),
-            (Some(a), None) => (lo, hi, best) = (s1, s2, Some(a)),
-            (None, None) => hi = s1,
-        }
-    }
-    Ok(best)
-}
-
-/// Per output mesh of `next` (a repack of a layout whose vertices copy
-/// `prev`'s compact vertices), the compact vertex each of its vertices copies.
-fn chain(next: &uvunwrap::Atlas, prev: &[Vec<u32>]) -> Vec<Vec<u32>> {
-    next.meshes
-        .iter()
-        .zip(prev)
-        .map(|(m, prev)| m.vertices.iter().map(|v| prev[v.xref as usize]).collect())
-        .collect()
 }
 
 /// The bake UV layout of one object.
@@ -447,7 +350,8 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
             object.name,
             options.padding
         );
-        atlas = repack(&atlas, &to_compact, &inputs, &options).map_err(|e| fail(e.to_string()))?;
+        atlas = repack_auto(&atlas, &to_compact, &inputs, &options, size)
+            .map_err(|e| fail(e.to_string()))?;
         to_compact = chain(&atlas, &to_compact);
     }
     // Too much of the map in padding rings: repack the same charts tighter.
@@ -498,8 +402,8 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
                     break;
                 }
             }
-            let next =
-                repack(&atlas, &to_compact, &inputs, &tighter).map_err(|e| fail(e.to_string()))?;
+            let next = repack_auto(&atlas, &to_compact, &inputs, &tighter, size)
+                .map_err(|e| fail(e.to_string()))?;
             log::info!(
                 "mesh {:?}: charts cover {:.1}% of the map with {}-texel padding, {:.1}% repacked with {}",
                 object.name,

@@ -209,3 +209,55 @@ fn many_charts_are_searched_at_the_tighter_padding() {
     assert_copies_its_quad(&object, &uvs);
     assert!(cov >= rows_cov, "rows {rows_cov:.3}, default {cov:.3}");
 }
+
+/// The row search lands near uvunwrap's own row-density search on one page,
+/// from a layout that did not fit one (a fixed density overflowing the map),
+/// and its layout holds every chart on that page.
+#[test]
+fn the_row_search_comes_near_the_automatic_row_pack() {
+    let object = scattered_quads(34);
+    let p = &object.primitives[0];
+    let positions: Vec<[f32; 3]> = p.positions.iter().map(|v| v.to_array()).collect();
+    let indices: Vec<u32> = p.triangles.iter().flatten().copied().collect();
+    let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
+    let size = 256;
+    let rows = uvunwrap::Options {
+        padding: 1,
+        density: uvunwrap::Density::Auto { page_size: size },
+        packing: uvunwrap::Packing::Fast,
+        ..Default::default()
+    };
+    // Twice the density at which the quads' area alone fills the map.
+    let spilled = uvunwrap::Options {
+        density: uvunwrap::Density::Fixed {
+            texels_per_unit: 2.0 * size as f32 / 34.0,
+            page_size: Some(size),
+        },
+        ..rows
+    };
+    let atlas = uvunwrap::generate(&inputs, &spilled).unwrap();
+    assert!(atlas.page_count > 1, "{} pages", atlas.page_count);
+    assert!(atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS);
+    let to_compact: Vec<Vec<u32>> = atlas
+        .meshes
+        .iter()
+        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
+        .collect();
+    let covered = |a: &uvunwrap::Atlas| {
+        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
+    };
+    let found = search::row_search(&atlas, &to_compact, &inputs, &rows, size)
+        .unwrap()
+        .expect("a density that fits");
+    let auto = repack(&atlas, &to_compact, &inputs, &rows).unwrap();
+    assert_eq!((found.page_count, auto.page_count), (1, 1));
+    assert_eq!(found.chart_count, atlas.chart_count);
+    let (f, a) = (covered(&found), covered(&auto));
+    assert!(
+        f >= a / 1.04 && f <= 1.0,
+        "searched {f:.3}, uvunwrap {a:.3}"
+    );
+    // Through repack_auto too, which the unwrap calls.
+    let via = repack_auto(&atlas, &to_compact, &inputs, &rows, size).unwrap();
+    assert_eq!(covered(&via), f);
+}

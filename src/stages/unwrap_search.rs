@@ -1,0 +1,200 @@
+//! The repacks of the unwrap stage: the same charts packed again at another
+//! padding or density, and the density searches that run two packs at a
+//! time.
+//!
+//! Why a module of its own: uvunwrap's automatic density packs one density
+//! at a time (its placement is serial), which on maps of many charts is most
+//! of the unwrap; these searches pack two fixed densities at once, one per
+//! core, through uvunwrap's `existing_uvs` (no new segmentation or
+//! parameterization).
+
+use super::UnwrapOptions;
+
+/// Packs `atlas`'s charts again with `options` (its islands kept as they
+/// are, through uvunwrap's `existing_uvs`): `to_compact[m][v]` is the input
+/// vertex of `inputs[m]` that vertex `v` of the atlas's mesh `m` copies.
+pub(super) fn repack(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    options: &uvunwrap::Options,
+) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
+    let data: Vec<(Vec<[f32; 3]>, Vec<[f32; 2]>)> = atlas
+        .meshes
+        .iter()
+        .zip(to_compact)
+        .zip(inputs)
+        .map(|((m, map), input)| {
+            (
+                map.iter().map(|&v| input.positions[v as usize]).collect(),
+                // Each page's charts moved a page apart, so that no two
+                // pages' charts meet in uv and join into one island.
+                m.vertices
+                    .iter()
+                    .map(|v| [v.uv[0] + v.page.unwrap_or(0) as f32 * 2.0, v.uv[1]])
+                    .collect(),
+            )
+        })
+        .collect();
+    let meshes: Vec<uvunwrap::MeshInput<'_>> = data
+        .iter()
+        .zip(&atlas.meshes)
+        .map(|((positions, uvs), m)| uvunwrap::MeshInput {
+            existing_uvs: Some(uvs),
+            ..uvunwrap::MeshInput::new(positions, &m.indices)
+        })
+        .collect();
+    uvunwrap::generate(&meshes, options)
+}
+
+/// Rounds of [`shape_search`].
+const SHAPE_SEARCH_ROUNDS: u32 = 2;
+
+/// The shape pack of `atlas`'s charts (a one-page row layout covering
+/// `covered` of the `size`² map) at the highest density found to fit one
+/// page: [`SHAPE_SEARCH_ROUNDS`] rounds, each packing at two fixed
+/// densities at once (one per core), a third and two thirds of the way
+/// (geometrically) through the bracket, which starts at the row layout's
+/// density and at the density of a fully covered map (the row layout's
+/// over √covered). None: neither fit.
+///
+/// Why: uvunwrap's automatic density packs one density at a time from the
+/// row layout's up, to within 0.25%, and its shape placement is serial.
+/// On the merged two-cylinder engine at 1024² (2,679 charts) that took
+/// 3.2 s of a 4.0 s unwrap for 61.7% coverage; one fixed-density shape
+/// pack took 0.43–0.51 s (this machine, 2026-12-24). Two rounds leave the
+/// density within (1/√covered)^(1/9) of the highest that fits (4% at 49%
+/// covered), and the greedy placement is not monotone in density anyway.
+pub(super) fn shape_search(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    shape: &uvunwrap::Options,
+    size: u32,
+    covered: f64,
+) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+    let mut lo = atlas.texels_per_unit as f64;
+    let mut hi = lo / covered.clamp(1e-6, 1.0).sqrt();
+    let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+        let fixed = uvunwrap::Options {
+            density: uvunwrap::Density::Fixed {
+                texels_per_unit: s as f32,
+                page_size: Some(size),
+            },
+            ..*shape
+        };
+        let next = repack(atlas, to_compact, inputs, &fixed)?;
+        Ok((next.page_count == 1).then_some(next))
+    };
+    let mut best = None;
+    for _ in 0..SHAPE_SEARCH_ROUNDS {
+        let r = hi / lo;
+        if !(r > 1.0 + 1e-3) {
+            break;
+        }
+        let (s1, s2) = (lo * r.powf(1.0 / 3.0), lo * r.powf(2.0 / 3.0));
+        let (a, b) = rayon::join(|| at(s1), || at(s2));
+        match (a?, b?) {
+            (_, Some(b)) => (lo, best) = (s2, Some(b)),
+            (Some(a), None) => (lo, hi, best) = (s1, s2, Some(a)),
+            (None, None) => hi = s1,
+        }
+    }
+    Ok(best)
+}
+
+/// Per output mesh of `next` (a repack of a layout whose vertices copy
+/// `prev`'s compact vertices), the compact vertex each of its vertices copies.
+pub(super) fn chain(next: &uvunwrap::Atlas, prev: &[Vec<u32>]) -> Vec<Vec<u32>> {
+    next.meshes
+        .iter()
+        .zip(prev)
+        .map(|(m, prev)| m.vertices.iter().map(|v| prev[v.xref as usize]).collect())
+        .collect()
+}
+
+/// Rounds of [`row_search`].
+const ROW_SEARCH_ROUNDS: u32 = 4;
+
+/// The charts' row pack at the highest density found to fit one page.
+///
+/// `rows` (uvunwrap's fast packer at automatic density) packs `atlas`'s
+/// charts on one `size`² page at the highest density found in
+/// [`ROW_SEARCH_ROUNDS`] rounds. Each round packs two fixed densities at
+/// once, one per core, a third and two thirds of the way (geometrically)
+/// through the bracket. The bracket runs from a quarter of the full map's
+/// density to that density: the density at which the charts' area alone
+/// fills the map (uvunwrap's charts keep their surface area in uv). Four
+/// rounds leave it within 4^(1/81), 1.7%. `rows`'s page size is `size`.
+/// None: none of the tried densities fit; the caller then falls back to
+/// uvunwrap's own search, which also lays out several pages.
+///
+/// Why: uvunwrap's search packs one density at a time, to within 0.25%. On
+/// merged Sponza at 1024² (12,100 charts, padding 1) that took 3.7 s for
+/// 58.9% coverage, while one fixed-density row pack took 0.36–0.43 s (this
+/// machine, 2026-12-24).
+pub(super) fn row_search(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    rows: &uvunwrap::Options,
+    size: u32,
+) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+    let area: f64 = inputs
+        .iter()
+        .flat_map(|m| m.indices.chunks_exact(3).map(move |t| (m.positions, t)))
+        .map(|(p, t)| {
+            let [a, b, c] = [0, 1, 2].map(|k| glam::DVec3::from(p[t[k] as usize].map(f64::from)));
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    if !(area > 0.0) {
+        return Ok(None);
+    }
+    let mut hi = size as f64 / area.sqrt();
+    let mut lo = hi / 4.0;
+    let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
+        let fixed = uvunwrap::Options {
+            density: uvunwrap::Density::Fixed {
+                texels_per_unit: s as f32,
+                page_size: Some(size),
+            },
+            ..*rows
+        };
+        let next = repack(atlas, to_compact, inputs, &fixed)?;
+        Ok((next.page_count == 1).then_some(next))
+    };
+    let mut best = None;
+    for _ in 0..ROW_SEARCH_ROUNDS {
+        let r = hi / lo;
+        let (s1, s2) = (lo * r.powf(1.0 / 3.0), lo * r.powf(2.0 / 3.0));
+        let (a, b) = rayon::join(|| at(s1), || at(s2));
+        match (a?, b?) {
+            (_, Some(b)) => (lo, best) = (s2, Some(b)),
+            (Some(a), None) => (lo, hi, best) = (s1, s2, Some(a)),
+            (None, None) => hi = s1,
+        }
+    }
+    Ok(best)
+}
+
+/// `atlas`'s charts packed again with `options` at automatic density:
+/// through [`row_search`] where the packer is uvunwrap's fast one and the
+/// charts are more than [`UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS`], else
+/// (or where none of its densities fit) through uvunwrap's own search.
+pub(super) fn repack_auto(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    options: &uvunwrap::Options,
+    size: u32,
+) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
+    if options.packing == uvunwrap::Packing::Fast
+        && atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS
+    {
+        if let Some(found) = row_search(atlas, to_compact, inputs, options, size)? {
+            return Ok(found);
+        }
+    }
+    repack(atlas, to_compact, inputs, options)
+}
