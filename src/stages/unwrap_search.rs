@@ -178,10 +178,36 @@ pub(super) fn row_search(
     Ok(best)
 }
 
+/// The most triangles per chart for which [`row_search`] replaces
+/// uvunwrap's own row-density search. Why: each repack pays once for its
+/// mesh (welding, the charts from the existing uvs, the output) and once
+/// per trial for its charts (rasterized and placed), and the search packs
+/// eight times where uvunwrap's packs the mesh once and tries a dozen
+/// densities. Measured (1024², padding 1, this machine): merged Sponza
+/// (66,453 triangles, 12,100 charts, 5.5 a chart) 3.7 s → 1.5–1.8 s;
+/// dragon-100k merged three times (300,000 triangles, 5,506 charts, 54 a
+/// chart) 9.3 / 10.3 s → 12.1 / 13.5 s for the whole unwrap, and 110 MiB
+/// more at the peak. The per-mesh share is then about 2 µs a triangle
+/// against 22 µs a chart per trial, so the search pays below about 33
+/// triangles a chart.
+const ROW_SEARCH_MAX_TRIANGLES_PER_CHART: u64 = 32;
+
+/// Whether [`repack_auto`] searches the row density itself: uvunwrap's
+/// fast packer, more than [`UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS`]
+/// charts, at most [`ROW_SEARCH_MAX_TRIANGLES_PER_CHART`] triangles a
+/// chart on average.
+pub(super) fn row_search_applies(packing: uvunwrap::Packing, charts: u32, triangles: u64) -> bool {
+    packing == uvunwrap::Packing::Fast
+        && charts > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS
+        && triangles <= ROW_SEARCH_MAX_TRIANGLES_PER_CHART * charts as u64
+}
+
 /// `atlas`'s charts packed again with `options` at automatic density:
 /// through [`row_search`] where the packer is uvunwrap's fast one and the
-/// charts are more than [`UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS`], else
-/// (or where none of its densities fit) through uvunwrap's own search.
+/// charts are more than [`UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS`] and
+/// small (at most [`ROW_SEARCH_MAX_TRIANGLES_PER_CHART`] triangles each on
+/// average), else (or where none of its densities fit) through uvunwrap's
+/// own search.
 pub(super) fn repack_auto(
     atlas: &uvunwrap::Atlas,
     to_compact: &[Vec<u32>],
@@ -189,9 +215,8 @@ pub(super) fn repack_auto(
     options: &uvunwrap::Options,
     size: u32,
 ) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
-    if options.packing == uvunwrap::Packing::Fast
-        && atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS
-    {
+    let triangles: u64 = inputs.iter().map(|m| m.indices.len() as u64 / 3).sum();
+    if row_search_applies(options.packing, atlas.chart_count, triangles) {
         if let Some(found) = row_search(atlas, to_compact, inputs, options, size)? {
             return Ok(found);
         }

@@ -261,3 +261,17 @@ fn the_row_search_comes_near_the_automatic_row_pack() {
     let via = repack_auto(&atlas, &to_compact, &inputs, &rows, size).unwrap();
     assert_eq!(covered(&via), f);
 }
+
+/// The row search replaces uvunwrap's only for many small charts with the
+/// fast packer: merged Sponza's (66,453 triangles, 12,100 charts) but not
+/// dragon-100k merged three times (300,000 triangles, 5,506 charts), nor
+/// 1,024 charts or fewer, nor the shape packer.
+#[test]
+fn the_row_search_is_for_many_small_charts() {
+    use uvunwrap::Packing::{Fast, Shape};
+    assert!(search::row_search_applies(Fast, 12_100, 66_453));
+    assert!(!search::row_search_applies(Fast, 5_506, 300_000));
+    assert!(!search::row_search_applies(Fast, 1_024, 2_048));
+    assert!(search::row_search_applies(Fast, 1_025, 2_048));
+    assert!(!search::row_search_applies(Shape, 12_100, 66_453));
+}
