@@ -73,21 +73,47 @@ pub(super) fn shape_search(
     size: u32,
     covered: f64,
 ) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-    let mut lo = atlas.texels_per_unit as f64;
-    let mut hi = lo / covered.clamp(1e-6, 1.0).sqrt();
+    let lo = atlas.texels_per_unit as f64;
+    let hi = lo / covered.clamp(1e-6, 1.0).sqrt();
+    trisect(
+        atlas,
+        to_compact,
+        inputs,
+        shape,
+        size,
+        (lo, hi),
+        SHAPE_SEARCH_ROUNDS,
+    )
+}
+
+/// The densest one-page pack of `atlas`'s charts with `options` (its
+/// density replaced by fixed ones on `size`² pages) that `rounds` rounds of
+/// trisection find in `(lo, hi)`: each round packs two densities at once
+/// (one per core), a third and two thirds of the way (geometrically)
+/// through the bracket, and keeps the part that holds the densest fit.
+/// None: nothing tried fit one page.
+fn trisect(
+    atlas: &uvunwrap::Atlas,
+    to_compact: &[Vec<u32>],
+    inputs: &[uvunwrap::MeshInput<'_>],
+    options: &uvunwrap::Options,
+    size: u32,
+    (mut lo, mut hi): (f64, f64),
+    rounds: u32,
+) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
     let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
         let fixed = uvunwrap::Options {
             density: uvunwrap::Density::Fixed {
                 texels_per_unit: s as f32,
                 page_size: Some(size),
             },
-            ..*shape
+            ..*options
         };
         let next = repack(atlas, to_compact, inputs, &fixed)?;
         Ok((next.page_count == 1).then_some(next))
     };
     let mut best = None;
-    for _ in 0..SHAPE_SEARCH_ROUNDS {
+    for _ in 0..rounds {
         let r = hi / lo;
         if !(r > 1.0 + 1e-3) {
             break;
@@ -151,31 +177,16 @@ pub(super) fn row_search(
     if !(area > 0.0) {
         return Ok(None);
     }
-    let mut hi = size as f64 / area.sqrt();
-    let mut lo = hi / 4.0;
-    let at = |s: f64| -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-        let fixed = uvunwrap::Options {
-            density: uvunwrap::Density::Fixed {
-                texels_per_unit: s as f32,
-                page_size: Some(size),
-            },
-            ..*rows
-        };
-        let next = repack(atlas, to_compact, inputs, &fixed)?;
-        Ok((next.page_count == 1).then_some(next))
-    };
-    let mut best = None;
-    for _ in 0..ROW_SEARCH_ROUNDS {
-        let r = hi / lo;
-        let (s1, s2) = (lo * r.powf(1.0 / 3.0), lo * r.powf(2.0 / 3.0));
-        let (a, b) = rayon::join(|| at(s1), || at(s2));
-        match (a?, b?) {
-            (_, Some(b)) => (lo, best) = (s2, Some(b)),
-            (Some(a), None) => (lo, hi, best) = (s1, s2, Some(a)),
-            (None, None) => hi = s1,
-        }
-    }
-    Ok(best)
+    let hi = size as f64 / area.sqrt();
+    trisect(
+        atlas,
+        to_compact,
+        inputs,
+        rows,
+        size,
+        (hi / 4.0, hi),
+        ROW_SEARCH_ROUNDS,
+    )
 }
 
 /// The most triangles per chart for which [`row_search`] replaces
