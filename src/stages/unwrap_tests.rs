@@ -34,6 +34,38 @@ fn scattered_quads(n: u32) -> Object {
     }
 }
 
+/// The first primitive of `object` as uvunwrap's arrays.
+fn mesh_arrays(object: &Object) -> (Vec<[f32; 3]>, Vec<u32>) {
+    let p = &object.primitives[0];
+    let positions = p.positions.iter().map(|v| v.to_array()).collect();
+    let indices = p.triangles.iter().flatten().copied().collect();
+    (positions, indices)
+}
+
+/// uvunwrap's row packer at automatic density on one `size`² page, padding 1.
+fn rows_at(size: u32) -> uvunwrap::Options {
+    uvunwrap::Options {
+        padding: 1,
+        density: uvunwrap::Density::Auto { page_size: size },
+        packing: uvunwrap::Packing::Fast,
+        ..Default::default()
+    }
+}
+
+/// Per output mesh of `atlas` (a first unwrap), the input vertex each vertex copies.
+fn compact_of(atlas: &uvunwrap::Atlas) -> Vec<Vec<u32>> {
+    atlas
+        .meshes
+        .iter()
+        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
+        .collect()
+}
+
+/// The share of the `size`² map that `atlas`'s charts cover.
+fn covered_of(a: &uvunwrap::Atlas, size: u32) -> f64 {
+    a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
+}
+
 fn coverage(object: &Object, opts: UnwrapOptions, size: u32) -> (f64, ObjectUvs) {
     let size = MapSize::new(size).unwrap();
     let uvs = bake_uvs(object, &UvSource::Unwrap(opts), size).unwrap();
@@ -147,28 +179,15 @@ fn the_shape_search_comes_near_the_automatic_pack() {
         .iter()
         .find(|o| o.name == "LanternPole_Lantern")
         .expect("the lantern");
-    let p = &object.primitives[0];
-    let positions: Vec<[f32; 3]> = p.positions.iter().map(|v| v.to_array()).collect();
-    let indices: Vec<u32> = p.triangles.iter().flatten().copied().collect();
+    let (positions, indices) = mesh_arrays(object);
     let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
     let size = 256;
-    let rows = uvunwrap::Options {
-        padding: 1,
-        density: uvunwrap::Density::Auto { page_size: size },
-        packing: uvunwrap::Packing::Fast,
-        ..Default::default()
-    };
+    let rows = rows_at(size);
     let atlas = uvunwrap::generate(&inputs, &rows).unwrap();
     assert_eq!(atlas.page_count, 1);
     assert!(atlas.chart_count > 100, "{} charts", atlas.chart_count);
-    let to_compact: Vec<Vec<u32>> = atlas
-        .meshes
-        .iter()
-        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
-        .collect();
-    let covered = |a: &uvunwrap::Atlas| {
-        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
-    };
+    let to_compact = compact_of(&atlas);
+    let covered = |a: &uvunwrap::Atlas| covered_of(a, size);
     let shape = uvunwrap::Options {
         packing: uvunwrap::Packing::Shape,
         allow_rotation: false,
@@ -216,17 +235,10 @@ fn many_charts_are_searched_at_the_tighter_padding() {
 #[test]
 fn the_row_search_comes_near_the_automatic_row_pack() {
     let object = scattered_quads(34);
-    let p = &object.primitives[0];
-    let positions: Vec<[f32; 3]> = p.positions.iter().map(|v| v.to_array()).collect();
-    let indices: Vec<u32> = p.triangles.iter().flatten().copied().collect();
+    let (positions, indices) = mesh_arrays(&object);
     let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
     let size = 256;
-    let rows = uvunwrap::Options {
-        padding: 1,
-        density: uvunwrap::Density::Auto { page_size: size },
-        packing: uvunwrap::Packing::Fast,
-        ..Default::default()
-    };
+    let rows = rows_at(size);
     // Twice the density at which the quads' area alone fills the map.
     let spilled = uvunwrap::Options {
         density: uvunwrap::Density::Fixed {
@@ -238,14 +250,8 @@ fn the_row_search_comes_near_the_automatic_row_pack() {
     let atlas = uvunwrap::generate(&inputs, &spilled).unwrap();
     assert!(atlas.page_count > 1, "{} pages", atlas.page_count);
     assert!(atlas.chart_count > UnwrapOptions::SHAPE_SEARCH_MIN_CHARTS);
-    let to_compact: Vec<Vec<u32>> = atlas
-        .meshes
-        .iter()
-        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
-        .collect();
-    let covered = |a: &uvunwrap::Atlas| {
-        a.utilization as f64 * a.width as f64 * a.height as f64 / (size as f64 * size as f64)
-    };
+    let to_compact = compact_of(&atlas);
+    let covered = |a: &uvunwrap::Atlas| covered_of(a, size);
     let found = search::row_search(&atlas, &to_compact, &inputs, &rows, size)
         .unwrap()
         .expect("a density that fits");
