@@ -57,7 +57,8 @@ impl UnwrapOptions {
     /// with them; dragon-100k's 1,845 in 1.2 s for 60.6%, 4.8 s for 63.1%.
     pub const SHAPE_ROTATE_MAX_CHARTS: u32 = 1024;
     /// Above this many charts the shape pack's density, and the row pack's
-    /// where adaptive padding packs the charts again ([`search::row_search`]),
+    /// where adaptive padding packs small charts again
+    /// ([`search::row_search`], at most 32 triangles a chart on average),
     /// is searched here ([`shape_search`]), two fixed densities at a time,
     /// rather than by uvunwrap's own search (one density at a time, to
     /// within 0.25%).
