@@ -52,11 +52,9 @@ const SHAPE_SEARCH_ROUNDS: u32 = 2;
 
 /// The shape pack of `atlas`'s charts (a one-page row layout covering
 /// `covered` of the `size`² map) at the highest density found to fit one
-/// page: [`SHAPE_SEARCH_ROUNDS`] rounds, each packing at two fixed
-/// densities at once (one per core), a third and two thirds of the way
-/// (geometrically) through the bracket, which starts at the row layout's
-/// density and at the density of a fully covered map (the row layout's
-/// over √covered). None: neither fit.
+/// page: [`SHAPE_SEARCH_ROUNDS`] rounds of [`trisect`], from a bracket
+/// between the row layout's density and that of a fully covered map (the
+/// row layout's over √covered). None: neither fit.
 ///
 /// Why: uvunwrap's automatic density packs one density at a time from the
 /// row layout's up, to within 0.25%, and its shape placement is serial.
@@ -146,9 +144,7 @@ const ROW_SEARCH_ROUNDS: u32 = 4;
 ///
 /// `rows` (uvunwrap's fast packer at automatic density) packs `atlas`'s
 /// charts on one `size`² page at the highest density found in
-/// [`ROW_SEARCH_ROUNDS`] rounds. Each round packs two fixed densities at
-/// once, one per core, a third and two thirds of the way (geometrically)
-/// through the bracket. The bracket runs from a quarter of the full map's
+/// [`ROW_SEARCH_ROUNDS`] rounds of [`trisect`]. The bracket runs from a quarter of the full map's
 /// density to that density: the density at which the charts' area alone
 /// fills the map (uvunwrap's charts keep their surface area in uv). Four
 /// rounds leave it within 4^(1/81), 1.7%. `rows`'s page size is `size`.
@@ -192,15 +188,19 @@ pub(super) fn row_search(
 /// The most triangles per chart for which [`row_search`] replaces
 /// uvunwrap's own row-density search. Why: each repack pays once for its
 /// mesh (welding, the charts from the existing uvs, the output) and once
-/// per trial for its charts (rasterized and placed), and the search packs
-/// eight times where uvunwrap's packs the mesh once and tries a dozen
-/// densities. Measured (1024², padding 1, this machine): merged Sponza
-/// (66,453 triangles, 12,100 charts, 5.5 a chart) 3.7 s → 1.5–1.8 s;
+/// per trial for its charts (rasterized and placed); the search packs
+/// eight times in four rounds of two, where uvunwrap's packs the mesh once
+/// and tries several densities. Measured (1024², padding 1, this machine,
+/// a probe not kept): uvunwrap's search reported 8 packing trials on
+/// merged Sponza (66,453 triangles, 12,100 charts, 5.5 a chart) and on
 /// dragon-100k merged three times (300,000 triangles, 5,506 charts, 54 a
-/// chart) 9.3 / 10.3 s → 12.1 / 13.5 s for the whole unwrap, and 110 MiB
-/// more at the peak. The per-mesh share is then about 2 µs a triangle
-/// against 22 µs a chart per trial, so the search pays below about 33
-/// triangles a chart.
+/// chart); it took 1.9–2.9 s and 3.25 s, one fixed-density repack
+/// 0.23–0.38 s and 0.82–0.87 s. So a trial is about 0.3 s on either (25–62
+/// µs a chart) and the mesh's share about 0.5 s on the dragons (1.7 µs a
+/// triangle); the search wins where three mesh shares cost less than four
+/// trials, below about 20–50 triangles a chart. On the dragons the whole
+/// unwrap took 12.1 / 13.5 s with the search against 9.3 / 10.3 s without
+/// (two interleaved pairs), and 110 MiB more at the peak.
 const ROW_SEARCH_MAX_TRIANGLES_PER_CHART: u64 = 32;
 
 /// Whether [`repack_auto`] searches the row density itself: uvunwrap's
