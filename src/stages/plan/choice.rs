@@ -29,7 +29,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::index::TileIndex;
-use super::rules::{overlaps, Reach};
+use super::rules::{all_below_horizon, overlaps, Reach};
 use super::tiles::TileBounds;
 use crate::distance::Delta;
 use crate::scene::Aabb;
@@ -182,7 +182,8 @@ fn counted(
         .iter()
         .map(|r| r.volume.unwrap_or(unbounded))
         .collect();
-    let index = TileIndex::new(&volumes);
+    let corners: Vec<Aabb> = reach.iter().map(Reach::corners).collect();
+    let index = TileIndex::with_extra(&volumes, &corners);
     bounds
         .bounds
         .par_iter()
@@ -193,8 +194,13 @@ fn counted(
                 return 0;
             };
             let mut count = 0u32;
+            // A node is skipped where its volumes miss the tile or its
+            // occluders lie below every part's horizon (rules::all_below_horizon).
             index.visit(
-                |node| overlaps(node, b),
+                |node| {
+                    overlaps(node.boxes, b)
+                        && !all_below_horizon(node.extra, parts, params.eps_clip)
+                },
                 stack,
                 |k| {
                     let k = k as usize;

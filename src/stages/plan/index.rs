@@ -1,26 +1,41 @@
-//! A spatial index over the live tiles' world-space boxes: the tiles an
-//! occluder may reach, without testing every tile.
+//! A spatial index over world-space boxes (the live tiles' parts, or the
+//! occluders' volumes): the tiles an occluder may reach, or the occluders
+//! that may reach a tile, without testing every one.
 //!
 //! Why: the plan used to box-test every occluder against every live tile,
 //! occluders × tiles tests (100k × 15k on dragon-100k at 1024², a fifth of
-//! the bake). The index is a BVH over the tile boxes, built by obvhs (PLOC,
+//! the bake). The index is a BVH over the boxes, built by obvhs (PLOC,
 //! then reinsertion) and flattened into this crate's [`Aabb`]s: obvhs' own
 //! traversal asserts a depth bound that its builder does not always keep
 //! (a 105-deep tree on sample-room against a bound of 102). A traversal
-//! visits the nodes for which the caller's `may_hold(node box)` is true and
-//! returns every tile of the leaves it reaches: a superset of the tiles the
-//! test passes whenever the test is monotone under containment (a box inside
-//! a rejected node box is rejected too; each node's box is the min/max union
-//! of its children's, which holds them exactly). The plan passes its
-//! box-overlap test with the occluder's volume bounds, which is, and still
-//! applies every rule to every candidate, so the plan is the exhaustive
-//! loop's, pair for pair. Boxes with a non-finite coordinate, or one beyond
-//! ±[`BOUND`], stay out of the tree (the builder does arithmetic on them)
-//! and are candidates for every query. Candidates come back ascending, from
-//! a bit set.
+//! visits the nodes for which the caller's `may_hold` ([`NodeBounds`]) is
+//! true and returns every id of the leaves it reaches: a superset of those
+//! the caller's rules keep whenever `may_hold` rejects a node only where
+//! the rules reject everything below it (a box test monotone under
+//! containment does: each node's box is the min/max union of its
+//! children's, which holds them exactly). The plan and the method choice
+//! still apply every rule to every candidate, so the plan is the
+//! exhaustive loop's, pair for pair.
+//!
+//! Why more than boxes: most of the pairs whose boxes meet are rejected
+//! by the horizon rule (merged Sponza at 1024²: 30 million candidate
+//! pairs in the plan, none kept, three quarters of them below the horizon
+//! of every part of the tile). So the plan's index holds the tiles' parts,
+//! one tree per normal bin, each node with a normal cone over its parts
+//! and the box of their tiles ([`TileIndex::of_parts`]), and the choice's
+//! index holds per node the box of its occluders' offset corners
+//! ([`TileIndex::with_extra`]); the rules then reject whole nodes
+//! ([`super::rules::Reach::may_reach_within`],
+//! [`super::rules::all_below_horizon`]). There, at 1024², the plan stage
+//! took 0.4 s instead of 2.1 (the same maps, `cmp`).
+//!
+//! Boxes with a non-finite coordinate, or one beyond ±[`BOUND`], stay out
+//! of the tree (the builder does arithmetic on them) and are candidates
+//! for every query. Candidates come back ascending, from a bit set.
 
 use obvhs::{aabb::Aabb as BvhAabb, BvhBuildParams};
 
+use super::tiles::NormalCone;
 use crate::scene::Aabb;
 
 /// The largest coordinate magnitude of a box in the tree.
@@ -48,7 +63,51 @@ pub(super) struct TileIndex {
     always: Vec<u32>,
     /// How many boxes were given.
     len: usize,
+    /// Per node, a second box ([`NodeBounds::extra`]; empty: none).
+    extra: Vec<Aabb>,
+    /// Per node of an index of parts (empty otherwise), a cone that holds
+    /// the normal cone of every part below it.
+    cones: Vec<Option<NormalCone>>,
 }
+
+/// What [`TileIndex::candidates`] tests a node by.
+pub(super) struct NodeBounds<'a> {
+    /// Holds every box below the node (the parts', in an index of parts).
+    pub(super) boxes: &'a Aabb,
+    /// A second box per node, the union of one given with each box below:
+    /// in an index of parts ([`TileIndex::of_parts`]) the boxes of the
+    /// parts' tiles, in one of occluders ([`TileIndex::with_extra`]) the
+    /// boxes of their offset corners (`boxes` where there is none).
+    pub(super) extra: &'a Aabb,
+    /// Holds the normal cone of every part below (None: unknown).
+    pub(super) cone: Option<&'a NormalCone>,
+}
+
+/// The normal bin of a cone's axis, as the tiles' parts are binned: the
+/// dominant axis and its sign (0..6), 6 for zero or not finite.
+pub(super) fn bin_of(n: glam::Vec3) -> usize {
+    if n == glam::Vec3::ZERO || !n.is_finite() {
+        return 6;
+    }
+    let a = n.abs();
+    let axis = match (a.x >= a.y && a.x >= a.z, a.y >= a.z) {
+        (true, _) => 0,
+        (false, true) => 1,
+        (false, false) => 2,
+    };
+    axis * 2 + (n[axis] < 0.0) as usize
+}
+
+/// The smallest box holding each of `boxes` (empty ones add nothing).
+fn union<'a>(boxes: impl IntoIterator<Item = &'a Aabb>) -> Aabb {
+    boxes.into_iter().fold(Aabb::EMPTY, |u, b| Aabb {
+        min: u.min.min(b.min),
+        max: u.max.max(b.max),
+    })
+}
+
+/// Normal bins of [`bin_of`].
+pub(super) const BINS: usize = 7;
 
 /// A query's scratch: the traversal stack and the candidates as bits.
 #[derive(Default)]
@@ -93,18 +152,31 @@ fn from_bvh(b: &BvhAabb) -> Aabb {
 impl TileIndex {
     /// Indexes `boxes`; queries answer with positions in it.
     pub(super) fn new<'a>(boxes: impl IntoIterator<Item = &'a Aabb>) -> TileIndex {
-        let (mut ids, mut always, mut prims) = (Vec::new(), Vec::new(), Vec::new());
         let mut len = 0;
-        for (k, b) in boxes.into_iter().enumerate() {
+        let entries = boxes.into_iter().enumerate().map(|(k, b)| {
             len += 1;
+            (b, k as u32)
+        });
+        let mut index = TileIndex::build(entries);
+        index.len = len;
+        index
+    }
+
+    /// Indexes the boxes of `entries`, each with the id a query answers
+    /// with (ids below [`TileIndex::len`], which the caller sets; one id
+    /// may come with several boxes).
+    fn build<'a>(entries: impl IntoIterator<Item = (&'a Aabb, u32)>) -> TileIndex {
+        let (mut ids, mut always, mut prims) = (Vec::new(), Vec::new(), Vec::new());
+        for (b, k) in entries {
             let inside = |v: glam::Vec3| v.is_finite() && v.abs().max_element() <= BOUND;
             if inside(b.min) && inside(b.max) {
-                ids.push(k as u32);
+                ids.push(k);
                 prims.push(to_bvh(b));
             } else {
-                always.push(k as u32);
+                always.push(k);
             }
         }
+        always.dedup();
         let (mut nodes, mut leaf_boxes) = (Vec::new(), Vec::new());
         if !prims.is_empty() {
             let bvh = obvhs::bvh2::builder::build_bvh2(
@@ -148,20 +220,111 @@ impl TileIndex {
             nodes,
             leaf_boxes,
             always,
-            len,
+            len: 0,
+            extra: Vec::new(),
+            cones: Vec::new(),
         }
     }
 
-    /// Leaves in `scratch` (see [`Scratch::drain`]) every box of the leaves
-    /// reached through nodes whose box passes `may_hold`, and the boxes kept
-    /// out of the tree. If `may_hold(b)` implies `may_hold(c)` for every box
-    /// `c` that holds `b`, every box `b` with `may_hold(b)` is among them.
-    pub(super) fn candidates(&self, may_hold: impl Fn(&Aabb) -> bool, scratch: &mut Scratch) {
+    /// An index over the parts of `tiles` (each a tile box and its parts:
+    /// boxes inside it, with normal cones) whose normal cone's axis lies
+    /// in normal bin `bin` ([`bin_of`]), answering with tile positions in
+    /// `tiles`. Per node it also holds the union of those parts' tiles'
+    /// boxes and a cone holding their cones ([`cover`]), which
+    /// [`TileIndex::candidates`] passes to its test. Why by part and by
+    /// bin: a tile of a map of many small charts holds surface of several
+    /// orientations, so a node of whole tiles has a cone too wide to be
+    /// below any occluder's horizon, while a node of one bin's parts holds
+    /// receivers facing about one way (merged Sponza at 1024²: 30 million
+    /// (occluder, tile) candidates, none kept, three quarters of them
+    /// below the horizon of every part).
+    pub(super) fn of_parts(tiles: &[(&Aabb, &[(Aabb, NormalCone)])], bin: usize) -> TileIndex {
+        let parts = tiles.iter().enumerate().flat_map(|(k, (_, parts))| {
+            parts
+                .iter()
+                .filter(|(_, c)| bin_of(c.axis) == bin)
+                .map(move |(b, _)| (b, k as u32))
+        });
+        let mut index = TileIndex::build(parts);
+        index.len = tiles.len();
+        let (mut outer, mut cones) = (
+            vec![Aabb::EMPTY; index.nodes.len()],
+            vec![None; index.nodes.len()],
+        );
+        // The cones of a tile's parts of this bin.
+        let cones_of = |k: u32| {
+            tiles[k as usize]
+                .1
+                .iter()
+                .filter(|(_, c)| bin_of(c.axis) == bin)
+                .map(|(_, c)| *c)
+        };
+        // Children come after their parent: from the last node back, each
+        // node's children are done before it.
+        for (i, node) in index.nodes.iter().enumerate().rev() {
+            let (first, count) = (node.first as usize, node.count as usize);
+            (outer[i], cones[i]) = match count {
+                0 => (
+                    union([&outer[first], &outer[first + 1]]),
+                    cover([cones[first], cones[first + 1]].into_iter().flatten()),
+                ),
+                _ => {
+                    let leaf = &index.leaf_boxes[first..first + count];
+                    (
+                        union(leaf.iter().map(|&k| tiles[k as usize].0)),
+                        cover(leaf.iter().flat_map(|&k| cones_of(k))),
+                    )
+                }
+            };
+        }
+        (index.extra, index.cones) = (outer, cones);
+        index
+    }
+
+    /// [`TileIndex::new`] of `boxes`, with per node the union of the
+    /// `extra` boxes of the boxes below it ([`NodeBounds::extra`]).
+    pub(super) fn with_extra(boxes: &[Aabb], extra: &[Aabb]) -> TileIndex {
+        let mut index = TileIndex::new(boxes);
+        let mut outer = vec![Aabb::EMPTY; index.nodes.len()];
+        for (i, node) in index.nodes.iter().enumerate().rev() {
+            let (first, count) = (node.first as usize, node.count as usize);
+            outer[i] = match count {
+                0 => union([&outer[first], &outer[first + 1]]),
+                _ => union(
+                    index.leaf_boxes[first..first + count]
+                        .iter()
+                        .map(|&k| &extra[k as usize]),
+                ),
+            };
+        }
+        index.extra = outer;
+        index
+    }
+
+    /// What a query tests node `i` by.
+    fn bounds(&self, i: usize) -> NodeBounds<'_> {
+        let boxes = &self.nodes[i].bounds;
+        NodeBounds {
+            boxes,
+            extra: self.extra.get(i).unwrap_or(boxes),
+            cone: self.cones.get(i).and_then(|c| c.as_ref()),
+        }
+    }
+
+    /// Adds to `scratch` (see [`Scratch::drain`]; several queries may add
+    /// before one drain) the id of every box of the leaves reached through
+    /// nodes that pass `may_hold` ([`NodeBounds`]), and the ids of the
+    /// boxes kept out of the tree. If `may_hold` of a node implies it of
+    /// every node that holds it, every box `b` whose leaf would pass is
+    /// among them; an index of parts may also reject a node by its tiles'
+    /// boxes and its cone where every part below it would be rejected.
+    pub(super) fn candidates(&self, may_hold: impl Fn(&NodeBounds) -> bool, scratch: &mut Scratch) {
         scratch.bits.resize(self.len.div_ceil(64), 0);
         for &k in &self.always {
             scratch.set(k);
         }
-        if self.nodes.is_empty() || !may_hold(&self.nodes[0].bounds) {
+        let may_hold = |i: usize| may_hold(&self.bounds(i));
+        if self.nodes.is_empty() || !may_hold(0) {
             return;
         }
         scratch.stack.clear();
@@ -177,7 +340,7 @@ impl TileIndex {
                 continue;
             }
             for child in [node.first, node.first + 1] {
-                if may_hold(&self.nodes[child as usize].bounds) {
+                if may_hold(child as usize) {
                     scratch.stack.push(child);
                 }
             }
@@ -190,14 +353,14 @@ impl TileIndex {
     /// until `f` returns false.
     pub(super) fn visit(
         &self,
-        may_hold: impl Fn(&Aabb) -> bool,
+        may_hold: impl Fn(&NodeBounds) -> bool,
         stack: &mut Vec<u32>,
         mut f: impl FnMut(u32) -> bool,
     ) {
         if !self.always.iter().all(|&k| f(k)) {
             return;
         }
-        if self.nodes.is_empty() || !may_hold(&self.nodes[0].bounds) {
+        if self.nodes.is_empty() || !may_hold(&self.bounds(0)) {
             return;
         }
         stack.clear();
@@ -212,12 +375,37 @@ impl TileIndex {
                 continue;
             }
             for child in [node.first, node.first + 1] {
-                if may_hold(&self.nodes[child as usize].bounds) {
+                if may_hold(&self.bounds(child as usize)) {
                     stack.push(child);
                 }
             }
         }
     }
+}
+
+/// A cone holding each of `cones` (None: there are none): its axis the
+/// normalised sum of theirs (the first one's where that sum is about zero),
+/// its spread the largest |a − axis| + s over them, a little more (a
+/// relative 1e-5 and 1e-6) so that rounding never leaves it short. Why it
+/// holds them: a normal n within s of a satisfies |n − axis| ≤ s +
+/// |a − axis| (the triangle inequality), so the cover of covers holds
+/// every cone below it too.
+pub(super) fn cover(cones: impl Iterator<Item = NormalCone> + Clone) -> Option<NormalCone> {
+    let first = cones.clone().next()?;
+    let axis = cones
+        .clone()
+        .map(|c| c.axis)
+        .sum::<glam::Vec3>()
+        .try_normalize()
+        .filter(|a| a.is_finite())
+        .unwrap_or(first.axis);
+    let spread = cones
+        .map(|c| (c.axis - axis).length() + c.spread)
+        .fold(0.0f32, f32::max);
+    Some(NormalCone {
+        axis,
+        spread: spread * (1.0 + 1e-5) + 1e-6,
+    })
 }
 
 #[cfg(test)]
@@ -264,7 +452,7 @@ mod tests {
                 } else {
                     random_box(&mut rnd, 1.2, 0.2)
                 };
-                index.candidates(|b| overlaps(&query, b), &mut scratch);
+                index.candidates(|n| overlaps(&query, n.boxes), &mut scratch);
                 let out: Vec<u32> = scratch.drain().collect();
                 assert!(
                     out.windows(2).all(|w| w[0] < w[1]),
@@ -299,11 +487,11 @@ mod tests {
         let (mut scratch, mut stack) = (Scratch::default(), Vec::new());
         for _ in 0..200 {
             let query = random_box(&mut rnd, 1.2, 0.2);
-            index.candidates(|b| overlaps(&query, b), &mut scratch);
+            index.candidates(|n| overlaps(&query, n.boxes), &mut scratch);
             let want: Vec<u32> = scratch.drain().collect();
             let mut seen = Vec::new();
             index.visit(
-                |b| overlaps(&query, b),
+                |n| overlaps(&query, n.boxes),
                 &mut stack,
                 |k| {
                     seen.push(k);
@@ -315,7 +503,7 @@ mod tests {
             assert_eq!(seen, want);
             let mut calls = 0;
             index.visit(
-                |b| overlaps(&query, b),
+                |n| overlaps(&query, n.boxes),
                 &mut stack,
                 |_| {
                     calls += 1;
@@ -344,7 +532,7 @@ mod tests {
         let index = TileIndex::new(&[nan, unit, inf]);
         let mut scratch = Scratch::default();
         let mut query = |index: &TileIndex, q: &Aabb| {
-            index.candidates(|b| overlaps(q, b), &mut scratch);
+            index.candidates(|n| overlaps(q, n.boxes), &mut scratch);
             scratch.drain().collect::<Vec<u32>>()
         };
         let far = Aabb {

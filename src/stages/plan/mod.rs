@@ -14,9 +14,10 @@
 //! and tiles keep occluders in ascending order, so culled and exhaustive bakes
 //! sum the same terms in the same order. No wgpu types here.
 //!
-//! An occluder's candidate tiles come from a BVH over the live tiles' boxes
-//! ([`index`]) rather than from every tile: the rules are applied to the same
-//! tiles that could pass them, in the same order, so the plan is unchanged.
+//! An occluder's candidate tiles come from BVHs over the live tiles' parts
+//! ([`index`], one per normal bin, whose nodes the rules can reject whole)
+//! rather than from every tile: the rules are applied to every tile that
+//! could pass them, in the same order, so the plan is unchanged.
 
 use aobake_shaders::AoParams;
 use glam::Vec3;
@@ -37,7 +38,7 @@ use crate::map::MapSize;
 use crate::scene::Aabb;
 use crate::stages::gbuffer::{TexelBuffer, UvTriangle};
 use index::{Scratch, TileIndex};
-use rules::{overlaps, Reach};
+use rules::Reach;
 
 /// Whether to cull (texel, occluder) pairs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -316,8 +317,16 @@ fn plan_every(
         .filter_map(|(k, (b, p))| Some((k as u32, (*b)?, &p[..])))
         .collect();
     // δ = ∞ or no culling: every live tile is a candidate, as without the index.
-    let index = (mode == CullMode::Tiles && delta.finite().is_some())
-        .then(|| TileIndex::new(live.iter().map(|(_, b, _)| b)));
+    let index = (mode == CullMode::Tiles && delta.finite().is_some()).then(|| {
+        let tiles: Vec<(&Aabb, &[(Aabb, NormalCone)])> =
+            live.iter().map(|(_, b, parts)| (b, *parts)).collect();
+        // One index of parts per normal bin (index::TileIndex::of_parts).
+        let bins: Vec<TileIndex> = (0..index::BINS)
+            .into_par_iter()
+            .map(|bin| TileIndex::of_parts(&tiles, bin))
+            .collect();
+        bins
+    });
     // One occluder's tiles, ascending, appended to `out` with its bit in the group.
     let tiles_of = |ti: usize, bit: u32, scratch: &mut Scratch, out: &mut Vec<(u32, u32)>| {
         let reach = match mode {
@@ -331,8 +340,11 @@ fn plan_every(
         let tile = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| (*k, bit);
         match (vol, &index) {
             // Only the tiles whose box may meet the volume, ascending.
-            (Some(v), Some(index)) => {
-                index.candidates(|node| overlaps(&v, node), scratch);
+            (Some(_), Some(bins)) => {
+                let reach = reach.as_ref().expect("a volume comes from a reach");
+                for index in bins {
+                    index.candidates(|node| reach.may_reach_within(node), scratch);
+                }
                 let tiles = scratch.drain().map(|i| &live[i as usize]);
                 out.extend(tiles.filter(keep).map(tile));
             }

@@ -6,6 +6,7 @@
 use aobake_shaders::AoParams;
 use glam::Vec3;
 
+use super::index::NodeBounds;
 use super::tiles::NormalCone;
 use crate::distance::Delta;
 use crate::scene::Aabb;
@@ -49,6 +50,17 @@ pub(super) fn max_height(b: &Aabb, p0: Vec3, n: Vec3) -> f32 {
 /// `aov_form_factor` rejects it (max_i s_i < eps_clip) for each of them.
 /// Bound: for x in `b` and |n − a| ≤ d, (q − x)·n ≤ q·a − min_x x·a + d·max_x |q − x|.
 pub fn below_horizon(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32) -> bool {
+    below_horizon_by(q, b, cone, eps_clip, 1e-5)
+}
+
+/// The relative margin of [`Reach::may_reach_within`]'s horizon test, four
+/// times [`below_horizon`]'s: where it rejects a node, the tile test
+/// rejects every part below it despite rounding (see there).
+const NODE_MARGIN: f32 = 4e-5;
+
+/// [`below_horizon`] with the relative margin `rel` (of the distances and
+/// coordinates) in place of its 1e-5.
+fn below_horizon_by(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32, rel: f32) -> bool {
     let a = cone.axis;
     let min_xa = (a * b.min).min(a * b.max).element_sum();
     q.iter().all(|&p| {
@@ -56,7 +68,7 @@ pub fn below_horizon(q: &[Vec3; 3], b: &Aabb, cone: &NormalCone, eps_clip: f32) 
         let bound = p.dot(a) - min_xa + cone.spread * far;
         // Margin for the f32 rounding of s_i on the GPU and of the bounds here.
         let margin =
-            1e-5 * (far + p.abs().max_element() + b.max.abs().max(b.min.abs()).max_element());
+            rel * (far + p.abs().max_element() + b.max.abs().max(b.min.abs()).max_element());
         bound + margin < eps_clip * 0.5
     })
 }
@@ -147,6 +159,83 @@ impl Reach {
                         .delta
                         .is_some_and(|d| outside_falloff(&self.q, self.n, &self.m, pb, d))
             })
+    }
+}
+
+/// Whether every occluder whose offset corners lie in the box `corners`
+/// passes [`below_horizon`] for each of `parts` (a tile's), so that
+/// [`Reach::may_reach`] is false for each of them and that tile: the same
+/// bound with every corner's terms at their largest over the box (q·a at
+/// most its maximum over `corners`, the farthest corner of a part at most
+/// the farthest pair of corners of the two boxes), with [`NODE_MARGIN`]
+/// against rounding, as in [`Reach::may_reach_within`]. Why: the method
+/// choice counts a tile's occluders through an index of them, and skips a
+/// node of it where this holds.
+pub(super) fn all_below_horizon(
+    corners: &Aabb,
+    parts: &[(Aabb, NormalCone)],
+    eps_clip: f32,
+) -> bool {
+    let magnitude = |b: &Aabb| b.max.abs().max(b.min.abs()).max_element();
+    parts.iter().all(|(pb, cone)| {
+        let a = cone.axis;
+        let min_xa = (a * pb.min).min(a * pb.max).element_sum();
+        let max_qa = (a * corners.min).max(a * corners.max).element_sum();
+        let far = (corners.max - pb.min)
+            .abs()
+            .max((pb.max - corners.min).abs())
+            .length();
+        let margin = NODE_MARGIN * (far + magnitude(corners) + magnitude(pb));
+        max_qa - min_xa + cone.spread * far + margin < eps_clip * 0.5
+    })
+}
+
+impl Reach {
+    /// The box of the occluder's offset corners (the triangle moved by the
+    /// offset against its normal, as the rules test it).
+    pub(super) fn corners(&self) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        self.q.iter().for_each(|&p| b.extend(p));
+        b
+    }
+
+    /// Whether the occluder may contribute to a texel of some part below a
+    /// node of an index of parts ([`NodeBounds`]: the parts' boxes inside
+    /// `boxes`, their tiles' boxes inside `extra`, their normal cones
+    /// inside `cone`). False only where [`Reach::may_reach`] is false for
+    /// each of those tiles by each of those parts, so that the plan may
+    /// skip the node and stays the same, pair for pair. Its tests are
+    /// may_reach's, on the node's boxes:
+    /// - on `extra`, the volume misses it or it lies wholly behind the
+    ///   plane; on `boxes`, it lies behind the plane or outside the falloff
+    ///   region. Each test is monotone in the box (the per-axis products'
+    ///   extremes of a box inside another lie between the outer one's, and
+    ///   the margins grow with the box), so it holds for every box inside.
+    /// - Below the horizon of `cone` over `boxes`, with [`NODE_MARGIN`]:
+    ///   for a part (box p inside `boxes`, axis a, spread s) with s +
+    ///   |a − axis| ≤ spread (what [`super::index::cover`] keeps), the
+    ///   part's bound q·a − min_p x·a + s·far_p is at most q·axis −
+    ///   min_boxes x·axis + spread·far_boxes as real numbers ((q − x)·a ≤
+    ///   (q − x)·axis + |q − x|·|a − axis|), and the node's margin exceeds
+    ///   the part's by 3e-5 of the same magnitudes, far more than the f32
+    ///   rounding of either bound (a few 1e-7 of them).
+    pub(super) fn may_reach_within(&self, node: &NodeBounds) -> bool {
+        if let Some(v) = &self.volume {
+            if !overlaps(v, node.extra) {
+                return false;
+            }
+        }
+        let in_front =
+            |b: &Aabb| max_height(b, self.p0, self.n) + self.offset > self.eps_front * 0.5;
+        self.n != Vec3::ZERO
+            && in_front(node.extra)
+            && in_front(node.boxes)
+            && !node.cone.is_some_and(|c| {
+                below_horizon_by(&self.q, node.boxes, c, self.eps_clip, NODE_MARGIN)
+            })
+            && !self
+                .delta
+                .is_some_and(|d| outside_falloff(&self.q, self.n, &self.m, node.boxes, d))
     }
 }
 
@@ -294,3 +383,7 @@ mod tests {
         assert!(culled > 300, "culled {culled}, {hits}");
     }
 }
+
+#[cfg(test)]
+#[path = "node_tests.rs"]
+mod node_tests;
