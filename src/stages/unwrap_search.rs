@@ -13,12 +13,22 @@ use super::UnwrapOptions;
 /// Packs `atlas`'s charts again with `options` (its islands kept as they
 /// are, through uvunwrap's `existing_uvs`): `to_compact[m][v]` is the input
 /// vertex of `inputs[m]` that vertex `v` of the atlas's mesh `m` copies.
+///
+/// The islands go in in texels of the atlas's page, not in its uvs: an
+/// automatic density's page is cropped to the rows it uses and its uvs
+/// normalised to that width and height, so in uv an island is squeezed
+/// by height / width, and uvunwrap scales an existing island uniformly
+/// (to its surface area), keeping its shape. Before 2026-12-24 the
+/// repacks took the uvs: the textured box's six charts, from a first
+/// layout of 256 × 170 texels, were baked with texels 1.51 times longer
+/// one way than the other, the Cornell box's left wall 1.24 times.
 pub(super) fn repack(
     atlas: &uvunwrap::Atlas,
     to_compact: &[Vec<u32>],
     inputs: &[uvunwrap::MeshInput<'_>],
     options: &uvunwrap::Options,
 ) -> Result<uvunwrap::Atlas, uvunwrap::Error> {
+    let (width, height) = (atlas.width as f32, atlas.height as f32);
     let data: Vec<(Vec<[f32; 3]>, Vec<[f32; 2]>)> = atlas
         .meshes
         .iter()
@@ -27,11 +37,14 @@ pub(super) fn repack(
         .map(|((m, map), input)| {
             (
                 map.iter().map(|&v| input.positions[v as usize]).collect(),
-                // Each page's charts moved a page apart, so that no two
-                // pages' charts meet in uv and join into one island.
+                // In texels, each page's charts moved two pages apart, so
+                // that no two pages' charts meet and join into one island.
                 m.vertices
                     .iter()
-                    .map(|v| [v.uv[0] + v.page.unwrap_or(0) as f32 * 2.0, v.uv[1]])
+                    .map(|v| {
+                        let page = v.page.unwrap_or(0) as f32 * 2.0;
+                        [(v.uv[0] + page) * width, v.uv[1] * height]
+                    })
                     .collect(),
             )
         })

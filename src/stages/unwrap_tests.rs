@@ -4,9 +4,14 @@ use crate::scene::Primitive;
 
 /// `n × n` separate unit quads (every one its own chart), a gap apart.
 fn scattered_quads(n: u32) -> Object {
+    quad_grid(n, n)
+}
+
+/// `cols × rows` separate unit quads, a gap apart.
+fn quad_grid(cols: u32, rows: u32) -> Object {
     let (mut positions, mut triangles) = (Vec::new(), Vec::new());
-    for i in 0..n {
-        for j in 0..n {
+    for i in 0..cols {
+        for j in 0..rows {
             let (x, y) = (2.0 * i as f32, 2.0 * j as f32);
             let base = positions.len() as u32;
             positions.extend([
@@ -280,4 +285,55 @@ fn the_row_search_is_for_many_small_charts() {
     assert!(!search::row_search_applies(Fast, 1_024, 2_048));
     assert!(search::row_search_applies(Fast, 1_025, 2_048));
     assert!(!search::row_search_applies(Shape, 12_100, 66_453));
+}
+
+/// The largest ratio of a bake triangle's two singular values, from its
+/// uv in texels of a `size`² map to its own plane (1: square texels).
+fn worst_anisotropy(uvs: &ObjectUvs, size: u32) -> f64 {
+    uvs.uv_triangles()
+        .filter_map(|t| {
+            let [e1, e2] = [1, 2].map(|k| (t.world[k] - t.world[0]).as_dvec3());
+            let n = e1.cross(e2);
+            let x = e1.try_normalize()?;
+            let y = n.try_normalize()?.cross(x);
+            let plane = glam::DMat2::from_cols(
+                glam::DVec2::new(e1.dot(x), e1.dot(y)),
+                glam::DVec2::new(e2.dot(x), e2.dot(y)),
+            );
+            let [d1, d2] = [1, 2].map(|k| (t.uv[k] - t.uv[0]).as_dvec2() * size as f64);
+            let texels = glam::DMat2::from_cols(d1, d2);
+            (texels.determinant().abs() > 1e-9).then(|| {
+                let j = plane * texels.inverse();
+                let m = j.transpose() * j;
+                let (half, det) = (0.5 * (m.x_axis.x + m.y_axis.y), m.determinant());
+                let root = (half * half - det).max(0.0).sqrt();
+                ((half + root) / (half - root).max(1e-30)).sqrt()
+            })
+        })
+        .fold(1.0, f64::max)
+}
+
+/// Repacked charts keep their shape: six unit quads, whose first row
+/// layout fills the map's width in fewer rows than it has columns (its
+/// page cropped to them, its uvs normalised to both), are baked with
+/// square texels by the default unwrap (which shape-packs them again),
+/// by adaptive padding's row repack, and at a fixed padding.
+#[test]
+fn repacked_charts_keep_square_texels() {
+    let object = quad_grid(3, 2);
+    for opts in [
+        UnwrapOptions::default(),
+        UnwrapOptions {
+            fast_packing: true,
+            ..Default::default()
+        },
+        fixed_padding(),
+    ] {
+        let (_, uvs) = coverage(&object, opts.clone(), 256);
+        let worst = worst_anisotropy(&uvs, 256);
+        assert!(
+            worst < 1.001,
+            "{opts:?}: texels {worst:.4} times longer one way"
+        );
+    }
 }
