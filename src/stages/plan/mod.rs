@@ -317,31 +317,30 @@ fn plan_every(
         .filter_map(|(k, (b, p))| Some((k as u32, (*b)?, &p[..])))
         .collect();
     // δ = ∞ or no culling: every live tile is a candidate, as without the index.
-    let index = (mode == CullMode::Tiles && delta.finite().is_some()).then(|| {
-        let tiles: Vec<(&Aabb, &[(Aabb, NormalCone)])> =
-            live.iter().map(|(_, b, parts)| (b, *parts)).collect();
-        // One index of parts per normal bin (index::TileIndex::of_parts).
-        let bins: Vec<TileIndex> = (0..index::BINS)
-            .into_par_iter()
-            .map(|bin| TileIndex::of_parts(&tiles, bin))
-            .collect();
-        bins
-    });
+    // One index of the live tiles' parts per normal bin (index::TileIndex::of_parts).
+    let bins: Option<Vec<TileIndex>> =
+        (mode == CullMode::Tiles && delta.finite().is_some()).then(|| {
+            let tiles: Vec<(&Aabb, &[(Aabb, NormalCone)])> =
+                live.iter().map(|(_, b, parts)| (b, *parts)).collect();
+            (0..index::BINS)
+                .into_par_iter()
+                .map(|bin| TileIndex::of_parts(&tiles, bin))
+                .collect()
+        });
     // One occluder's tiles, ascending, appended to `out` with its bit in the group.
     let tiles_of = |ti: usize, bit: u32, scratch: &mut Scratch, out: &mut Vec<(u32, u32)>| {
         let reach = match mode {
             CullMode::Tiles => Some(Reach::new(&occluders[ti], params, delta)),
             CullMode::None => None,
         };
-        let vol = reach.as_ref().and_then(|r| r.volume);
         let keep = |(_, b, parts): &&(u32, Aabb, &[(Aabb, NormalCone)])| {
             reach.as_ref().is_none_or(|r| r.may_reach(b, parts))
         };
         let tile = |(k, _, _): &(u32, Aabb, &[(Aabb, NormalCone)])| (*k, bit);
-        match (vol, &index) {
-            // Only the tiles whose box may meet the volume, ascending.
-            (Some(_), Some(bins)) => {
-                let reach = reach.as_ref().expect("a volume comes from a reach");
+        match (reach.as_ref().filter(|r| r.volume.is_some()), &bins) {
+            // Only the tiles of the nodes the rules may not reject whole,
+            // ascending.
+            (Some(reach), Some(bins)) => {
                 for index in bins {
                     index.candidates(|node| reach.may_reach_within(node), scratch);
                 }
