@@ -35,7 +35,7 @@
 
 use obvhs::{aabb::Aabb as BvhAabb, BvhBuildParams};
 
-use super::tiles::NormalCone;
+use super::tiles::{normal_bin, NormalCone};
 use crate::scene::Aabb;
 
 /// The largest coordinate magnitude of a box in the tree.
@@ -83,21 +83,6 @@ pub(super) struct NodeBounds<'a> {
     pub(super) cone: Option<&'a NormalCone>,
 }
 
-/// The normal bin of a cone's axis, as the tiles' parts are binned: the
-/// dominant axis and its sign (0..6), 6 for zero or not finite.
-pub(super) fn bin_of(n: glam::Vec3) -> usize {
-    if n == glam::Vec3::ZERO || !n.is_finite() {
-        return 6;
-    }
-    let a = n.abs();
-    let axis = match (a.x >= a.y && a.x >= a.z, a.y >= a.z) {
-        (true, _) => 0,
-        (false, true) => 1,
-        (false, false) => 2,
-    };
-    axis * 2 + (n[axis] < 0.0) as usize
-}
-
 /// The smallest box holding each of `boxes` (empty ones add nothing).
 fn union<'a>(boxes: impl IntoIterator<Item = &'a Aabb>) -> Aabb {
     boxes.into_iter().fold(Aabb::EMPTY, |u, b| Aabb {
@@ -105,9 +90,6 @@ fn union<'a>(boxes: impl IntoIterator<Item = &'a Aabb>) -> Aabb {
         max: u.max.max(b.max),
     })
 }
-
-/// Normal bins of [`bin_of`].
-pub(super) const BINS: usize = 7;
 
 /// A query's scratch: the traversal stack and the candidates as bits.
 #[derive(Default)]
@@ -228,8 +210,9 @@ impl TileIndex {
 
     /// An index over the parts of `tiles` (each a tile box and its parts:
     /// boxes inside it, with normal cones) whose normal cone's axis lies
-    /// in normal bin `bin` ([`bin_of`]), answering with tile positions in
-    /// `tiles`. Per node it also holds the union of those parts' tiles'
+    /// in normal bin `bin` ([`normal_bin`]; every part lies in one of the
+    /// [`super::tiles::BINS`]), answering with tile positions in `tiles`.
+    /// Per node it also holds the union of those parts' tiles'
     /// boxes and a cone holding their cones ([`cover`]), which
     /// [`TileIndex::candidates`] passes to its test. Why by part and by
     /// bin: a tile of a map of many small charts holds surface of several
@@ -242,7 +225,7 @@ impl TileIndex {
         let parts = tiles.iter().enumerate().flat_map(|(k, (_, parts))| {
             parts
                 .iter()
-                .filter(|(_, c)| bin_of(c.axis) == bin)
+                .filter(|(_, c)| normal_bin(c.axis) == bin)
                 .map(move |(b, _)| (b, k as u32))
         });
         let mut index = TileIndex::build(parts);
@@ -256,7 +239,7 @@ impl TileIndex {
             tiles[k as usize]
                 .1
                 .iter()
-                .filter(|(_, c)| bin_of(c.axis) == bin)
+                .filter(|(_, c)| normal_bin(c.axis) == bin)
                 .map(|(_, c)| *c)
         };
         // Children come after their parent: from the last node back, each

@@ -322,7 +322,7 @@ fn plan_every(
         (mode == CullMode::Tiles && delta.finite().is_some()).then(|| {
             let tiles: Vec<(&Aabb, &[(Aabb, NormalCone)])> =
                 live.iter().map(|(_, b, parts)| (b, *parts)).collect();
-            (0..index::BINS)
+            (0..tiles::BINS)
                 .into_par_iter()
                 .map(|bin| TileIndex::of_parts(&tiles, bin))
                 .collect()

@@ -16,7 +16,7 @@ pub fn tile_size(size: u32) -> u32 {
 }
 
 /// Per normal bin (±x, ±y, ±z, or 6 = degenerate) of a tile: the bounds and normals of its receivers.
-type NormalBins = [Option<(Aabb, Vec<Vec3>)>; 7];
+type NormalBins = [Option<(Aabb, Vec<Vec3>)>; BINS];
 
 /// The receiver normals of a tile: every texel normal n satisfies |n − axis| ≤ spread.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -178,8 +178,11 @@ fn cone_of(ns: &[Vec3]) -> Option<NormalCone> {
     Some(NormalCone { axis, spread })
 }
 
+/// Normal bins of [`normal_bin`] (and the plan index's trees of parts).
+pub(super) const BINS: usize = 7;
+
 /// 0..6: the dominant axis and sign of a unit normal; 6 for the zero vector.
-fn normal_bin(n: Vec3) -> usize {
+pub(super) fn normal_bin(n: Vec3) -> usize {
     if n == Vec3::ZERO {
         return 6;
     }
