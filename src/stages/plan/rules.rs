@@ -147,18 +147,21 @@ impl Reach {
                 return false;
             }
         }
-        // Wholly behind the (offset) plane: the one-sided test rejects every texel.
-        let in_front =
-            |b: &Aabb| max_height(b, self.p0, self.n) + self.offset > self.eps_front * 0.5;
         self.n != Vec3::ZERO
-            && in_front(b)
+            && self.in_front(b)
             && parts.iter().any(|(pb, cone)| {
-                in_front(pb)
+                self.in_front(pb)
                     && !below_horizon(&self.q, pb, cone, self.eps_clip)
                     && !self
                         .delta
                         .is_some_and(|d| outside_falloff(&self.q, self.n, &self.m, pb, d))
             })
+    }
+
+    /// Whether some of `b` lies in front of the (offset) plane: wholly
+    /// behind it, the one-sided test rejects every texel.
+    fn in_front(&self, b: &Aabb) -> bool {
+        max_height(b, self.p0, self.n) + self.offset > self.eps_front * 0.5
     }
 }
 
@@ -225,11 +228,9 @@ impl Reach {
                 return false;
             }
         }
-        let in_front =
-            |b: &Aabb| max_height(b, self.p0, self.n) + self.offset > self.eps_front * 0.5;
         self.n != Vec3::ZERO
-            && in_front(node.extra)
-            && in_front(node.boxes)
+            && self.in_front(node.extra)
+            && self.in_front(node.boxes)
             && !node.cone.is_some_and(|c| {
                 below_horizon_by(&self.q, node.boxes, c, self.eps_clip, NODE_MARGIN)
             })
