@@ -230,10 +230,6 @@ impl TileIndex {
         });
         let mut index = TileIndex::build(parts);
         index.len = tiles.len();
-        let (mut outer, mut cones) = (
-            vec![Aabb::EMPTY; index.nodes.len()],
-            vec![None; index.nodes.len()],
-        );
         // The cones of a tile's parts of this bin.
         let cones_of = |k: u32| {
             tiles[k as usize]
@@ -242,25 +238,14 @@ impl TileIndex {
                 .filter(|(_, c)| normal_bin(c.axis) == bin)
                 .map(|(_, c)| *c)
         };
-        // Children come after their parent: from the last node back, each
-        // node's children are done before it.
-        for (i, node) in index.nodes.iter().enumerate().rev() {
-            let (first, count) = (node.first as usize, node.count as usize);
-            (outer[i], cones[i]) = match count {
-                0 => (
-                    union([&outer[first], &outer[first + 1]]),
-                    cover([cones[first], cones[first + 1]].into_iter().flatten()),
-                ),
-                _ => {
-                    let leaf = &index.leaf_boxes[first..first + count];
-                    (
-                        union(leaf.iter().map(|&k| tiles[k as usize].0)),
-                        cover(leaf.iter().flat_map(|&k| cones_of(k))),
-                    )
-                }
-            };
-        }
-        (index.extra, index.cones) = (outer, cones);
+        index.extra = index.below(
+            |leaf| union(leaf.iter().map(|&k| tiles[k as usize].0)),
+            |a, b| union([a, b]),
+        );
+        index.cones = index.below(
+            |leaf| cover(leaf.iter().flat_map(|&k| cones_of(k))),
+            |a, b| cover([*a, *b].into_iter().flatten()),
+        );
         index
     }
 
@@ -268,20 +253,29 @@ impl TileIndex {
     /// `extra` boxes of the boxes below it ([`NodeBounds::extra`]).
     pub(super) fn with_extra(boxes: &[Aabb], extra: &[Aabb]) -> TileIndex {
         let mut index = TileIndex::new(boxes);
-        let mut outer = vec![Aabb::EMPTY; index.nodes.len()];
-        for (i, node) in index.nodes.iter().enumerate().rev() {
-            let (first, count) = (node.first as usize, node.count as usize);
-            outer[i] = match count {
-                0 => union([&outer[first], &outer[first + 1]]),
-                _ => union(
-                    index.leaf_boxes[first..first + count]
-                        .iter()
-                        .map(|&k| &extra[k as usize]),
-                ),
-            };
-        }
-        index.extra = outer;
+        index.extra = index.below(
+            |leaf| union(leaf.iter().map(|&k| &extra[k as usize])),
+            |a, b| union([a, b]),
+        );
         index
+    }
+
+    /// Per node, `leaf(ids)` of a leaf's ids, or `join` of an inner node's
+    /// two children's values. Children come after their parent, so from
+    /// the last node back each node's children are done before it.
+    fn below<T>(&self, leaf: impl Fn(&[u32]) -> T, join: impl Fn(&T, &T) -> T) -> Vec<T> {
+        let mut out: Vec<Option<T>> = (0..self.nodes.len()).map(|_| None).collect();
+        for (i, node) in self.nodes.iter().enumerate().rev() {
+            let (first, count) = (node.first as usize, node.count as usize);
+            out[i] = Some(match count {
+                0 => match (&out[first], &out[first + 1]) {
+                    (Some(a), Some(b)) => join(a, b),
+                    _ => unreachable!("a node's children come after it"),
+                },
+                _ => leaf(&self.leaf_boxes[first..first + count]),
+            });
+        }
+        out.into_iter().flatten().collect()
     }
 
     /// What a query tests node `i` by.
