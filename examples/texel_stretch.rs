@@ -6,38 +6,10 @@
 //! unwrap: `cargo run --release --example texel_stretch -- MODEL SIZE`
 //! (`scripts/texel-stretch` runs it over the shared models).
 //!
-//! Why: the unwrap repacks charts as islands that uvunwrap scales
-//! uniformly, so anything that squeezes an island before a repack reaches
-//! the baked map as stretched texels, and coverage alone does not show it.
+//! Why: see `aobake::stages::gbuffer::texel_stretch`, which it sums.
 
-use aobake::stages::gbuffer::coverage_stats;
+use aobake::stages::gbuffer::{coverage_stats, texel_stretch};
 use aobake::stages::unwrap::{bake_uvs, UvSource};
-use glam::{DMat2, DVec2};
-
-/// σ₁/σ₂ of the map from a triangle's uv texels to its own plane (None: degenerate).
-fn stretch(uv: [glam::Vec2; 3], world: [glam::Vec3; 3], size: f64) -> Option<(f64, f64)> {
-    let [e1, e2] = [1, 2].map(|k| (world[k] - world[0]).as_dvec3());
-    let n = e1.cross(e2);
-    let x = e1.try_normalize()?;
-    let y = n.try_normalize()?.cross(x);
-    let plane = DMat2::from_cols(
-        DVec2::new(e1.dot(x), e1.dot(y)),
-        DVec2::new(e2.dot(x), e2.dot(y)),
-    );
-    let [d1, d2] = [1, 2].map(|k| (uv[k] - uv[0]).as_dvec2() * size);
-    let texels = DMat2::from_cols(d1, d2);
-    if texels.determinant().abs() < 1e-12 {
-        return None;
-    }
-    let j = plane * texels.inverse();
-    let m = j.transpose() * j;
-    let (half, det) = (0.5 * (m.x_axis.x + m.y_axis.y), m.determinant());
-    let root = (half * half - det).max(0.0).sqrt();
-    Some((
-        0.5 * n.length(),
-        ((half + root) / (half - root).max(1e-30)).sqrt(),
-    ))
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -51,10 +23,7 @@ fn main() {
     for o in &scene.objects {
         let uvs = bake_uvs(o, &UvSource::default(), map).expect("unwrap");
         let (mut area, mut weighted, mut worst) = (0.0, 0.0, 1.0f64);
-        for (a, s) in uvs
-            .uv_triangles()
-            .filter_map(|t| stretch(t.uv, t.world, size as f64))
-        {
+        for (a, s) in uvs.uv_triangles().filter_map(|t| texel_stretch(&t, size)) {
             (area, weighted, worst) = (area + a, weighted + a * s, worst.max(s));
         }
         let n = size as usize;

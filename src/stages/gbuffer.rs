@@ -130,6 +130,38 @@ pub fn coverage_stats(
     }
 }
 
+/// How far from square a bake triangle's texels are: its world area and
+/// the ratio of the two singular values of its map from uv (in texels of
+/// a `size`² map) to its own plane (1: square; 1.5: half again as long one
+/// way). None for a triangle degenerate in the world or in uv. Why: the
+/// unwrap repacks charts as islands that uvunwrap scales uniformly, so
+/// anything that squeezes an island first reaches the map as stretched
+/// texels, which coverage does not show (`examples/texel_stretch`).
+pub fn texel_stretch(t: &UvTriangle, size: u32) -> Option<(f64, f64)> {
+    use glam::DMat2;
+    let [e1, e2] = [1, 2].map(|k| (t.world[k] - t.world[0]).as_dvec3());
+    let n = e1.cross(e2);
+    let x = e1.try_normalize()?;
+    let y = n.try_normalize()?.cross(x);
+    let plane = DMat2::from_cols(
+        DVec2::new(e1.dot(x), e1.dot(y)),
+        DVec2::new(e2.dot(x), e2.dot(y)),
+    );
+    let [d1, d2] = [1, 2].map(|k| (t.uv[k] - t.uv[0]).as_dvec2() * size as f64);
+    let texels = DMat2::from_cols(d1, d2);
+    if !(texels.determinant().abs() > 1e-12) {
+        return None;
+    }
+    let j = plane * texels.inverse();
+    let m = j.transpose() * j;
+    let (half, det) = (0.5 * (m.x_axis.x + m.y_axis.y), m.determinant());
+    let root = (half * half - det).max(0.0).sqrt();
+    Some((
+        0.5 * n.length(),
+        ((half + root) / (half - root).max(1e-30)).sqrt(),
+    ))
+}
+
 /// Edge function of edge (a, b) at p, antisymmetric bit for bit: E(a,b,p) == -E(b,a,p).
 fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
     let swap = (a.x, a.y) > (b.x, b.y);

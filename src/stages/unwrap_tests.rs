@@ -287,30 +287,12 @@ fn the_row_search_is_for_many_small_charts() {
     assert!(!search::row_search_applies(Shape, 12_100, 66_453));
 }
 
-/// The largest ratio of a bake triangle's two singular values, from its
-/// uv in texels of a `size`² map to its own plane (1: square texels).
+/// The largest [`crate::stages::gbuffer::texel_stretch`] of `uvs` on a
+/// `size`² map (1: square texels).
 fn worst_anisotropy(uvs: &ObjectUvs, size: u32) -> f64 {
     uvs.uv_triangles()
-        .filter_map(|t| {
-            let [e1, e2] = [1, 2].map(|k| (t.world[k] - t.world[0]).as_dvec3());
-            let n = e1.cross(e2);
-            let x = e1.try_normalize()?;
-            let y = n.try_normalize()?.cross(x);
-            let plane = glam::DMat2::from_cols(
-                glam::DVec2::new(e1.dot(x), e1.dot(y)),
-                glam::DVec2::new(e2.dot(x), e2.dot(y)),
-            );
-            let [d1, d2] = [1, 2].map(|k| (t.uv[k] - t.uv[0]).as_dvec2() * size as f64);
-            let texels = glam::DMat2::from_cols(d1, d2);
-            (texels.determinant().abs() > 1e-9).then(|| {
-                let j = plane * texels.inverse();
-                let m = j.transpose() * j;
-                let (half, det) = (0.5 * (m.x_axis.x + m.y_axis.y), m.determinant());
-                let root = (half * half - det).max(0.0).sqrt();
-                ((half + root) / (half - root).max(1e-30)).sqrt()
-            })
-        })
-        .fold(1.0, f64::max)
+        .filter_map(|t| crate::stages::gbuffer::texel_stretch(&t, size))
+        .fold(1.0, |worst, (_, s)| worst.max(s))
 }
 
 /// Repacked charts keep their shape: six unit quads, whose first row
