@@ -11,6 +11,7 @@
 
 pub mod analytic;
 mod backend;
+mod cap;
 pub mod exact;
 mod footprint;
 pub mod overlap;

@@ -133,6 +133,51 @@ pub(crate) fn directions_at(frame: Frame, points: &[(u32, u32)], out: &mut Vec<V
     }
 }
 
+/// [`directions_at`] mapped into the band n·d ≤ √`band` of the hemisphere
+/// (`band` ∈ (0, 1], its cosine-weighted share: [`super::cap`]): a point of
+/// the disk at radius ρ goes to radius √(1 − b + b·ρ²) on the same
+/// azimuth, which maps the disk's area onto the annulus
+/// √(1 − b) ≤ ρ ≤ 1 in proportion, so each direction stays uniform
+/// there under the texel's shift and the set's strata stay compact (and
+/// its packets coherent). n·d becomes √b times its old value. `band` 1
+/// gives [`directions_at`]'s directions, float for float.
+pub(crate) fn directions_in_band(
+    frame: Frame,
+    points: &[(u32, u32)],
+    band: f32,
+    out: &mut Vec<Vec3>,
+) {
+    if band >= 1.0 {
+        return directions_at(frame, points, out);
+    }
+    let ((tangent, bitangent, nrm), shift) = frame;
+    let (rim, lift_z) = (1.0 - band, band.sqrt());
+    out.clear();
+    out.reserve(points.len());
+    for chunk in points.chunks(8) {
+        let (mut dx, mut dy, mut dz) = ([0f32; 8], [0f32; 8], [0f32; 8]);
+        for (i, &(x, y)) in chunk.iter().enumerate() {
+            (dx[i], dy[i], dz[i]) = lift(shift, x, y);
+        }
+        for i in 0..8 {
+            let r2 = dx[i] * dx[i] + dy[i] * dy[i];
+            let radius = (rim + band * r2).sqrt();
+            // At the disk's centre the azimuth is any: the tangent's.
+            (dx[i], dy[i]) = match r2 > 0.0 {
+                true => {
+                    let scale = radius / r2.sqrt();
+                    (dx[i] * scale, dy[i] * scale)
+                }
+                false => (radius, 0.0),
+            };
+            dz[i] *= lift_z;
+        }
+        for i in 0..chunk.len() {
+            out.push(dx[i] * tangent + dy[i] * bitangent + dz[i] * nrm);
+        }
+    }
+}
+
 /// The point (x, y) digitally shifted by `shift` (XOR), mapped to the disk
 /// ([`concentric_disk`]) and lifted to the hemisphere: its coordinates in
 /// the frame's (tangent, bitangent, normal). Unit within a few 1e-7 (not

@@ -90,9 +90,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 
+use super::cap::{band_rays, HALVING};
 use super::exact::{union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{ray_offset, Backfaces, Scene};
-use super::sampling::{coherent_points, directions_at, texel_frame};
+use super::sampling::{coherent_points, directions_at, directions_in_band, texel_frame};
+use super::wide::PACKET;
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
@@ -245,7 +247,14 @@ pub fn resolve(
     let offset = ray_offset(object_size);
     let (done, traced, dense_texels) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let exact_texels = AtomicU64::new(0);
-    let dense_points = coherent_points(options.dense.max(1));
+    // The dense tiles' sets: `dense` rays, then halved down to a packet
+    // (cap.rs: a texel whose band is a small share traces fewer).
+    let dense_sets: Vec<Vec<(u32, u32)>> =
+        std::iter::successors(Some(options.dense.max(1)), |&n| {
+            (n % 2 == 0 && n / 2 >= PACKET as u32).then_some(n / 2)
+        })
+        .map(coherent_points)
+        .collect();
     let (look_order, refined_order) = (
         coherent_points(rays),
         coherent_points(rays.saturating_mul(REFINE)),
@@ -313,9 +322,20 @@ pub fn resolve(
                         );
                         continue;
                     }
-                    directions_at(frame, &dense_points, &mut dirs);
+                    // Only the band under the open cap needs rays (cap.rs).
+                    let band = match dense_sets.len() > 1 {
+                        true => scene.band(origin, nrm, t_max, HALVING),
+                        false => 1.0,
+                    };
+                    if band <= 0.0 {
+                        *o = 0.0;
+                        continue;
+                    }
+                    let traced = band_rays(n, band, PACKET as u32);
+                    let set = &dense_sets[(n / traced).trailing_zeros() as usize];
+                    directions_in_band(frame, set, band, &mut dirs);
                     let blocked = scene.blocked_count(origin, &dirs, t_max, two_sided);
-                    *o = blocked as f32 / n as f32;
+                    *o = band * blocked as f32 / traced as f32;
                     continue;
                 }
                 // The exact union first, where the texel sees few triangles.

@@ -30,6 +30,7 @@ use std::mem::MaybeUninit;
 
 use glam::{Vec3, Vec4};
 
+mod cap;
 mod packet;
 mod plane;
 pub(super) use packet::{Rays, PACKET};

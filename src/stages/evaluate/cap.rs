@@ -1,0 +1,160 @@
+//! The open cap: the directions above a texel that no occluder can block,
+//! known exactly, so that a dense tile's rays sample only the band below.
+//!
+//! Why: with binary visibility and a hard cut at δ, a direction d (unit,
+//! n·d > 0) is blocked only by an occluder point p with |p − o| ≤ δ and
+//! d = (p − o)/|p − o|, so n·d ≤ z, where z is the highest elevation
+//! n·(p − o)/|p − o| of any occluder point within δ. Every direction of
+//! the cap n·d > z is open. Under the cosine weight the band n·d ≤ z holds
+//! the share b = z² of the hemisphere (a cosine-weighted direction has
+//! n·d = √(1 − ρ²) for a point of the unit disk at radius ρ, uniform in
+//! area), so the occlusion is O = b · P(blocked | band): rays drawn in
+//! the band alone measure it with no error from the cap. A stratified
+//! set's error in a region of share b falls with N/b (the same strata
+//! per unit of share), so b·N rays in the band err about as much as N over
+//! the hemisphere; [`band_rays`] rounds b·N to a power of two (the sets
+//! stay nets, their packets coherent). The rays it leaves out are the
+//! steep, open ones, which cost least (they leave the tree soonest), so
+//! the time falls by less than the count.
+//! Counted on stanford-dragon-100k's dense tiles at 256² (the steepest
+//! blocked ray of 512 per texel), b averaged 0.5, and under 0.1 for 23% of
+//! texels (open but for a rim near the horizon).
+//!
+//! z comes from a walk of the rays' tree ([`super::wide`]'s `highest`)
+//! with an exact per-triangle bound ([`steepest`]); it stops as soon as z
+//! passes the share at which the band would take every ray anyway, and
+//! such a texel takes its plain set, bit for bit as before.
+//!
+//! Unbiased: b depends on the scene alone, not on the rays, and the band's
+//! directions are the set's points mapped area-preservingly onto the
+//! band's annulus of the disk, each uniform over it under the texel's
+//! shift (see [`super::sampling::directions_in_band`]).
+
+use glam::Vec3;
+
+use super::raytrace::Scene;
+use super::triangle::Tri;
+
+/// Added to z before it bounds the band: the walk's and [`steepest`]'s
+/// rounding (a few ulps of cosines of unit vectors) is far below it.
+const MARGIN: f32 = 1e-5;
+
+/// The highest elevation n·p/|p| of any point p of the triangle `v`
+/// (corners relative to the origin, which it must not contain), an upper
+/// bound within rounding; n unit. Why exact: the texel's own surface lies
+/// in the boxes around it, near the tangent plane, and only its triangles'
+/// true elevation (about 0) lets the cap open.
+pub(super) fn steepest(v: [Vec3; 3], n: Vec3) -> f32 {
+    let elevation = |p: Vec3| {
+        let l = p.length();
+        if l > 0.0 {
+            n.dot(p) / l
+        } else {
+            1.0
+        }
+    };
+    // The normal's ray through the triangle: elevation 1.
+    let [a, b, c] = v;
+    let (e1, e2) = (b - a, c - a);
+    let q = n.cross(e2);
+    let det = e1.dot(q);
+    if det != 0.0 {
+        let inv = 1.0 / det;
+        let s = -a;
+        let u = s.dot(q) * inv;
+        let w = n.dot(s.cross(e1)) * inv;
+        let t = e2.dot(s.cross(e1)) * inv;
+        if u >= -1e-6 && w >= -1e-6 && u + w <= 1.0 + 1e-6 && t >= 0.0 {
+            return 1.0;
+        }
+    }
+    // Else on an edge: seen from the origin each edge is an arc of the
+    // great circle through its ends, whose point nearest n is n's
+    // projection on the circle's plane (where the arc holds it).
+    let mut best = elevation(a).max(elevation(b)).max(elevation(c));
+    for (p, r) in [(a, b), (b, c), (c, a)] {
+        let m = p.cross(r);
+        let mm = m.length_squared();
+        if mm <= 0.0 {
+            continue;
+        }
+        let proj = n - m * (n.dot(m) / mm);
+        let pp = proj.length_squared();
+        if pp <= 0.0 {
+            continue;
+        }
+        if p.cross(proj).dot(m) >= 0.0 && proj.cross(r).dot(m) >= 0.0 {
+            best = best.max(pp.sqrt());
+        }
+    }
+    best.min(1.0)
+}
+
+impl Scene {
+    /// The band share b ∈ [0, 1] of the hemisphere about unit `n` seen from
+    /// `o` where occluders within `t_max` may block (module docs); 1 where
+    /// it is at least `stop` (so the texel keeps its plain rays), and where
+    /// the scene has no decoded tree to walk.
+    pub(super) fn band(&self, o: Vec3, n: Vec3, t_max: f32, stop: f32) -> f32 {
+        let Some(wide) = &self.wide else {
+            return 1.0;
+        };
+        let to = self.to_bvh;
+        let leaf = |slot: usize, z: f32| {
+            let t: &Tri = &self.tris[slot];
+            let p0 = t.p0 - o;
+            let v = [p0, p0 + t.e1, p0 + t.e2];
+            // No higher than its highest rise over its box's distance.
+            let rise = v.map(|p| n.dot(p));
+            let top = rise[0].max(rise[1]).max(rise[2]);
+            if top <= 0.0 {
+                return 0.0;
+            }
+            let lo = v[0].min(v[1]).min(v[2]);
+            let hi = v[0].max(v[1]).max(v[2]);
+            let gap = Vec3::ZERO.max(lo).max(-hi);
+            if top <= z * gap.length() {
+                return z;
+            }
+            steepest(v, n)
+        };
+        let z_stop = stop.sqrt();
+        match wide.highest(to * o, n, to * t_max, z_stop, leaf) {
+            None => 1.0,
+            Some(z) if z <= 0.0 => 0.0,
+            Some(z) => {
+                let z = (z + MARGIN).min(1.0);
+                match z * z >= stop {
+                    true => 1.0,
+                    false => z * z,
+                }
+            }
+        }
+    }
+}
+
+/// Where the set is halved: while the band's share is at most 1/√2 of the
+/// set's (b·N rounded to the nearest power of two on a log scale), so that
+/// across texels the band's error is about the whole set's (module docs).
+/// Measured against 4096 rays (256², δ 10%): stanford-dragon-100k's dense
+/// tiles 0.00345 → 0.00354 RMSE, the merged engine's at 512² 0.00326 →
+/// 0.00327; halving only below ½ gave 0.00332 and 0.00324 for 15% more
+/// rays.
+pub(super) const HALVING: f32 = std::f32::consts::FRAC_1_SQRT_2;
+
+/// How many of a dense tile's `rays` a texel whose band has share `band`
+/// traces: `rays` halved while the band fits in [`HALVING`] of the share,
+/// and not below `least` (nor `rays`).
+pub(super) fn band_rays(rays: u32, band: f32, least: u32) -> u32 {
+    let mut n = rays;
+    let mut share = 1.0f32;
+    while n / 2 >= least.min(rays) && band <= share * HALVING && n % 2 == 0 {
+        n /= 2;
+        share *= 0.5;
+    }
+    n
+}
+
+#[cfg(test)]
+#[path = "cap_tests.rs"]
+mod tests;
