@@ -136,10 +136,10 @@ impl Scene {
 /// Where the set is halved: while the band's share is at most 1/√2 of the
 /// set's (b·N rounded to the nearest power of two on a log scale), so that
 /// across texels the band's error is about the whole set's (module docs).
-/// Measured against 4096 rays (256², δ 10%): stanford-dragon-100k's dense
-/// tiles 0.00345 → 0.00354 RMSE, the merged engine's at 512² 0.00326 →
-/// 0.00327; halving only below ½ gave 0.00332 and 0.00324 for 15% more
-/// rays.
+/// Halving only below ½ traced 15% more rays on stanford-dragon-100k's
+/// dense tiles at 256² (330 a texel against 288, of 512) for an RMSE
+/// against 4096 rays 4% lower; run Q20 (README, Accuracy) has this rule's
+/// table.
 pub(super) const HALVING: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
 /// How many of a dense tile's `rays` a texel whose band has share `band`

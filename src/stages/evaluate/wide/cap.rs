@@ -37,14 +37,20 @@ impl Wide {
             return Some(z);
         }
         let r2 = Vec4::splat(r * r);
-        let mut stack = Stack::new(0u32);
-        while let Some(index) = stack.pop() {
+        // Each pending node with its box's highest rise and squared
+        // distance, so that a node pushed before z rose can be dropped.
+        let mut stack = Stack::new((0u32, f32::INFINITY, 0.0f32));
+        while let Some((index, rise, gap2)) = stack.pop() {
+            if rise * rise <= z * z * gap2 {
+                continue;
+            }
             let node = &self.nodes[index as usize];
             // Per child: the highest n·(p − o) over its box and the squared
             // distance from o to it.
             // Per child, whether its box may hold a point higher than the
             // best so far within r, and its order key.
             let mut keys = [0f32; WIDTH];
+            let (mut rises, mut gaps) = ([0f32; WIDTH], [0f32; WIDTH]);
             let mut meets = 0u32;
             let zz = Vec4::splat(z * z);
             for half in 0..2 {
@@ -68,6 +74,8 @@ impl Wide {
                 // prunes the rest, and `stop` comes sooner. Only the order.
                 let key = rise2 / (dist2 + diag2 * 0.25);
                 keys[4 * half..4 * half + 4].copy_from_slice(&key.to_array());
+                rises[4 * half..4 * half + 4].copy_from_slice(&hi_n.to_array());
+                gaps[4 * half..4 * half + 4].copy_from_slice(&dist2.to_array());
             }
             meets &= node.used as u32;
             let mut order = [0usize; WIDTH];
@@ -99,7 +107,7 @@ impl Wide {
             }
             for &ch in &order[..count] {
                 if node.count[ch] == 0 {
-                    stack.push(node.child[ch]);
+                    stack.push((node.child[ch], rises[ch], gaps[ch]));
                 }
             }
         }
