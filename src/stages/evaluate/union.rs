@@ -66,7 +66,11 @@
 //! occluders than [`UnionRays::dense`] rays cost ([`crate::stages::plan::RayTiles`]),
 //! the sum was not computed there, and each covered texel of the tile traces
 //! `dense` rays of the same set, any hit on a front face within δ blocking:
-//! plain ray tracing of the same quantity, stratified, with no control variate.
+//! ray tracing of the same quantity, stratified, with no control variate,
+//! but only in the band under the texel's open cap ([`super::cap`]: the
+//! steep directions no occluder within δ reaches), with as many fewer rays
+//! as the band is a smaller share (stanford-dragon-100k at 256²: 288 a
+//! texel on average instead of 512).
 //! Tiles whose texels each meet more occluders than the slices cost, but no
 //! more than the rays do ([`crate::stages::plan::RayTiles::sliced`]), take
 //! the slices in the same way: the sum there cost more than they do
@@ -136,10 +140,12 @@ pub struct UnionRays {
     pub exact_first: bool,
     /// Seed of the per-texel ray sets.
     pub seed: u64,
-    /// Rays per texel of a tile traced instead of summed, and the cost that
-    /// chooses those tiles (0: the sum everywhere). Default 512, the
-    /// refined set's count ([`REFINE`] × 64), whose stratified estimate on
-    /// dragon-100k at 256² came within RMSE 0.0035 of 4096 rays.
+    /// Rays per texel of a tile traced instead of summed (over the whole
+    /// hemisphere: a texel whose open cap leaves a band of a smaller share
+    /// traces fewer, [`super::cap::band_rays`]), and the cost that chooses
+    /// those tiles (0: the sum everywhere). Default 512, the refined set's
+    /// count ([`REFINE`] × 64), whose stratified estimate on dragon-100k at
+    /// 256² came within RMSE 0.0035 of 4096 rays.
     pub dense: u32,
     /// Slices ([`super::slices`]) per texel where the exact union does not
     /// apply (a texel whose bracket is open and that sees more than `exact`
@@ -303,7 +309,8 @@ pub fn resolve(
                     continue;
                 }
                 // Dense tiles, and closed-bracket texels under a face:
-                // plain stratified rays.
+                // stratified rays (in the band under the open cap, cap.rs),
+                // or slices in sliced tiles.
                 if in_dense || !open(k) {
                     match in_dense {
                         true => row_dense += 1,
