@@ -126,6 +126,42 @@ fn no_ray_of_the_cap_is_blocked() {
     assert!(checked > 15_000, "{checked} directions");
 }
 
+/// At δ = ∞ the band holds every triangle's steepest point: the walk's
+/// band is at least the largest [`steepest`]² over the scene (brute force),
+/// on rings of low walls with small tiles above them, level and tilted,
+/// off the normal's axis (what the cheap per-triangle bounds must not drop).
+#[test]
+fn the_band_holds_every_triangles_steepest_point() {
+    let mut rng = Rng(0x94d049bb133111eb);
+    let mut tight = 0;
+    for case in 0..60 {
+        let mut tris = low_ring(&mut rng, 2 + case % 5);
+        for _ in 0..1 + case % 4 {
+            let c = vec3(rng.next(-3.0, 3.0), rng.next(-3.0, 3.0), rng.next(0.5, 2.5));
+            let tilt = rng.next(-0.3, 0.3);
+            let (a, b) = (vec3(0.3, 0.0, tilt), vec3(0.0, 0.3, -tilt));
+            // Both windings: the plane bound must hold for either.
+            match rng.next(0.0, 1.0) < 0.5 {
+                true => tris.push([c, c + a, c + b]),
+                false => tris.push([c, c + b, c + a]),
+            }
+        }
+        let scene = Scene::new(&tris);
+        let band = scene.band(Vec3::ZERO, Vec3::Z, f32::INFINITY, 1.0);
+        let want = tris
+            .iter()
+            .map(|&t| steepest(t, Vec3::Z).max(0.0))
+            .fold(0.0f32, f32::max);
+        assert!(
+            band >= want * want,
+            "case {case}: band {band} below the steepest point's {}",
+            want * want
+        );
+        tight += (band < 0.99 && band <= want * want + 1e-3) as u32;
+    }
+    assert!(tight > 20, "only {tight} bands at the steepest point");
+}
+
 /// The walk stops where the band would take the whole set: band 1.
 #[test]
 fn a_band_past_stop_is_the_whole_hemisphere() {
