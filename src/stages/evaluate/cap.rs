@@ -116,15 +116,6 @@ impl Scene {
             if top <= z * gap.length() {
                 return z;
             }
-            // Seen from the origin, the triangle's plane m·p = h lies where
-            // sign(h)·m·p̂ > 0; where n is not on that side, no point of it
-            // is higher than the sine of the plane's tilt from the tangent
-            // plane (the texel's own surface about it: nearly flat).
-            let m = t.e1.cross(t.e2);
-            let mn = m.dot(n);
-            if m.dot(p0) * mn <= 0.0 && m.length_squared() - mn * mn <= z * z * m.length_squared() {
-                return z;
-            }
             steepest(v, n)
         };
         let z_stop = stop.sqrt();
