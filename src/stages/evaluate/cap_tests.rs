@@ -3,24 +3,12 @@
 //! the cosine weight within the band, and the band's rays measure the
 //! exact union without bias over the texels' shifts.
 
-use super::super::exact::tests::{facing, Rng};
-use super::super::exact::{union_form_factor, Region};
+use super::super::exact::tests::{exact_union as exact, facing, Rng};
 use super::super::sampling::{
     coherent_points, directions_at, directions_in_band, orthonormal_basis, texel_frame,
 };
 use super::*;
 use glam::vec3;
-
-/// The exact union of `tris` seen from the origin, normal +z, cut at δ
-/// (`None`: ∞), front faces.
-fn exact(tris: &[[Vec3; 3]], delta: Option<f32>) -> f64 {
-    let inv = delta.map_or(0.0, |d| 1.0 / d);
-    let regions: Vec<Region> = tris
-        .iter()
-        .filter_map(|t| Region::new(Vec3::ZERO, Vec3::Z, *t, inv, false))
-        .collect();
-    union_form_factor(Vec3::Z, &regions)
-}
 
 /// Low occluders around the origin (a ring of walls 1.5–4 away, up to a
 /// height of 1.2, some dipping under the tangent plane), facing it: the

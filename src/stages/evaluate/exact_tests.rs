@@ -175,6 +175,18 @@ pub(in crate::stages::evaluate) fn random_facing(rng: &mut Rng, n: usize) -> Vec
         .collect()
 }
 
+/// The exact union of `tris` seen from the origin, normal +z, cut at δ
+/// (`None`: ∞), front faces: the closed form the slices' and the open
+/// cap's tests measure against.
+pub(in crate::stages::evaluate) fn exact_union(tris: &[[Vec3; 3]], delta: Option<f32>) -> f64 {
+    let inv = delta.map_or(0.0, |d| 1.0 / d);
+    let regions: Vec<Region> = tris
+        .iter()
+        .filter_map(|t| Region::new(Vec3::ZERO, Vec3::Z, *t, inv, false))
+        .collect();
+    union_form_factor(Vec3::Z, &regions)
+}
+
 /// Whether direction `d` lies in region `r` (every cap holds).
 fn inside(r: &Region, d: DVec3) -> bool {
     r.caps().iter().all(|c| c.a.dot(d) >= c.b)

@@ -3,22 +3,10 @@
 //! are unbiased over the texels' shifts, back faces block only two-sided,
 //! and one slice's weight is the hemisphere's where everything is covered.
 
-use super::super::exact::tests::{facing, random_facing, t14, Rng};
-use super::super::exact::{union_form_factor, Region};
+use super::super::exact::tests::{exact_union as exact, facing, random_facing, t14, Rng};
 use super::super::sampling::texel_frame;
 use super::*;
 use glam::vec3;
-
-/// The exact union of `tris` seen from the origin, normal +z, cut at δ
-/// (`None`: ∞), front faces.
-fn exact(tris: &[[Vec3; 3]], delta: Option<f32>) -> f64 {
-    let inv = delta.map_or(0.0, |d| 1.0 / d);
-    let regions: Vec<Region> = tris
-        .iter()
-        .filter_map(|t| Region::new(Vec3::ZERO, Vec3::Z, *t, inv, false))
-        .collect();
-    union_form_factor(Vec3::Z, &regions)
-}
 
 /// `planes` slices of texel `k`'s frame from the origin, normal +z.
 fn sliced(scene: &Scene, planes: u32, delta: Option<f32>, two_sided: bool, k: u64) -> f64 {
