@@ -300,7 +300,7 @@ pub(crate) struct BakeArgs {
     /// AOV with --overlap union: rays per texel where occluders may overlap, to measure what the sum counts twice (texels where none can overlap take none) [range: 1..=65536].
     #[arg(long, default_value_t = UnionRays::default().rays, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub(crate) overlap_rays: u32,
-    /// AOV with --overlap union and the hard cut: rays per texel in map tiles whose texels each meet more than 4 × N occluders (after culling), traced instead of summed, where the rays cost less than the sum (dense meshes); 0: the sum everywhere [range: 0..=65536].
+    /// AOV with --overlap union and the hard cut: rays per texel in map tiles whose texels each meet more than 4 × N occluders (after culling), traced instead of summed, where the rays cost less than the sum (dense meshes); a texel whose steep directions no occluder within the max distance reaches traces fewer (down to 32), in the band below them only; 0: the sum everywhere [range: 0..=65536].
     #[arg(long, default_value_t = UnionRays::default().dense, value_parser = clap::value_parser!(u32).range(0..=65536))]
     pub(crate) dense_rays: u32,
     /// AOV with --overlap union and the hard cut: slices per texel (planes through the normal, each integrated exactly, docs/accuracy.md) where the exact union does not apply, and in map tiles whose texels each meet more than 4 × N occluders (but not more than the --dense-rays limit), sliced instead of summed; 0: rays there (the first look and 8 × --overlap-rays), and no sliced tiles [range: 0..=1024].
