@@ -20,10 +20,11 @@ impl Wide {
     /// (BVH coordinates; `n` unit; `r` infinite: any), at least 0; or
     /// `None` as soon as it reaches `stop`. `leaf(slot, z)` gives an upper
     /// bound of n·(p − o)/|p − o| over its triangle, or any value up to the
-    /// best so far, z, where it proves the triangle no higher. A leaf is skipped only where its
-    /// box proves that no point of it within `r` lies higher than the best
-    /// value so far (a decoded box contains its child's true box), so the
-    /// result is the largest value over every triangle that matters.
+    /// best so far, z, where it proves the triangle no higher. A leaf is
+    /// skipped only where its box proves that no point of it within `r`
+    /// lies higher than the best value so far (a decoded box contains its
+    /// child's true box), so the result is the largest value over every
+    /// triangle that matters.
     pub(in crate::stages::evaluate) fn highest(
         &self,
         o: Vec3,
@@ -45,10 +46,9 @@ impl Wide {
                 continue;
             }
             let node = &self.nodes[index as usize];
-            // Per child: the highest n·(p − o) over its box and the squared
-            // distance from o to it.
-            // Per child, whether its box may hold a point higher than the
-            // best so far within r, and its order key.
+            // Per child: the highest n·(p − o) over its box, the squared
+            // distance from o to it, whether it may hold a point higher than
+            // the best so far within r, and its order key.
             let mut keys = [0f32; WIDTH];
             let (mut rises, mut gaps) = ([0f32; WIDTH], [0f32; WIDTH]);
             let mut meets = 0u32;
