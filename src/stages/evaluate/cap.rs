@@ -142,17 +142,29 @@ impl Scene {
 /// table.
 pub(super) const HALVING: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
+/// The set sizes a texel may trace: `rays`, then halved while even and not
+/// below `least` (nor `rays`). The dense tiles make one set of each
+/// ([`super::union`]), [`band_rays`] picks among them.
+pub(super) fn set_sizes(rays: u32, least: u32) -> impl Iterator<Item = u32> {
+    let least = least.min(rays);
+    std::iter::successors(Some(rays), move |&n| {
+        (n % 2 == 0 && n / 2 >= least).then_some(n / 2)
+    })
+}
+
 /// How many of a dense tile's `rays` a texel whose band has share `band`
-/// traces: `rays` halved while the band fits in [`HALVING`] of the share,
-/// and not below `least` (nor `rays`).
+/// traces: the smallest of [`set_sizes`] reached by halving while the band
+/// fits in [`HALVING`] of the share.
 pub(super) fn band_rays(rays: u32, band: f32, least: u32) -> u32 {
-    let mut n = rays;
+    let mut chosen = rays;
     let mut share = 1.0f32;
-    while n / 2 >= least.min(rays) && band <= share * HALVING && n % 2 == 0 {
-        n /= 2;
-        share *= 0.5;
+    for n in set_sizes(rays, least).skip(1) {
+        if band > share * HALVING {
+            break;
+        }
+        (chosen, share) = (n, share * 0.5);
     }
-    n
+    chosen
 }
 
 #[cfg(test)]

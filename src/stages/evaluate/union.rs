@@ -94,7 +94,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 
-use super::cap::{band_rays, HALVING};
+use super::cap::{band_rays, set_sizes, HALVING};
 use super::exact::{union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{ray_offset, Backfaces, Scene};
 use super::sampling::{coherent_points, directions_at, directions_in_band, texel_frame};
@@ -255,10 +255,7 @@ pub fn resolve(
     let exact_texels = AtomicU64::new(0);
     // The dense tiles' sets: `dense` rays, then halved down to a packet
     // (cap.rs: a texel whose band is a small share traces fewer).
-    let dense_sets: Vec<Vec<(u32, u32)>> =
-        std::iter::successors(Some(options.dense.max(1)), |&n| {
-            (n % 2 == 0 && n / 2 >= PACKET as u32).then_some(n / 2)
-        })
+    let dense_sets: Vec<Vec<(u32, u32)>> = set_sizes(options.dense.max(1), PACKET as u32)
         .map(coherent_points)
         .collect();
     let (look_order, refined_order) = (
