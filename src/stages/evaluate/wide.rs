@@ -95,6 +95,33 @@ struct Node {
     used: u8,
 }
 
+/// Four of a node's child boxes (lanes `half`) relative to a point o, and
+/// what the plane and cap walks test them by: per axis their low and high
+/// sides, the highest n·(p − o) over each box and its squared distance
+/// from o.
+struct Half {
+    lo: [Vec4; 3],
+    hi: [Vec4; 3],
+    rise: Vec4,
+    gap2: Vec4,
+}
+
+impl Node {
+    /// [`Half`] of lanes `half` seen from `o` along `n`.
+    #[inline(always)]
+    fn half_from(&self, half: usize, o: Vec3, n: Vec3) -> Half {
+        let (mut rise, mut gap2) = (Vec4::ZERO, Vec4::ZERO);
+        let lo: [Vec4; 3] = std::array::from_fn(|axis| self.lo[axis][half] - Vec4::splat(o[axis]));
+        let hi: [Vec4; 3] = std::array::from_fn(|axis| self.hi[axis][half] - Vec4::splat(o[axis]));
+        for axis in 0..3 {
+            rise += Vec4::splat(n[axis]) * if n[axis] >= 0.0 { hi[axis] } else { lo[axis] };
+            let gap = Vec4::ZERO.max(lo[axis]).max(-hi[axis]);
+            gap2 += gap * gap;
+        }
+        Half { lo, hi, rise, gap2 }
+    }
+}
+
 /// obvhs' CWBVH with its child boxes decoded (see the module docs).
 pub(super) struct Wide {
     nodes: Vec<Node>,

@@ -54,15 +54,12 @@ impl Wide {
             let mut meets = 0u32;
             let zz = Vec4::splat(z * z);
             for half in 0..2 {
-                let (mut hi_n, mut dist2, mut diag2) = (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
-                for axis in 0..3 {
-                    let lo = node.lo[axis][half] - Vec4::splat(o[axis]);
-                    let hi = node.hi[axis][half] - Vec4::splat(o[axis]);
-                    hi_n += Vec4::splat(n[axis]) * if n[axis] >= 0.0 { hi } else { lo };
-                    let gap = Vec4::ZERO.max(lo).max(-hi);
-                    dist2 += gap * gap;
-                    diag2 += (hi - lo) * (hi - lo);
-                }
+                let box4 = node.half_from(half, o, n);
+                let (hi_n, dist2) = (box4.rise, box4.gap2);
+                let diag2 = (0..3).fold(Vec4::ZERO, |d, axis| {
+                    let side = box4.hi[axis] - box4.lo[axis];
+                    d + side * side
+                });
                 // Above the best so far: n·p > z·|p| for some p of the box,
                 // which needs hi_n > z · dist (both sides ≥ 0).
                 let rise2 = hi_n * hi_n;

@@ -47,17 +47,13 @@ impl Wide {
             let mut extent = [[Vec4::ZERO; 3]; 2];
             let mut shared = 0u32;
             for half in 0..2 {
-                let (mut hi_n, mut dist2) = (Vec4::ZERO, Vec4::ZERO);
+                let box4 = node.half_from(half, o, n);
                 for axis in 0..3 {
-                    let lo = node.lo[axis][half] - Vec4::splat(o[axis]);
-                    let hi = node.hi[axis][half] - Vec4::splat(o[axis]);
+                    let (lo, hi) = (box4.lo[axis], box4.hi[axis]);
                     centre[half][axis] = (lo + hi) * 0.5;
                     extent[half][axis] = (hi - lo) * 0.5;
-                    hi_n += Vec4::splat(n[axis]) * if n[axis] >= 0.0 { hi } else { lo };
-                    let gap = Vec4::ZERO.max(lo).max(-hi);
-                    dist2 += gap * gap;
                 }
-                let meets = hi_n.cmpge(Vec4::ZERO) & dist2.cmple(r2);
+                let meets = box4.rise.cmpge(Vec4::ZERO) & box4.gap2.cmple(r2);
                 shared |= meets.bitmask() << (4 * half);
             }
             shared &= node.used as u32;
