@@ -95,15 +95,41 @@ impl Scene {
     /// `o` where occluders within `t_max` may block (module docs); 1 where
     /// it is at least `stop` (so the texel keeps its plain rays), and where
     /// the scene has no decoded tree to walk.
+    #[cfg(test)]
     pub(super) fn band(&self, o: Vec3, n: Vec3, t_max: f32, stop: f32) -> f32 {
+        self.band_from(o, n, t_max, stop, &mut None)
+    }
+
+    /// [`Scene::band`], the walk started from the triangle `witness` (a
+    /// slot of the tree) where that triangle is within `t_max` of `o` and
+    /// rises above the tangent plane, and `witness` then set to the slot
+    /// whose steepest point set the band (kept where none did).
+    ///
+    /// Why: the texels of a row are walked one after another, and the
+    /// triangle that is highest over one is nearly always high over the
+    /// next. Its steepest point is a value the walk would reach anyway (it
+    /// is offered every triangle within reach), so starting from it prunes
+    /// at once what the walk would prune after finding it: the same band,
+    /// bit for bit, with less of the tree visited.
+    pub(super) fn band_from(
+        &self,
+        o: Vec3,
+        n: Vec3,
+        t_max: f32,
+        stop: f32,
+        witness: &mut Option<usize>,
+    ) -> f32 {
         let Some(wide) = &self.wide else {
             return 1.0;
         };
         let to = self.to_bvh;
-        let leaf = |slot: usize, z: f32| {
+        let corners = |slot: usize| {
             let t: &Tri = &self.tris[slot];
             let p0 = t.p0 - o;
-            let v = [p0, p0 + t.e1, p0 + t.e2];
+            [p0, p0 + t.e1, p0 + t.e2]
+        };
+        let leaf = |slot: usize, z: f32| {
+            let v = corners(slot);
             // No higher than its highest rise over its box's distance.
             let rise = v.map(|p| n.dot(p));
             let top = rise[0].max(rise[1]).max(rise[2]);
@@ -118,8 +144,29 @@ impl Scene {
             }
             steepest(v, n)
         };
+        // The witness counts only where the walk would offer it: its box
+        // within reach (the tree's box of its leaf holds it) and a corner
+        // above the plane.
+        let start = match *witness {
+            Some(slot) if slot < self.tris.len() => {
+                let v = corners(slot);
+                let lo = v[0].min(v[1]).min(v[2]);
+                let hi = v[0].max(v[1]).max(v[2]);
+                let gap = Vec3::ZERO.max(lo).max(-hi);
+                let reach = !t_max.is_finite() || gap.length() < t_max * (1.0 - 1e-5);
+                match reach {
+                    true => leaf(slot, 0.0),
+                    false => 0.0,
+                }
+            }
+            _ => 0.0,
+        };
         let z_stop = stop.sqrt();
-        match wide.highest(to * o, n, to * t_max, z_stop, leaf) {
+        let (z, best) = wide.highest(to * o, n, to * t_max, (z_stop, start), leaf);
+        if best.is_some() {
+            *witness = best;
+        }
+        match z {
             None => 1.0,
             Some(z) if z <= 0.0 => 0.0,
             Some(z) => {

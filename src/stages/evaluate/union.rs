@@ -279,6 +279,9 @@ pub fn resolve(
             let mut scratch = Scratch::default();
             let (mut dirs, mut each) = (Vec::new(), Vec::new());
             let mut spans = Vec::new();
+            // The open cap's witness: the triangle highest over the last
+            // dense texel of this row (cap.rs).
+            let mut witness = None;
             for (col, o) in texels.iter_mut().enumerate() {
                 let k = row * w + col;
                 if sum[k] < 0.0 {
@@ -328,7 +331,7 @@ pub fn resolve(
                     }
                     // Only the band under the open cap needs rays (cap.rs).
                     let band = match dense_sets.len() > 1 {
-                        true => scene.band(origin, nrm, t_max, HALVING),
+                        true => scene.band_from(origin, nrm, t_max, HALVING, &mut witness),
                         false => 1.0,
                     };
                     if band <= 0.0 {

@@ -25,17 +25,29 @@ impl Wide {
     /// lies higher than the best value so far (a decoded box contains its
     /// child's true box), so the result is the largest value over every
     /// triangle that matters.
+    ///
+    /// `start` is a known lower bound of that largest value: `leaf(slot, 0)`
+    /// of a slot the walk would offer (a witness, such as the slot that set
+    /// the previous texel's value), or 0. Starting from it prunes from the
+    /// first node what the walk would prune once it had found that slot, so
+    /// the result is the same value. Returns, with the value (None where it
+    /// reaches `stop`), the slot whose leaf value set it (None where that
+    /// was `start`, or nothing rose above 0).
     pub(in crate::stages::evaluate) fn highest(
         &self,
         o: Vec3,
         n: Vec3,
         r: f32,
-        stop: f32,
+        (stop, start): (f32, f32),
         mut leaf: impl FnMut(usize, f32) -> f32,
-    ) -> Option<f32> {
-        let mut z = 0.0f32;
+    ) -> (Option<f32>, Option<usize>) {
+        let mut z = start.max(0.0);
+        let mut best = None;
+        if z >= stop {
+            return (None, None);
+        }
         if self.nodes.is_empty() {
-            return Some(z);
+            return (Some(z), None);
         }
         let r2 = Vec4::splat(r * r);
         // Each pending node with its box's highest rise and squared
@@ -95,9 +107,12 @@ impl Wide {
                 let (first, k) = (node.child[ch], node.count[ch]);
                 if k != 0 {
                     for slot in first..first + k as u32 {
-                        z = z.max(leaf(slot as usize, z));
-                        if z >= stop {
-                            return None;
+                        let value = leaf(slot as usize, z);
+                        if value > z {
+                            (z, best) = (value, Some(slot as usize));
+                            if z >= stop {
+                                return (None, best);
+                            }
                         }
                     }
                 }
@@ -108,7 +123,7 @@ impl Wide {
                 }
             }
         }
-        Some(z)
+        (Some(z), best)
     }
 }
 
@@ -155,7 +170,7 @@ mod tests {
                 })
                 .map(value)
                 .fold(0.0f32, f32::max);
-            let got = wide.highest(o, n, r, stop, |s, _| value(s));
+            let got = wide.highest(o, n, r, (stop, 0.0), |s, _| value(s)).0;
             match got {
                 None => {
                     // Stopped at a slot it was offered (a leaf's slots come
