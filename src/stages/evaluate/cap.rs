@@ -131,7 +131,7 @@ impl Scene {
         let leaf = |slot: usize, z: f32| {
             let v = corners(slot);
             // No higher than its highest rise over its box's distance.
-            let rise = v.map(|p| n.dot(p));
+            let rise = [n.dot(v[0]), n.dot(v[1]), n.dot(v[2])];
             let top = rise[0].max(rise[1]).max(rise[2]);
             if top <= 0.0 {
                 return 0.0;

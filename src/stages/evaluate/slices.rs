@@ -93,7 +93,10 @@ impl Scene {
                 while mask != 0 {
                     let p = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    let side = [0, 1, 2].map(|c| sides[c][p / 4][p % 4]);
+                    let (g, l) = (p / 4, p % 4);
+                    // Spelled out: `[_; 3]::map` was not inlined here (a
+                    // call per crossed plane, a tenth of suzanne's bake).
+                    let side = [sides[0][g][l], sides[1][g][l], sides[2][g][l]];
                     if let Some(span) = span(v, side, (axes[p].0, nrm), t_max) {
                         spans[p].push(span);
                     }
@@ -124,7 +127,7 @@ pub(super) type Spans = Vec<Vec<(f32, f32)>>;
 /// to n·p ≥ 0; None where it is not.
 #[inline]
 fn span(v: [Vec3; 3], side: [f32; 3], (d, n): (Vec3, Vec3), t_max: f32) -> Option<(f32, f32)> {
-    let below = side.map(|s| s < 0.0);
+    let below = [side[0] < 0.0, side[1] < 0.0, side[2] < 0.0];
     // The two crossing points, each times a positive factor (its edge's
     // side difference), which κ does not see: no division.
     let mut ends = [(Vec2::ZERO, 0.0f32); 2];
