@@ -128,22 +128,24 @@ pub(super) type Spans = Vec<Vec<(f32, f32)>>;
 #[inline]
 fn span(v: [Vec3; 3], side: [f32; 3], (d, n): (Vec3, Vec3), t_max: f32) -> Option<(f32, f32)> {
     let below = [side[0] < 0.0, side[1] < 0.0, side[2] < 0.0];
-    // The two crossing points, each times a positive factor (its edge's
-    // side difference), which κ does not see: no division.
-    let mut ends = [(Vec2::ZERO, 0.0f32); 2];
-    let mut found = 0;
-    for (i, j) in [(0, 1), (1, 2), (2, 0)] {
-        if below[i] != below[j] && found < 2 {
-            let scale = side[i] - side[j];
-            let p = (side[i] * v[j] - side[j] * v[i]) * scale.signum();
-            ends[found] = (Vec2::new(d.dot(p), n.dot(p)), scale.abs());
-            found += 1;
-        }
-    }
-    if found != 2 {
-        return None;
-    }
-    let [(a, sa), (b, sb)] = ends;
+    // The crossing point of edge (i, j), times a positive factor (the
+    // edge's side difference), which κ does not see: no division.
+    let end = |(si, vi): (f32, Vec3), (sj, vj): (f32, Vec3)| {
+        let scale = si - sj;
+        let p = (si * vj - sj * vi) * scale.signum();
+        (Vec2::new(d.dot(p), n.dot(p)), scale.abs())
+    };
+    let [c0, c1, c2] = [(side[0], v[0]), (side[1], v[1]), (side[2], v[2])];
+    // The two edges whose corners lie on opposite sides, in the order
+    // (0, 1), (1, 2), (2, 0); picked by a match rather than found by a
+    // loop into an array (whose run-time index kept it in memory: a
+    // quarter of the slices' time on the lantern).
+    let ((a, sa), (b, sb)) = match (below[0] != below[1], below[1] != below[2]) {
+        (true, true) => (end(c0, c1), end(c1, c2)),
+        (true, false) => (end(c0, c1), end(c2, c0)),
+        (false, true) => (end(c1, c2), end(c2, c0)),
+        (false, false) => return None,
+    };
     let r2 = t_max * t_max;
     let inside =
         |p: Vec2, scale: f32| !t_max.is_finite() || p.length_squared() <= r2 * scale * scale;
