@@ -97,9 +97,7 @@ impl Scene {
                     // Spelled out: `[_; 3]::map` was not inlined here (a
                     // call per crossed plane, a tenth of suzanne's bake).
                     let side = [sides[0][g][l], sides[1][g][l], sides[2][g][l]];
-                    if let Some(span) = span(v, side, (axes[p].0, nrm), t_max) {
-                        spans[p].push(span);
-                    }
+                    span(v, side, (axes[p].0, nrm), t_max, &mut spans[p]);
                 }
             };
             let all = ((1u32 << count) - 1) as u16;
@@ -124,9 +122,19 @@ pub(super) type Spans = Vec<Vec<(f32, f32)>>;
 /// The interval of the pseudo-angle κ (see [`pseudo`]) under which the
 /// triangle `v` (relative to the origin) is seen in the plane m·p = 0 with
 /// in-plane axes `d` (α = 90°) and `n` (α = 0), cut to distance `t_max` and
-/// to n·p ≥ 0; None where it is not.
+/// to n·p ≥ 0, pushed onto `out` (nothing where it is not).
+///
+/// Why it pushes rather than returns: a returned pair met the cold path's
+/// in memory, stored as two floats and read back as one pair, a load that
+/// waits on both stores (15% of the slices' time on the lantern).
 #[inline]
-fn span(v: [Vec3; 3], side: [f32; 3], (d, n): (Vec3, Vec3), t_max: f32) -> Option<(f32, f32)> {
+fn span(
+    v: [Vec3; 3],
+    side: [f32; 3],
+    (d, n): (Vec3, Vec3),
+    t_max: f32,
+    out: &mut Vec<(f32, f32)>,
+) {
     let below = [side[0] < 0.0, side[1] < 0.0, side[2] < 0.0];
     // The crossing point of edge (i, j), times a positive factor (the
     // edge's side difference), which κ does not see: no division.
@@ -144,15 +152,21 @@ fn span(v: [Vec3; 3], side: [f32; 3], (d, n): (Vec3, Vec3), t_max: f32) -> Optio
         (true, true) => (end(c0, c1), end(c1, c2)),
         (true, false) => (end(c0, c1), end(c2, c0)),
         (false, true) => (end(c1, c2), end(c2, c0)),
-        (false, false) => return None,
+        (false, false) => return,
     };
     let r2 = t_max * t_max;
     let inside =
         |p: Vec2, scale: f32| !t_max.is_finite() || p.length_squared() <= r2 * scale * scale;
     if a.y >= 0.0 && b.y >= 0.0 && inside(a, sa) && inside(b, sb) {
-        return ordered(pseudo(a), pseudo(b));
+        let (ka, kb) = (pseudo(a), pseudo(b));
+        if ka != kb && ka.is_finite() && kb.is_finite() {
+            out.push((ka.min(kb), ka.max(kb)));
+        }
+        return;
     }
-    clipped(a / sa, b / sb, t_max)
+    if let Some(span) = clipped(a / sa, b / sb, t_max) {
+        out.push(span);
+    }
 }
 
 /// [`span`] for a segment [`a`, `b`] (true coordinates) that crosses the
