@@ -42,7 +42,7 @@ impl Default for MaxDistance {
 }
 
 impl fmt::Display for MaxDistance {
-    /// The form [`MaxDistance::from_str`] reads back: `0.5`, `10%` or `inf`.
+    /// The form [`MaxDistance::from_str`](std::str::FromStr::from_str) reads back: `0.5`, `10%` or `inf`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             MaxDistance::SceneFraction(x) => write!(f, "{}%", x * 100.0),

@@ -169,7 +169,7 @@ impl MemoryEstimate {
         }
         parts.push((name, Bytes(own)));
         parts.retain(|p| p.1 .0 > 0);
-        parts.sort_by(|a, b| b.1.cmp(&a.1));
+        parts.sort_by_key(|p| std::cmp::Reverse(p.1));
         MemoryEstimate {
             total: Bytes(resident.0 + under + own),
             parts,

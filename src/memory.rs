@@ -5,7 +5,7 @@
 //! Why: a bake that outgrows the machine is otherwise ended by the OOM
 //! killer, with no message and outputs half-written. The budget defaults to
 //! a share of what the OS says is available (a cgroup's limit included, as
-//! CI and containers set one), and [`crate::stages::estimate`] predicts a
+//! CI and containers set one), and [`crate::estimate`] predicts a
 //! bake's peak against it before anything is written.
 
 use std::fmt;
@@ -97,7 +97,7 @@ impl Budget {
                 available = available.min(c.free_memory);
             }
         }
-        (available > 0).then(|| Budget {
+        (available > 0).then_some(Budget {
             limit: Bytes((available as f64 * DEFAULT_SHARE) as u64),
             explicit: false,
         })

@@ -9,7 +9,7 @@
 //! (per mesh instance with `--instances split`, unwrap then once per mesh:
 //! [`instances`]).
 //! This is the only module that knows the order of the stages; it asks the
-//! method ([`Occlusion`]) for every method-dependent choice rather than
+//! method ([`Occlusion`](crate::stages::evaluate::Occlusion)) for every method-dependent choice rather than
 //! deciding any itself. Outputs are written per object as soon as that object
 //! is done (each file atomically), and if anything fails later every file this
 //! run wrote is removed again, so a failed bake leaves the output folder as it
@@ -107,7 +107,7 @@ pub struct BakeReport {
     pub glb: Option<PathBuf>,
     /// Wall time per stage, summed over objects.
     pub stage_times: Vec<(Stage, Duration)>,
-    /// The method and its backend, e.g. "gpu: <adapter>" or "cpu (<threads> threads)".
+    /// The method and its backend, e.g. `gpu: <adapter>` or `cpu (<threads> threads)`.
     pub backend: String,
     /// δ used, world units (None = infinite).
     pub max_distance: Option<f32>,

@@ -28,7 +28,7 @@ struct Doc {
 impl Doc {
     /// Appends `bytes` as a new buffer view (4-byte aligned); its index.
     fn view(&mut self, bytes: &[u8], stride: Option<usize>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let off = self.bin.len();

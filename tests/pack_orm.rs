@@ -40,7 +40,7 @@ fn corner_with_mr_texture(path: &Path) {
         .unwrap();
     let mut bin: Vec<u8> = Vec::new();
     let mut push = |bytes: &[u8]| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let off = bin.len();
@@ -58,7 +58,7 @@ fn corner_with_mr_texture(path: &Path) {
     let (to, tl) = push(&t);
     let (io, il) = push(&i);
     let (go, gl) = push(&png);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let doc = json!({
@@ -82,7 +82,7 @@ fn corner_with_mr_texture(path: &Path) {
         "buffers": [{"byteLength": bin.len()}]
     });
     let mut js = serde_json::to_vec(&doc).unwrap();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();

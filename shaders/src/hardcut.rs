@@ -16,7 +16,7 @@
 //! written out at the top of the WGSL file.
 //!
 //! As in [`crate::reference`], one macro body gives the f32 version at this
-//! module's top level (it must match the GPU) and the f64 version in [`f64`]
+//! module's top level (it must match the GPU) and the f64 version in [`f64`](mod@f64)
 //! (for the quadrature and closed-form tests); the code reads like the
 //! shader on purpose. With delta = infinity the result is bit for bit
 //! `aov_occlusion`'s, except where x lies more than a quarter offset behind

@@ -41,7 +41,7 @@ fn long_edges_keep_f32_precision() {
 /// measured in f64 to the offset triangle, with a margin of 1e-4 δ.
 #[test]
 fn triangles_the_ball_misses_give_exactly_zero() {
-    let mut rng = Rng(0x5EED_0F_BA11);
+    let mut rng = Rng(0x5E_ED0F_BA11);
     let (mut missed, mut inside) = (0, 0);
     for _ in 0..20000 {
         let x = rng.vec(1.0);

@@ -4,7 +4,7 @@
 //! (`aobake-runtime`) must evaluate exactly the same AO_P term, or baked
 //! self-occlusion and live inter-object occlusion will not match. The WGSL lives
 //! in `wgsl/common/occlusion.wgsl`; every pipeline's module is composed from it
-//! with `concat!(include_str!(..))` (no preprocessor), and [`reference`] mirrors it
+//! with `concat!(include_str!(..))` (no preprocessor), and [`reference`](mod@reference) mirrors it
 //! line by line in Rust so that tests can hold the two together. Without the
 //! feature `wgpu` this crate has no wgpu dependency (the vello_shaders split);
 //! with it, [`gpu`] holds the GPU plumbing both crates share.

@@ -10,7 +10,7 @@
 //! * the f32 version at this module's top level ([`aov_occlusion`],
 //!   [`aov_form_factor`], [`aov_falloff`], [`AoParams`]), used by the baker's
 //!   CPU backend; it must match the GPU;
-//! * the f64 version in [`f64`] (`reference::f64::aov_occlusion`, ...), used
+//! * the f64 version in [`f64`](mod@f64) (`reference::f64::aov_occlusion`, ...), used
 //!   for the closed-form checks of docs/aov-spec.md section 8.
 //!
 //! Math: McGuire 2010 (AOV), Carlsson 2010 (thesis), docs/aov-spec.md

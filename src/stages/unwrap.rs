@@ -1,7 +1,7 @@
 //! Bake UVs: unwrap with `uvunwrap`, or check and use an existing TEXCOORD set.
 //!
 //! A texel can hold only one surface point's occlusion, so the bake needs UVs
-//! inside [0,1] where no two triangles share a texel at bake resolution. An
+//! inside \[0,1\] where no two triangles share a texel at bake resolution. An
 //! existing set is accepted only after rasterising it at that resolution and
 //! finding no overlap; otherwise the user is told to unwrap instead.
 
@@ -105,7 +105,7 @@ pub enum UvError {
         /// The requested set.
         set: u32,
     },
-    /// The set leaves [0,1].
+    /// The set leaves \[0,1\].
     #[error("TEXCOORD_{set} of mesh {mesh:?} leaves [0,1] (found ({u}, {v}))")]
     OutOfRange {
         /// Object name.

@@ -87,7 +87,7 @@ pub fn write_glb(path: &Path, meshes: &[MeshSpec]) {
     while json.len() % 4 != 0 {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
@@ -477,7 +477,7 @@ pub fn write_gltf_with_uvs(path: &Path, meshes: &[UvMeshSpec]) {
     let mut view = |bin: &mut Vec<u8>, bytes: Vec<u8>| {
         let at = bin.len();
         bin.extend(bytes);
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(format!(

@@ -77,7 +77,7 @@ impl Doc<'_> {
     }
 }
 
-/// The bent-normal map of a [`BakedMesh`].
+/// The bent-normal map of a [`BakedMesh`](super::BakedMesh).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BakedBent {
     /// The encoded RGB PNG (0.5 + 0.5·v).

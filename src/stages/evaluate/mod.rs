@@ -69,7 +69,7 @@ pub struct AnalyticOptions {
     pub backend: Backend,
     /// Pair culling. Default: tiles (exact: culled pairs contribute 0).
     pub cull: CullMode,
-    /// Whether back sides block: [`Backfaces::Count`] (the default) gives
+    /// Whether back sides block: [`Backfaces::Count`](raytrace::Backfaces::Count) (the default) gives
     /// the open parts of the occluders flipped copies ([`sides`]); the
     /// seed's method ignores them.
     pub backfaces: raytrace::Backfaces,

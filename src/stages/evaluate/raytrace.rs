@@ -98,7 +98,7 @@ impl Default for RayOptions {
     }
 }
 
-/// Per texel: the fraction of rays that hit an occluder (occlusion, in [0,1]),
+/// Per texel: the fraction of rays that hit an occluder (occlusion, in \[0,1\]),
 /// or -1.0 where the texel is not covered.
 ///
 /// `occluders` is every triangle that may block, the receiver's own included
@@ -193,7 +193,7 @@ pub(crate) fn ray_offset(object_size: f32) -> f32 {
 }
 
 /// The standard error of one texel's estimate with `rays` independent rays at
-/// occlusion `p`: sqrt(p(1-p)/rays). `p` is clamped to [0,1]; 0 rays give
+/// occlusion `p`: sqrt(p(1-p)/rays). `p` is clamped to \[0,1\]; 0 rays give
 /// infinity. The stratified rays of [`occlusion_fraction`] usually do better,
 /// so this is a conservative bound for them.
 pub fn standard_error(p: f32, rays: u32) -> f32 {
@@ -504,7 +504,7 @@ impl Scene {
                 .map_or(f32::INFINITY, |t| to * t),
             false => f32::INFINITY,
         });
-        let best = found.then(|| (from * hit.t, hit.primitive_id as usize));
+        let best = found.then_some((from * hit.t, hit.primitive_id as usize));
         let (t, slot) = best?;
         Some((t, &tris[slot]))
     }

@@ -128,13 +128,7 @@ pub(super) type Spans = Vec<Vec<(f32, f32)>>;
 /// in memory, stored as two floats and read back as one pair, a load that
 /// waits on both stores (15% of the slices' time on the lantern).
 #[inline]
-fn span(
-    v: [Vec3; 3],
-    side: [f32; 3],
-    (d, n): (Vec3, Vec3),
-    t_max: f32,
-    out: &mut Vec<(f32, f32)>,
-) {
+fn span(v: [Vec3; 3], side: [f32; 3], (d, n): (Vec3, Vec3), t_max: f32, out: &mut Vec<(f32, f32)>) {
     let below = [side[0] < 0.0, side[1] < 0.0, side[2] < 0.0];
     // The crossing point of edge (i, j), times a positive factor (the
     // edge's side difference), which κ does not see: no division.

@@ -50,13 +50,13 @@
 //!
 //! The count k sees front faces only, AOV's one-sided rule, so that it
 //! describes the sum's occluders (with `--backfaces count` those hold
-//! flipped copies of the open parts, [`super::sides`]), and E[k] = S. The
+//! flipped copies of the open parts, [`super::sides`]), and E\[k\] = S. The
 //! indicator v is the ray tracer's own: with `--backfaces count` any
 //! original triangle blocks, front or back, copies aside. The two differ
 //! where a texel sees a back face that has no copy, inside a closed part
 //! that another passes through (Suzanne's eyes in its head, parts of
 //! DamagedHelmet: 10 and 117 texels that carried most of their error). The
-//! estimate stays unbiased for any v, since E[k] = S; dense tiles block as v.
+//! estimate stays unbiased for any v, since E\[k\] = S; dense tiles block as v.
 //!
 //! The first look can miss a small overlap (a region of measure 0.03 escapes
 //! 64 stratified rays now and then); such a texel keeps S, too dark by that

@@ -5,7 +5,7 @@
 //! Why a stage between gbuffer and plan: the receiver is then a point and a
 //! normal of the high surface, and the occluders the high model's triangles,
 //! so the plan and every method run unchanged on the moved G-buffer (the plan
-//! bounds its tiles by these texels, [`crate::stages::plan::plan_texels`]).
+//! bounds its tiles by these texels, [`crate::stages::plan::plan_for`]).
 //!
 //! How a texel finds its surface, as cage bakers (xNormal, Substance,
 //! Marmoset) do: along the low-poly's interpolated vertex normal d, a ray

@@ -191,7 +191,7 @@ impl Wide {
             // Gathered in a register per eight rays, so that the rays' box
             // tests do not wait on one another through memory.
             let rows: [u64; PACKET / 8] = std::array::from_fn(|h| {
-                let (mut m, mut row) = (((rays >> (8 * h)) & 0xFF) as u32, 0u64);
+                let (mut m, mut row) = ((rays >> (8 * h)) & 0xFF, 0u64);
                 while m != 0 {
                     let r = m.trailing_zeros();
                     m &= m - 1;
