@@ -264,3 +264,70 @@ fn band_rays_measure_the_exact_union() {
     }
     assert!(opened >= 3, "only {opened} scenes with a cap");
 }
+
+/// A witness never moves the band past rounding: from every slot of the
+/// scene as the starting triangle, and along a row of texels carrying it
+/// from one to the next, the band is the walk's own (within 1e-6), at a
+/// finite δ and at ∞; a tall triangle beyond δ (which would raise it) is
+/// refused; and the witness left behind is a slot whose steepest point is
+/// the band's edge.
+#[test]
+fn a_witness_keeps_the_band() {
+    let mut rng = Rng(0x6a09e667f3bcc909);
+    let (mut refused, mut carried) = (0, 0);
+    for case in 0..24 {
+        let mut tris = low_ring(&mut rng, 4 + case % 9);
+        // A tall wall beyond δ = 2.5 (5–6 away), facing the origin.
+        let phi = rng.next(0.0, std::f32::consts::TAU);
+        let (d, side) = (
+            vec3(phi.cos(), phi.sin(), 0.0),
+            vec3(-phi.sin(), phi.cos(), 0.0),
+        );
+        let c = d * rng.next(5.0, 6.0);
+        tris.push(facing([
+            c - side + Vec3::Z * 0.5,
+            c + side,
+            c + Vec3::Z * 4.0,
+        ]));
+        let scene = Scene::new(&tris);
+        let t_max = [2.5, f32::INFINITY][case % 2];
+        for stop in [1.0, 0.5] {
+            let want = scene.band(Vec3::ZERO, Vec3::Z, t_max, stop);
+            for slot in 0..scene.tris.len() {
+                let mut witness = Some(slot);
+                let got = scene.band_from(Vec3::ZERO, Vec3::Z, t_max, stop, &mut witness);
+                assert!(
+                    (got - want).abs() <= 1e-6,
+                    "case {case}, stop {stop}: witness {slot} gives {got}, the walk {want}"
+                );
+                let tall = scene.tris[slot].p0.length() > 4.5;
+                refused += (tall && t_max.is_finite()) as u32;
+                // Where the band is below stop and above 0, the witness
+                // left is the slot that set its edge.
+                if want > 0.0 && want < stop {
+                    let t = &scene.tris[witness.expect("a witness")];
+                    let z = steepest([t.p0, t.p0 + t.e1, t.p0 + t.e2], Vec3::Z);
+                    let edge = (z + MARGIN).min(1.0);
+                    assert!(
+                        (edge * edge - want).abs() <= 1e-6,
+                        "case {case}: witness {z} is not the band's edge {want}"
+                    );
+                }
+            }
+        }
+        // A row of texels, each starting from the last one's witness.
+        let mut witness = None;
+        for k in 0..12 {
+            let o = vec3(-0.6 + 0.1 * k as f32, 0.05 * case as f32 - 0.5, 0.0);
+            let want = scene.band(o, Vec3::Z, t_max, 1.0);
+            let got = scene.band_from(o, Vec3::Z, t_max, 1.0, &mut witness);
+            assert!(
+                (got - want).abs() <= 1e-6,
+                "case {case}, texel {k}: carried witness gives {got}, the walk {want}"
+            );
+            carried += witness.is_some() as u32;
+        }
+    }
+    assert!(refused > 10, "only {refused} tall witnesses beyond δ tried");
+    assert!(carried > 100, "only {carried} texels carried a witness");
+}
