@@ -268,6 +268,17 @@ fn closest_distance2([a, b, c]: [DVec3; 3]) -> f64 {
     (a + ab * (vb * denom) + ac * (vc * denom)).length_squared()
 }
 
+/// Whether no two of `regions` can overlap (each pair's bounding cones
+/// are apart, or an edge of one's footprint separates them: the test
+/// [`union_form_factor`] trusts to leave a pair uncompared). Their union's
+/// form factor is then the sum of theirs.
+pub fn apart(regions: &[Region]) -> bool {
+    regions
+        .iter()
+        .enumerate()
+        .all(|(i, r)| regions[i + 1..].iter().all(|o| !r.near(o)))
+}
+
 /// The form factor of the union of `regions` at normal `n` (the receiver's,
 /// as given to [`Region::new`]): exact up to rounding.
 pub fn union_form_factor(n: Vec3, regions: &[Region]) -> f64 {

@@ -26,7 +26,9 @@
 //! [`UnionRays::exact`] triangles have a region (directions whose ray meets
 //! them within δ), the union of those regions is computed in closed form
 //! ([`super::exact`]) before any ray (with [`UnionRays::exact_first`], the
-//! default). Elsewhere, by default, the texel takes [`UnionRays::planes`]
+//! default); where no two of those regions can overlap
+//! ([`super::exact::apart`]) it is their sum, the closed-form terms at the
+//! ray origin (on sample-room 87% of such texels). Elsewhere, by default, the texel takes [`UnionRays::planes`]
 //! slices ([`super::slices`]): planes through its normal, each integrated
 //! exactly in elevation, stratified only in azimuth, which measure O itself
 //! (the ray tracer's blocking rule) with far less noise than rays of the
@@ -95,13 +97,14 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::cap::{band_rays, set_sizes, HALVING};
-use super::exact::{union_form_factor, Region, MAX_REGIONS};
+use super::exact::{apart, union_form_factor, Region, MAX_REGIONS};
 use super::raytrace::{ray_offset, Backfaces, Scene};
 use super::sampling::{coherent_points, directions_at, directions_in_band, texel_frame};
 use super::wide::PACKET;
 use crate::distance::Delta;
 use crate::stages::gbuffer::TexelBuffer;
 use crate::stages::plan::RayTiles;
+use aobake_shaders::{hardcut::aov_hardcut_occlusion, AoParams};
 
 /// Largest S − L (occlusion units) at which a texel is taken as solved by the
 /// analytic bracket: its sum is then within this of the union.
@@ -262,12 +265,7 @@ pub fn resolve(
         coherent_points(rays),
         coherent_points(rays.saturating_mul(REFINE)),
     );
-    let occluder_set = Occluders {
-        scene: &scene,
-        occluders,
-        t_max,
-        two_sided,
-    };
+    let occluder_set = Occluders::new(&scene, occluders, t_max, two_sided, object_size);
     occlusion
         .par_chunks_mut(w)
         .enumerate()
@@ -356,7 +354,15 @@ pub fn resolve(
                     && occluder_set.gather(origin, nrm, limit, &mut scratch);
                 if gathered {
                     row_exact += 1;
-                    *o = solve(&scratch);
+                    // No two of them can overlap: their union is the sum of
+                    // their form factors, the sum's closed-form terms at the
+                    // ray origin (P unmoved), without the contour's arcs.
+                    *o = match !below && apart(&scratch.regions) {
+                        true => occluder_set
+                            .summed(origin, nrm, &scratch.tris)
+                            .clamp(largest[k].clamp(0.0, 1.0), 1.0),
+                        false => solve(&scratch),
+                    };
                     continue;
                 }
                 let frame = texel_frame(nrm, options.seed, k as u64);
@@ -429,12 +435,16 @@ struct Occluders<'a> {
     occluders: &'a [[Vec3; 3]],
     t_max: f32,
     two_sided: bool,
+    /// The hard-cut term's parameters at this δ, with no offset.
+    params: AoParams,
 }
 
 /// One worker's buffers for [`Occluders::gather`].
 #[derive(Default)]
 struct Scratch {
     regions: Vec<Region>,
+    /// The occluder each region is of.
+    tris: Vec<u32>,
 }
 
 impl Occluders<'_> {
@@ -444,8 +454,9 @@ impl Occluders<'_> {
     /// nothing): false where more than [`MAX_CANDIDATES`] triangles lie near
     /// or more than `limit` contribute.
     fn gather(&self, x: Vec3, n: Vec3, limit: usize, scratch: &mut Scratch) -> bool {
-        let regions = &mut scratch.regions;
+        let (regions, tris) = (&mut scratch.regions, &mut scratch.tris);
         regions.clear();
+        tris.clear();
         let reach = Vec3::splat(self.t_max);
         let (t_max, two_sided) = (self.t_max, self.two_sided);
         // A cheap, conservative first cut of what `Region::new` rejects: a
@@ -477,11 +488,58 @@ impl Occluders<'_> {
                     Some(_) if regions.len() == limit => false,
                     Some(region) => {
                         regions.push(region);
+                        tris.push(c);
                         true
                     }
                     None => true,
                 }
             })
+    }
+}
+
+impl<'a> Occluders<'a> {
+    /// The occluders `occluders` (the originals of `scene`'s tree) for a
+    /// texel's exact union at `t_max` (world units, infinite for δ = ∞),
+    /// either side blocking when `two_sided`, in an object of bounding
+    /// diagonal `object_size` (the hard-cut term's epsilons).
+    fn new(
+        scene: &'a Scene,
+        occluders: &'a [[Vec3; 3]],
+        t_max: f32,
+        two_sided: bool,
+        object_size: f32,
+    ) -> Self {
+        let delta = t_max.is_finite().then_some(t_max);
+        Occluders {
+            scene,
+            occluders,
+            t_max,
+            two_sided,
+            // The sum's term with P unmoved: a region's form factor.
+            params: AoParams {
+                offset: 0.0,
+                ..AoParams::for_scene(object_size, delta)
+            },
+        }
+    }
+
+    /// The sum of the form factors of the occluders `tris` seen from `x`
+    /// (unit normal `n`): the hard-cut term of each with P unmoved, from
+    /// its front, or two-sided from whichever side faces x, as
+    /// [`Region::new`] sees it. Where their regions are [`apart`] this is
+    /// their union, to the closed form's rounding (tested against
+    /// [`union_form_factor`]).
+    fn summed(&self, x: Vec3, n: Vec3, tris: &[u32]) -> f32 {
+        tris.iter()
+            .map(|&c| {
+                let [p0, p1, p2] = self.occluders[c as usize];
+                let behind = (p1 - p0).cross(p2 - p0).dot(x - p0) < 0.0;
+                match self.two_sided && behind {
+                    true => aov_hardcut_occlusion(x, n, p0, p2, p1, self.params),
+                    false => aov_hardcut_occlusion(x, n, p0, p1, p2, self.params),
+                }
+            })
+            .sum()
     }
 }
 
@@ -531,3 +589,7 @@ impl Moments {
 #[cfg(test)]
 #[path = "union_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "union_apart_tests.rs"]
+mod apart_tests;
