@@ -109,8 +109,10 @@ impl Scene {
     /// triangle that is highest over one is nearly always high over the
     /// next. Its steepest point is a value the walk would reach anyway (it
     /// is offered every triangle within reach), so starting from it prunes
-    /// at once what the walk would prune after finding it: the same band,
-    /// bit for bit, with less of the tree visited.
+    /// at once what the walk would prune after finding it: the same band
+    /// up to rounding (a triangle's steepest value can pass its box's bound
+    /// by an ulp, so which of two such triangles sets it may depend on the
+    /// order; the margin covers either), with less of the tree visited.
     pub(super) fn band_from(
         &self,
         o: Vec3,

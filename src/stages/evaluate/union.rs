@@ -28,8 +28,9 @@
 //! ([`super::exact`]) before any ray (with [`UnionRays::exact_first`], the
 //! default); where no two of those regions can overlap
 //! ([`super::exact::apart`]) it is their sum, the closed-form terms at the
-//! ray origin (on sample-room 87% of such texels). Elsewhere, by default, the texel takes [`UnionRays::planes`]
-//! slices ([`super::slices`]): planes through its normal, each integrated
+//! ray origin (on sample-room 87% of such texels). Elsewhere, by default,
+//! the texel takes [`UnionRays::planes`] slices ([`super::slices`]):
+//! planes through its normal, each integrated
 //! exactly in elevation, stratified only in azimuth, which measure O itself
 //! (the ray tracer's blocking rule) with far less noise than rays of the
 //! same cost (suzanne at 256²: RMSE 0.0013 against the rays' 0.0034 below,
@@ -447,7 +448,7 @@ struct Scratch {
     tris: Vec<u32>,
 }
 
-impl Occluders<'_> {
+impl<'a> Occluders<'a> {
     /// Gathers into `scratch.regions` the regions seen from the ray origin
     /// `x` (unit normal `n`) of the original triangles near it, as the
     /// union's rays see them (flipped copies are the sum's device and add
@@ -495,9 +496,7 @@ impl Occluders<'_> {
                 }
             })
     }
-}
 
-impl<'a> Occluders<'a> {
     /// The occluders `occluders` (the originals of `scene`'s tree) for a
     /// texel's exact union at `t_max` (world units, infinite for δ = ∞),
     /// either side blocking when `two_sided`, in an object of bounding
