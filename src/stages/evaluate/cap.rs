@@ -130,6 +130,12 @@ impl Scene {
             let p0 = t.p0 - o;
             [p0, p0 + t.e1, p0 + t.e2]
         };
+        // The distance from the origin to a triangle's box.
+        let gap = |v: [Vec3; 3]| {
+            let lo = v[0].min(v[1]).min(v[2]);
+            let hi = v[0].max(v[1]).max(v[2]);
+            Vec3::ZERO.max(lo).max(-hi).length()
+        };
         let leaf = |slot: usize, z: f32| {
             let v = corners(slot);
             // No higher than its highest rise over its box's distance.
@@ -138,10 +144,7 @@ impl Scene {
             if top <= 0.0 {
                 return 0.0;
             }
-            let lo = v[0].min(v[1]).min(v[2]);
-            let hi = v[0].max(v[1]).max(v[2]);
-            let gap = Vec3::ZERO.max(lo).max(-hi);
-            if top <= z * gap.length() {
+            if top <= z * gap(v) {
                 return z;
             }
             steepest(v, n)
@@ -151,11 +154,7 @@ impl Scene {
         // above the plane.
         let start = match *witness {
             Some(slot) if slot < self.tris.len() => {
-                let v = corners(slot);
-                let lo = v[0].min(v[1]).min(v[2]);
-                let hi = v[0].max(v[1]).max(v[2]);
-                let gap = Vec3::ZERO.max(lo).max(-hi);
-                let reach = !t_max.is_finite() || gap.length() < t_max * (1.0 - 1e-5);
+                let reach = !t_max.is_finite() || gap(corners(slot)) < t_max * (1.0 - 1e-5);
                 match reach {
                     true => leaf(slot, 0.0),
                     false => 0.0,

@@ -30,7 +30,9 @@ impl Wide {
     /// of a slot the walk would offer (a witness, such as the slot that set
     /// the previous texel's value), or 0. Starting from it prunes from the
     /// first node what the walk would prune once it had found that slot, so
-    /// the result is the same value. Returns, with the value (None where it
+    /// the result is the same value up to rounding (a leaf value may pass
+    /// its box's bound by an ulp, and then which of two slots sets the
+    /// result can depend on the order). Returns, with the value (None where it
     /// reaches `stop`), the slot whose leaf value set it (None where that
     /// was `start`, or nothing rose above 0).
     pub(in crate::stages::evaluate) fn highest(
