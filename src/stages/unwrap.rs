@@ -13,7 +13,7 @@ use crate::stages::gbuffer::{coverage_stats, UvTriangle};
 
 #[path = "unwrap_search.rs"]
 mod search;
-use search::{chain, repack, repack_auto, shape_search};
+use search::{chain, first_unwrap, repack, repack_auto, shape_search};
 
 /// Options of the unwrap stage.
 #[derive(Clone, Debug, PartialEq)]
@@ -327,13 +327,11 @@ fn unwrap(object: &Object, opts: &UnwrapOptions, size: u32) -> Result<ObjectUvs,
         mesh: object.name.clone(),
         reason,
     };
-    let mut atlas = uvunwrap::generate(&inputs, &options).map_err(|e| fail(e.to_string()))?;
-    // Per output mesh, the compact vertex each vertex of the current layout copies.
-    let mut to_compact: Vec<Vec<u32>> = atlas
-        .meshes
-        .iter()
-        .map(|m| m.vertices.iter().map(|v| v.xref).collect())
-        .collect();
+    // Per output mesh, the compact vertex each vertex of the current layout
+    // copies; and the padding the layout has.
+    let (mut atlas, mut to_compact, padding) =
+        first_unwrap(&inputs, &options, size, adaptive).map_err(|e| fail(e.to_string()))?;
+    options.padding = padding;
     // Auto density spills onto several pages only when the padding alone does not
     // fit (many charts on a small map): lower the padding until one page holds
     // all, repacking the same charts (no new segmentation or parameterization:

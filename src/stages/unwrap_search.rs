@@ -1,6 +1,7 @@
-//! The repacks of the unwrap stage: the same charts packed again at another
-//! padding or density, and the density searches that run two packs at a
-//! time.
+//! The packs of the unwrap stage: the first unwrap, stopped before it packs
+//! at a padding whose rings alone leave the map under its coverage target;
+//! the same charts packed again at another padding or density; and the
+//! density searches that run two packs at a time.
 //!
 //! Why a module of its own: uvunwrap's automatic density packs one density
 //! at a time (its placement is serial), which on maps of many charts is most
@@ -8,7 +9,110 @@
 //! core, through uvunwrap's `existing_uvs` (no new segmentation or
 //! parameterization).
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use super::UnwrapOptions;
+
+/// uvunwrap's unwrap of `inputs` with `options` (automatic density on a
+/// `size`² page), its compact vertices ([`chain`]) and the padding it
+/// packed at. With `watch` (adaptive padding), the unwrap counts its charts
+/// as it finishes them and, at its first packing trial, stops where their
+/// padding rings alone would leave less than
+/// [`UnwrapOptions::TARGET_COVERAGE`] of the map ([`rings_exceed`]) and the
+/// charts are small (at most [`REDO_FACES_PER_CHART`] faces each). The
+/// charts are then unwrapped again, packed once at a quarter of the full
+/// density on an open page, and packed at 1 texel ([`repack_auto`]), where
+/// the adaptive padding goes from a layout that spills off the map.
+///
+/// Why: uvunwrap's automatic density halves it while nothing fits one
+/// page, so at a padding the map cannot hold it tries 25 densities before
+/// it spills onto several pages: merged Sponza at 1024² (12,100 charts,
+/// 4 texels: 12,100 × 80 ring texels, 92% of the map) spent 1.90 s on
+/// them after 0.24 s on its charts. The count is of uvunwrap's reports
+/// of finished charts (one each: tested); a count too low only keeps the
+/// slow path.
+pub(super) fn first_unwrap(
+    inputs: &[uvunwrap::MeshInput<'_>],
+    options: &uvunwrap::Options,
+    size: u32,
+    watch: bool,
+) -> Result<(uvunwrap::Atlas, Vec<Vec<u32>>, u32), uvunwrap::Error> {
+    let compact = |a: &uvunwrap::Atlas| -> Vec<Vec<u32>> {
+        a.meshes
+            .iter()
+            .map(|m| m.vertices.iter().map(|v| v.xref).collect())
+            .collect()
+    };
+    let watch = watch && options.padding > 1;
+    let faces: u64 = inputs.iter().map(|m| m.indices.len() as u64 / 3).sum();
+    let (charts, hopeless) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let first = uvunwrap::generate_with_progress(inputs, options, |p| match p.stage {
+        uvunwrap::Stage::Parameterizing => {
+            charts.fetch_add(1, Ordering::Relaxed);
+            true
+        }
+        uvunwrap::Stage::Packing if watch => {
+            let charts = charts.load(Ordering::Relaxed);
+            let doomed = rings_exceed(charts, options.padding, size)
+                && charts as u64 * REDO_FACES_PER_CHART >= faces;
+            hopeless.store(doomed, Ordering::Relaxed);
+            !doomed
+        }
+        _ => true,
+    });
+    match first {
+        Err(uvunwrap::Error::Cancelled) if hopeless.load(Ordering::Relaxed) => {
+            log::info!(
+                "{} charts: their {}-texel rings alone fill over {:.0}% of the {size}x{size} map, packed at 1 texel",
+                charts.load(Ordering::Relaxed),
+                options.padding,
+                100.0 * (1.0 - UnwrapOptions::TARGET_COVERAGE)
+            );
+            let tight = uvunwrap::Options {
+                padding: 1,
+                ..*options
+            };
+            let density = full_density(inputs, size).unwrap_or(1.0) / 4.0;
+            let open = uvunwrap::Options {
+                density: uvunwrap::Density::Fixed {
+                    texels_per_unit: density as f32,
+                    page_size: None,
+                },
+                ..tight
+            };
+            let sketch = uvunwrap::generate(inputs, &open)?;
+            let to_compact = compact(&sketch);
+            let atlas = repack_auto(&sketch, &to_compact, inputs, &tight, size)?;
+            let to_compact = chain(&atlas, &to_compact);
+            Ok((atlas, to_compact, 1))
+        }
+        first => {
+            let atlas = first?;
+            let to_compact = compact(&atlas);
+            Ok((atlas, to_compact, options.padding))
+        }
+    }
+}
+
+/// Faces per chart, at most, for which [`first_unwrap`] stops a doomed
+/// pack and unwraps again. Why: the doomed pack's 25 trials cost about
+/// 120 µs a chart, and the segmentation and flattening that a second
+/// unwrap repeats 3.5–16 µs a face (measured at the first trial, this
+/// machine, 2026-12-24, on maps the rings overflow: merged Sponza at
+/// 1024² 0.24 s then 1.90 s, at 512² 0.23 then 0.93; dragon-100k at 256²
+/// 1.60 then 0.23; the merged engine 0.42 then 0.31; DamagedHelmet
+/// 0.05 then 0.08), so the second unwrap pays where a chart has at most
+/// 120 / 16 ≈ 8 faces (merged Sponza 5.5; the dragon 54, the engine 41).
+const REDO_FACES_PER_CHART: u64 = 8;
+
+/// Whether `charts` charts at `padding` texels leave less than
+/// [`UnwrapOptions::TARGET_COVERAGE`] of a `size`² map to cover at any
+/// density. A chart of w × h ≥ 1 × 1 texels takes (w + 2p)(h + 2p) with
+/// its rings (charts 2p apart), at least its own texels plus (1 + 2p)² − 1.
+pub(super) fn rings_exceed(charts: usize, padding: u32, size: u32) -> bool {
+    let ring = ((1 + 2 * padding as u64).pow(2) - 1) as f64;
+    charts as f64 * ring > (1.0 - UnwrapOptions::TARGET_COVERAGE) * (size as f64).powi(2)
+}
 
 /// Packs `atlas`'s charts again with `options` (its islands kept as they
 /// are, through uvunwrap's `existing_uvs`): `to_compact[m][v]` is the input
@@ -175,18 +279,9 @@ pub(super) fn row_search(
     rows: &uvunwrap::Options,
     size: u32,
 ) -> Result<Option<uvunwrap::Atlas>, uvunwrap::Error> {
-    let area: f64 = inputs
-        .iter()
-        .flat_map(|m| m.indices.chunks_exact(3).map(move |t| (m.positions, t)))
-        .map(|(p, t)| {
-            let [a, b, c] = [0, 1, 2].map(|k| glam::DVec3::from(p[t[k] as usize].map(f64::from)));
-            0.5 * (b - a).cross(c - a).length()
-        })
-        .sum();
-    if !(area > 0.0) {
+    let Some(hi) = full_density(inputs, size) else {
         return Ok(None);
-    }
-    let hi = size as f64 / area.sqrt();
+    };
     trisect(
         atlas,
         to_compact,
@@ -196,6 +291,21 @@ pub(super) fn row_search(
         (hi / 4.0, hi),
         ROW_SEARCH_ROUNDS,
     )
+}
+
+/// The density (texels per world unit) at which the surface of `inputs`
+/// alone fills a `size`² map: uvunwrap's charts keep their surface area in
+/// uv. None where the surface has no area.
+pub(super) fn full_density(inputs: &[uvunwrap::MeshInput<'_>], size: u32) -> Option<f64> {
+    let area: f64 = inputs
+        .iter()
+        .flat_map(|m| m.indices.chunks_exact(3).map(move |t| (m.positions, t)))
+        .map(|(p, t)| {
+            let [a, b, c] = [0, 1, 2].map(|k| glam::DVec3::from(p[t[k] as usize].map(f64::from)));
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    (area > 0.0 && area.is_finite()).then(|| size as f64 / area.sqrt())
 }
 
 /// The most triangles per chart for which [`row_search`] replaces

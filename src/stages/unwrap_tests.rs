@@ -319,3 +319,113 @@ fn repacked_charts_keep_square_texels() {
         );
     }
 }
+
+/// uvunwrap reports each chart it finishes once (what
+/// [`search::first_unwrap`] counts): on separate quads and on the
+/// lantern's organic charts, the reports are the atlas's chart count.
+#[test]
+fn the_parameterizing_reports_count_the_charts() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/lantern/lantern.glb");
+    let scene = crate::stages::load::load(&path).unwrap();
+    let mut objects: Vec<Object> = scene.objects;
+    objects.push(scattered_quads(12));
+    for object in &objects {
+        let (positions, indices) = mesh_arrays(object);
+        let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
+        let reports = std::sync::atomic::AtomicUsize::new(0);
+        let atlas = uvunwrap::generate_with_progress(&inputs, &rows_at(256), |p| {
+            if p.stage == uvunwrap::Stage::Parameterizing {
+                reports.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            true
+        })
+        .unwrap();
+        assert!(atlas.chart_count > 1, "{}", object.name);
+        assert_eq!(
+            reports.into_inner(),
+            atlas.chart_count as usize,
+            "{}",
+            object.name
+        );
+    }
+}
+
+/// The rings' bound: a chart takes at least (1 + 2p)² − 1 texels besides
+/// its own, so at 4 texels 80 a chart.
+#[test]
+fn the_rings_bound_counts_80_texels_a_chart_at_4() {
+    // 0.5 · 64² = 2048 texels for rings: 25 charts at 4 texels fit, 26 not.
+    assert!(!search::rings_exceed(25, 4, 64));
+    assert!(search::rings_exceed(26, 4, 64));
+    // At 1 texel 8 a chart: 256 fit.
+    assert!(!search::rings_exceed(256, 1, 64));
+    assert!(search::rings_exceed(257, 1, 64));
+}
+
+/// Many small charts whose 4-texel rings alone overflow half the map (16²
+/// quads at 64²: 256 × 80 ring texels against 2,048) are packed straight
+/// at 1 texel, with no pack at 4: one page, every chart, as dense as the
+/// 4-texel pack's spill repacked at 1 texel (the path it replaces), and
+/// the same layout twice. Large charts (the quads split into 32 faces
+/// each: more than 8 a chart) keep the first pack.
+#[test]
+fn a_padding_whose_rings_overflow_the_map_is_skipped() {
+    let object = scattered_quads(16);
+    let (positions, indices) = mesh_arrays(&object);
+    let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
+    let size = 64;
+    let options = uvunwrap::Options {
+        padding: 4,
+        ..rows_at(size)
+    };
+    let (atlas, to_compact, padding) = search::first_unwrap(&inputs, &options, size, true).unwrap();
+    assert_eq!((padding, atlas.page_count, atlas.chart_count), (1, 1, 256));
+    assert_eq!(to_compact[0].len(), atlas.meshes[0].vertices.len());
+    let again = search::first_unwrap(&inputs, &options, size, true).unwrap();
+    assert_eq!(again.0, atlas);
+    // The path it replaces: the pack at 4 spills, repacked at 1.
+    let (spilled, spilled_compact, kept) =
+        search::first_unwrap(&inputs, &options, size, false).unwrap();
+    assert_eq!(kept, 4);
+    assert!(spilled.page_count > 1, "{} pages", spilled.page_count);
+    let tight = uvunwrap::Options {
+        padding: 1,
+        ..options
+    };
+    let repacked = repack_auto(&spilled, &spilled_compact, &inputs, &tight, size).unwrap();
+    let (new, old) = (covered_of(&atlas, size), covered_of(&repacked, size));
+    eprintln!("16² quads at 64²: straight at 1 texel {new:.3}, spilled then repacked {old:.3}");
+    assert!(new >= 0.95 * old, "straight {new:.3}, repacked {old:.3}");
+    // Quads of 32 faces each: the first pack runs (and spills) as before.
+    let fine = fine_quads(16, 4);
+    let (positions, indices) = mesh_arrays(&fine);
+    let inputs = [uvunwrap::MeshInput::new(&positions, &indices)];
+    let (atlas, _, padding) = search::first_unwrap(&inputs, &options, size, true).unwrap();
+    assert_eq!(padding, 4);
+    assert!(atlas.page_count > 1, "{} pages", atlas.page_count);
+}
+
+/// `n × n` separate unit quads, each split into `k × k` cells of two faces.
+fn fine_quads(n: u32, k: u32) -> Object {
+    let mut object = scattered_quads(n);
+    let p = &mut object.primitives[0];
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    for quad in p.positions.chunks(4) {
+        let (o, du, dv) = (quad[0], quad[1] - quad[0], quad[3] - quad[0]);
+        let base = positions.len() as u32;
+        for j in 0..=k {
+            for i in 0..=k {
+                positions.push(o + du * (i as f32 / k as f32) + dv * (j as f32 / k as f32));
+            }
+        }
+        let at = |i: u32, j: u32| base + j * (k + 1) + i;
+        for j in 0..k {
+            for i in 0..k {
+                triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+    }
+    (p.positions, p.triangles) = (positions, triangles);
+    object
+}
