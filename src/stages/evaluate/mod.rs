@@ -12,8 +12,10 @@
 pub mod analytic;
 mod backend;
 mod cap;
+mod choose;
 pub mod exact;
 mod footprint;
+mod moments;
 pub mod overlap;
 mod packets;
 pub mod raytrace;

@@ -20,6 +20,7 @@
 
 use glam::Vec3;
 
+use super::choose::Tally;
 use super::raytrace::Scene;
 use super::triangle::{Lanes, Sides, Tri};
 use super::wide::PACKET;
@@ -37,6 +38,22 @@ impl Scene {
         }
     }
 
+    /// [`Scene::blocked_count`], its work counted into `tally`
+    /// ([`super::choose`]).
+    pub(super) fn blocked_count_tallied(
+        &self,
+        o: Vec3,
+        dirs: &[Vec3],
+        t_max: f32,
+        two_sided: bool,
+        tally: &mut impl Tally,
+    ) -> u32 {
+        match two_sided {
+            true => self.count_tallied(o, dirs, t_max, Sides::Both, |t| t.probed, tally),
+            false => self.count_tallied(o, dirs, t_max, Sides::Front, |_| true, tally),
+        }
+    }
+
     /// How many of the rays o + t·d (d in `dirs`) [`Scene::any_hit_where`]
     /// calls blocked.
     pub(super) fn count_where(
@@ -46,6 +63,20 @@ impl Scene {
         t_max: f32,
         sides: Sides,
         keep: impl Fn(&Tri) -> bool,
+    ) -> u32 {
+        self.count_tallied(o, dirs, t_max, sides, keep, &mut ())
+    }
+
+    /// [`Scene::count_where`], its work counted into `tally`.
+    #[inline(always)]
+    fn count_tallied(
+        &self,
+        o: Vec3,
+        dirs: &[Vec3],
+        t_max: f32,
+        sides: Sides,
+        keep: impl Fn(&Tri) -> bool,
+        tally: &mut impl Tally,
     ) -> u32 {
         let Some(wide) = &self.wide else {
             return dirs
@@ -61,7 +92,9 @@ impl Scene {
             let d: [Vec3; PACKET] =
                 std::array::from_fn(|r| packet[r.min(packet.len() - 1)] + Vec3::ZERO);
             let lanes = Lanes::new(&d, wide.avx());
+            tally.packet();
             let closed = wide.walk_packet(to * o, &d[..packet.len()], to * t_max, |slot, rays| {
+                tally.ray_offer(rays);
                 let t = &tris[slot];
                 if !keep(t) {
                     return 0;

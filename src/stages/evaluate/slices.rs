@@ -19,6 +19,7 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
+use super::choose::Tally;
 use super::raytrace::Scene;
 use super::sampling::{to_unit, Frame};
 use super::wide::PLANE_PACKET;
@@ -36,6 +37,22 @@ impl Scene {
         t_max: f32,
         two_sided: bool,
         spans: &mut Spans,
+    ) -> f32 {
+        self.sliced_tallied(o, frame, planes, t_max, two_sided, spans, &mut ())
+    }
+
+    /// [`Scene::sliced`], its work counted into `tally` ([`super::choose`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn sliced_tallied(
+        &self,
+        o: Vec3,
+        frame: Frame,
+        planes: u32,
+        t_max: f32,
+        two_sided: bool,
+        spans: &mut Spans,
+        tally: &mut impl Tally,
     ) -> f32 {
         if self.is_empty() {
             return 0.0;
@@ -63,6 +80,7 @@ impl Scene {
                 })
             });
             let mut leaf = |slot: usize, mut mask: u16| {
+                tally.slice_offer();
                 let tri = &self.tris[slot];
                 if two_sided && !tri.probed {
                     return;
@@ -90,6 +108,7 @@ impl Scene {
                         ((lo.cmplt(Vec4::ZERO) & hi.cmpge(Vec4::ZERO)).bitmask() as u16) << (4 * g);
                 }
                 mask &= crossed;
+                tally.crossings(mask.count_ones());
                 while mask != 0 {
                     let p = mask.trailing_zeros() as usize;
                     mask &= mask - 1;

@@ -77,7 +77,11 @@
 //! Tiles whose texels each meet more occluders than the slices cost, but no
 //! more than the rays do ([`crate::stages::plan::RayTiles::sliced`]), take
 //! the slices in the same way: the sum there cost more than they do
-//! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s).
+//! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s). Between the two,
+//! the plan's count only starts the choice: a block of 4 × 4 tiles takes
+//! whichever of the slices and the rays two of its texels do 1.2× less
+//! work with, by counts of that work ([`super::choose`]; the lantern at
+//! 256²: 2.56 → 1.75 s).
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal, or half-way to a face nearer than that:
@@ -98,7 +102,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::cap::{band_rays, set_sizes, HALVING};
+use super::choose::Sampler;
 use super::exact::{apart, union_form_factor, Region, MAX_REGIONS};
+use super::moments::Moments;
 use super::raytrace::{ray_offset, Backfaces, Scene};
 use super::sampling::{coherent_points, directions_at, directions_in_band, texel_frame};
 use super::wide::PACKET;
@@ -267,6 +273,20 @@ pub fn resolve(
         coherent_points(rays.saturating_mul(REFINE)),
     );
     let occluder_set = Occluders::new(&scene, occluders, t_max, two_sided, object_size);
+    // The tiles the sum skips: slices or rays, whichever a sample texel of
+    // their block does less work with (choose.rs).
+    let sampler = Sampler {
+        scene: &scene,
+        gbuffer,
+        sum,
+        ray: (offset, t_max, two_sided),
+        seed: options.seed,
+        planes: options.planes,
+        rays: options.dense.max(1),
+        sets: &dense_sets,
+    };
+    let sliced = sampler.tiles(ray_tiles, (w, h));
+    let sliced = |k: usize| ray_tiles.tile(k % w, k / w).is_some_and(|t| sliced[t]);
     occlusion
         .par_chunks_mut(w)
         .enumerate()
@@ -317,7 +337,7 @@ pub fn resolve(
                     }
                     let n = options.dense.max(1);
                     let frame = texel_frame(nrm, options.seed, k as u64);
-                    if in_dense && ray_tiles.sliced(k % w, k / w) {
+                    if in_dense && sliced(k) {
                         *o = scene.sliced(
                             origin,
                             frame,
@@ -539,49 +559,6 @@ impl<'a> Occluders<'a> {
                 }
             })
             .sum()
-    }
-}
-
-/// Sums over one texel's rays of v (the ray is blocked, as the ray tracer
-/// sees it) and of k (the front faces, copies included, it meets within δ:
-/// the occluders of the sum), for the control-variate estimate.
-#[derive(Default)]
-struct Moments {
-    n: f64,
-    v: f64,
-    k: f64,
-    kk: f64,
-    vk: f64,
-}
-
-impl Moments {
-    fn add(&mut self, k: u32, v: bool) {
-        let (v, k) = (v as u32 as f64, k as f64);
-        self.n += 1.0;
-        self.v += v;
-        self.k += k;
-        self.kk += k * k;
-        self.vk += v * k;
-    }
-
-    /// The union from these rays and the exact sum `s`, whose ray estimate
-    /// is the mean of k: mean(v) + c·(s − mean(k)), with c = Cov(v, k) /
-    /// Var(k) from the same rays (clamped to [0, 1]), the coefficient of
-    /// least variance. c = 1 is the sum less the mean double count
-    /// mean((k − 1)₊), exact where no two occluders overlap; c = 0 is plain
-    /// ray tracing, better where layers cover the same directions again and
-    /// again (then v hardly varies while k does).
-    fn union(&self, s: f32) -> f32 {
-        let n = self.n.max(1.0);
-        let (mv, mk) = (self.v / n, self.k / n);
-        let var_k = self.kk / n - mk * mk;
-        let cov = self.vk / n - mv * mk;
-        let c = if var_k > 1e-12 {
-            (cov / var_k).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        (mv + c * (s as f64 - mk)) as f32
     }
 }
 

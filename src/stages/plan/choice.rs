@@ -103,6 +103,11 @@ impl RayTiles {
     }
 
     /// The tile of texel (x, y), None where there is no choice.
+    pub fn tile(&self, x: usize, y: usize) -> Option<usize> {
+        self.index(x, y)
+    }
+
+    /// The tile of texel (x, y), None where there is no choice.
     fn index(&self, x: usize, y: usize) -> Option<usize> {
         (self.tile > 0)
             .then(|| (y / self.tile as usize) * self.per_row as usize + x / self.tile as usize)
