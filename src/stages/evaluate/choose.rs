@@ -15,7 +15,8 @@
 //! each way ([`Work`]): the slices' triangles offered and plane crossings,
 //! the rays' packets and the lane groups their triangles are tested in.
 //! The counts are deterministic, so the choice, and the map, are the same
-//! on every run.
+//! on every run. Only the tiles the plan gives slices are chosen again
+//! ([`Sampler::tiles`]): where rays cost less, it was there.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -227,19 +228,23 @@ pub(super) struct Sampler<'a> {
 
 impl Sampler<'_> {
     /// Per tile of `ray_tiles` on a `width` × `height` map, whether slices
-    /// evaluate it ([`sliced_tiles`] with this sampler; false for every
-    /// tile where there are no slices).
+    /// evaluate it: of the tiles the plan gives slices, those whose block
+    /// [`sliced_tiles`] does not send to rays (false for every tile where
+    /// there are no slices). The tiles the plan traces stay traced: by the
+    /// fitted costs, slicing some of them would have saved at most 0.5% of
+    /// any model's tiles' work (suzanne), none on the dense meshes.
     pub(super) fn tiles(&self, ray_tiles: &RayTiles, (width, height): (usize, usize)) -> Vec<bool> {
         let tiles = ray_tiles.traced.len().max(ray_tiles.sliced.len());
         if self.planes == 0 {
             return vec![false; tiles];
         }
+        let planned = |t: usize| ray_tiles.sliced.get(t).copied().unwrap_or(false);
         sliced_tiles(
             (width, height),
             (ray_tiles.tile as usize, ray_tiles.per_row as usize),
             tiles,
-            |t| ray_tiles.skips(t),
-            |t| ray_tiles.sliced.get(t).copied().unwrap_or(false),
+            planned,
+            |_| true,
             |k| self.work(k),
         )
     }

@@ -77,11 +77,11 @@
 //! Tiles whose texels each meet more occluders than the slices cost, but no
 //! more than the rays do ([`crate::stages::plan::RayTiles::sliced`]), take
 //! the slices in the same way: the sum there cost more than they do
-//! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s). Between the two,
-//! the plan's count only starts the choice: a block of 4 × 4 tiles takes
-//! whichever of the slices and the rays two of its texels do 1.2× less
-//! work with, by counts of that work ([`super::choose`]; the lantern at
-//! 256²: 2.56 → 1.75 s).
+//! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s). But the count
+//! only starts that choice: a block of 4 × 4 such tiles takes the rays
+//! instead where two of its texels do 1.2× less work traced than sliced,
+//! by counts of that work ([`super::choose`]; the lantern at 256²: 2.56 →
+//! 1.75 s).
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal, or half-way to a face nearer than that:
@@ -273,8 +273,8 @@ pub fn resolve(
         coherent_points(rays.saturating_mul(REFINE)),
     );
     let occluder_set = Occluders::new(&scene, occluders, t_max, two_sided, object_size);
-    // The tiles the sum skips: slices or rays, whichever a sample texel of
-    // their block does less work with (choose.rs).
+    // The tiles the plan slices: slices, or rays where two sample texels of
+    // their block do less work traced (choose.rs).
     let sampler = Sampler {
         scene: &scene,
         gbuffer,
