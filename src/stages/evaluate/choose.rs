@@ -57,6 +57,16 @@ pub(super) struct Work {
     pub(super) lane_groups: u64,
 }
 
+impl std::ops::AddAssign for Work {
+    fn add_assign(&mut self, w: Work) {
+        self.texels += w.texels;
+        self.slice_offers += w.slice_offers;
+        self.crossings += w.crossings;
+        self.packets += w.packets;
+        self.lane_groups += w.lane_groups;
+    }
+}
+
 impl Tally for Work {
     #[inline(always)]
     fn slice_offer(&mut self) {
@@ -175,11 +185,7 @@ pub(super) fn sliced_tiles(
                         continue;
                     }
                     if let Some(w) = sample(y * width + x) {
-                        total.texels += w.texels;
-                        total.slice_offers += w.slice_offers;
-                        total.crossings += w.crossings;
-                        total.packets += w.packets;
-                        total.lane_groups += w.lane_groups;
+                        total += w;
                         measured += 1;
                         if measured == SAMPLES {
                             break 'rows;
