@@ -237,7 +237,7 @@ impl Sampler<'_> {
     /// evaluate it: of the tiles the plan gives slices, those whose block
     /// [`sliced_tiles`] does not send to rays (false for every tile where
     /// there are no slices). The tiles the plan traces stay traced: by the
-    /// fitted costs, slicing some of them would have saved at most 0.5% of
+    /// fitted costs, slicing some of them would have saved at most 0.6% of
     /// any model's tiles' work (suzanne), none on the dense meshes.
     pub(super) fn tiles(&self, ray_tiles: &RayTiles, (width, height): (usize, usize)) -> Vec<bool> {
         let tiles = ray_tiles.traced.len().max(ray_tiles.sliced.len());
