@@ -80,8 +80,8 @@
 //! (sample-room at 256²: the occlusion stage 8.1 → 3.4 s). But the count
 //! only starts that choice: a block of 4 × 4 such tiles takes the rays
 //! instead where two of its texels do 1.2× less work traced than sliced,
-//! by counts of that work ([`super::choose`]; the lantern at 256²: 2.56 →
-//! 1.75 s).
+//! by counts of that work ([`super::choose`]; the lantern at 256², plan and
+//! evaluate: 2.78–2.84 → 2.12–2.13 s).
 //!
 //! The rays start where the ray tracer's do (offset 1e-4 of the object's
 //! size along the normal, or half-way to a face nearer than that:
