@@ -147,18 +147,16 @@ pub(super) const BLOCK: usize = 4;
 
 /// Per tile of a `width` × `height` map cut into `tile`-texel tiles,
 /// `per_row` a row (tile 0 or a row of none: an empty result), whether the
-/// tiles `skips` marks take slices rather than rays: where the work of up
-/// to [`SAMPLES`] texels of their block of [`BLOCK`] × [`BLOCK`] tiles
-/// (`sample(k)`: None where texel k cannot be measured, uncovered or in
-/// contact; only texels of tiles `skips` marks are sampled) costs no more
-/// as slices. A tile whose block has no texel measured keeps
-/// `fallback(tile)`; tiles `skips` leaves out are false.
+/// tiles `planned` marks keep their slices: all but those where the work
+/// of up to [`SAMPLES`] texels of their block of [`BLOCK`] × [`BLOCK`]
+/// tiles (`sample(k)`: None where texel k cannot be measured, uncovered or
+/// in contact; only texels of planned tiles are sampled) costs [`MARGIN`]
+/// times less as rays. Tiles `planned` leaves out are false.
 pub(super) fn sliced_tiles(
     (width, height): (usize, usize),
     (tile, per_row): (usize, usize),
     tiles: usize,
-    skips: impl Fn(usize) -> bool + Sync,
-    fallback: impl Fn(usize) -> bool + Sync,
+    planned: impl Fn(usize) -> bool + Sync,
     sample: impl Fn(usize) -> Option<Work> + Sync,
 ) -> Vec<bool> {
     if tile == 0 || per_row == 0 {
@@ -168,7 +166,8 @@ pub(super) fn sliced_tiles(
     let (blocks_x, blocks_y) = (per_row.div_ceil(BLOCK), rows_of_tiles.div_ceil(BLOCK));
     let side = tile * BLOCK;
     let tile_of = |x: usize, y: usize| (y / tile) * per_row + x / tile;
-    let choice: Vec<Option<bool>> = (0..blocks_x * blocks_y)
+    // Per block, whether it takes rays.
+    let rays: Vec<bool> = (0..blocks_x * blocks_y)
         .into_par_iter()
         .map(|b| {
             let (x0, y0) = ((b % blocks_x) * side, (b / blocks_x) * side);
@@ -181,7 +180,7 @@ pub(super) fn sliced_tiles(
             'rows: for y in order {
                 for x in x0..x1 {
                     let t = tile_of(x, y);
-                    if t >= tiles || !skips(t) {
+                    if t >= tiles || !planned(t) {
                         continue;
                     }
                     if let Some(w) = sample(y * width + x) {
@@ -193,19 +192,14 @@ pub(super) fn sliced_tiles(
                     }
                 }
             }
-            let (slices, rays) = (total.slices_cost(), total.rays_cost());
-            match measured > 0 {
-                true if slices * MARGIN <= rays => Some(true),
-                true if rays * MARGIN <= slices => Some(false),
-                _ => None,
-            }
+            measured > 0 && total.rays_cost() * MARGIN <= total.slices_cost()
         })
         .collect();
     (0..tiles)
         .map(|t| {
             let (tx, ty) = (t % per_row, t / per_row);
             let block = (ty / BLOCK) * blocks_x + tx / BLOCK;
-            skips(t) && choice[block].unwrap_or_else(|| fallback(t))
+            planned(t) && !rays[block]
         })
         .collect()
 }
@@ -244,13 +238,11 @@ impl Sampler<'_> {
         if self.planes == 0 {
             return vec![false; tiles];
         }
-        let planned = |t: usize| ray_tiles.sliced.get(t).copied().unwrap_or(false);
         sliced_tiles(
             (width, height),
             (ray_tiles.tile as usize, ray_tiles.per_row as usize),
             tiles,
-            planned,
-            |_| true,
+            |t| ray_tiles.sliced.get(t).copied().unwrap_or(false),
             |k| self.work(k),
         )
     }
@@ -318,10 +310,10 @@ mod tests {
     /// Each block of tiles is chosen from its own texels: a map of four
     /// blocks (2-texel tiles, blocks of 4 × 4 of them), the first whose
     /// texels do little slice work, the second much; in the first, a tile
-    /// left to the sum stays false and is never sampled. The third has
-    /// nothing to measure and the fourth costs about the same either way:
-    /// both keep each tile's fallback. The samples start at the block's
-    /// middle row.
+    /// the plan does not slice stays false and is never sampled. The third
+    /// has nothing to measure and the fourth costs a little more sliced,
+    /// within the margin: both keep their slices. The samples start at the
+    /// block's middle row.
     #[test]
     fn each_block_takes_the_cheaper_method_of_its_texels() {
         let (w, h, tile) = (32, 8, 2);
@@ -334,7 +326,6 @@ mod tests {
             (tile, per_row),
             tiles,
             |t| t != 0,
-            |t| t % 2 == 1,
             |k| {
                 sampled.lock().unwrap().push(k);
                 let work = |offers: u64| Work {
@@ -348,8 +339,8 @@ mod tests {
                     0 => Some(work(10)),
                     1 => Some(work(1000)),
                     2 => None,
-                    // Slices 4.518 + 0.1153·offers against rays 8.394.
-                    _ => Some(work(33)),
+                    // Slices 4.518 + 0.1153·offers = 8.44 against rays 8.39.
+                    _ => Some(work(34)),
                 }
             },
         );
@@ -357,9 +348,8 @@ mod tests {
         for t in 0..tiles {
             let want = match (t, (t % per_row) / BLOCK) {
                 (0, _) => false,
-                (_, 0) => true,
                 (_, 1) => false,
-                _ => t % 2 == 1,
+                _ => true,
             };
             assert_eq!(chosen[t], want, "tile {t}");
         }
