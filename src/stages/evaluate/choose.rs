@@ -346,11 +346,8 @@ mod tests {
         );
         assert_eq!(chosen.len(), tiles);
         for t in 0..tiles {
-            let want = match (t, (t % per_row) / BLOCK) {
-                (0, _) => false,
-                (_, 1) => false,
-                _ => true,
-            };
+            // Tile 0 is not planned; block 1 takes rays; the rest keep slices.
+            let want = t != 0 && (t % per_row) / BLOCK != 1;
             assert_eq!(chosen[t], want, "tile {t}");
         }
         let sampled = sampled.into_inner().unwrap();
